@@ -1,0 +1,23 @@
+#include "core/features.h"
+
+#include "core/error.h"
+
+namespace firebot {
+
+const cv::Mat& input_image(const Frame& frame, InputDepth depth) {
+  const cv::Mat& image = depth == InputDepth::Bits8 ? frame.img8 : frame.raw16;
+  if (image.empty())
+    throw ConfigError(std::string("frame has no ") + to_string(depth) +
+                      " image (was the AGC run before the 8-bit plugins?)");
+  return image;
+}
+
+cv::Mat detection_mask(const Frame& frame) {
+  if (frame.mask.empty()) return {};
+  const cv::Mat& image = !frame.img8.empty() ? frame.img8 : frame.raw16;
+  if (frame.mask.size() != image.size() || frame.mask.type() != CV_8UC1)
+    throw ConfigError("frame mask must be CV_8UC1 and the size of the image");
+  return frame.mask;
+}
+
+}  // namespace firebot

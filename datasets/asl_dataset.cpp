@@ -1,0 +1,715 @@
+#include "datasets/asl_dataset.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <opencv2/core/check.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <string_view>
+#include <system_error>
+
+#include "core/error.h"
+
+namespace firebot {
+namespace fs = std::filesystem;
+
+namespace {
+
+// ---- text parsing -----------------------------------------------------------
+
+// One data line of a text file with its 1-based line number (for messages).
+struct TextLine {
+  std::size_t number = 0;
+  std::string text;
+};
+
+bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && is_blank(s.front())) s.remove_prefix(1);
+  while (!s.empty() && is_blank(s.back())) s.remove_suffix(1);
+  return s;
+}
+
+// Reads the lines that carry data: '#' comments and blank lines are skipped,
+// and '\r' is dropped so files written on Windows read the same.
+std::vector<TextLine> read_data_lines(const fs::path& file) {
+  std::error_code ec;
+  if (!fs::exists(file, ec)) throw DataError(file, "file not found");
+  if (!fs::is_regular_file(file, ec)) throw DataError(file, "is not a regular file");
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw DataError(file, "cannot open file for reading");
+  std::vector<TextLine> lines;
+  std::string raw;
+  for (std::size_t number = 1; std::getline(in, raw); ++number) {
+    raw.erase(std::remove(raw.begin(), raw.end(), '\r'), raw.end());
+    const std::string_view body = trim(raw);
+    if (body.empty() || body.front() == '#') continue;
+    lines.push_back({number, std::string(body)});
+  }
+  if (in.bad()) throw DataError(file, "read error");
+  return lines;
+}
+
+// Splits on `separator`, trimming spaces around each field ("1, 2" works).
+std::vector<std::string_view> split_on(std::string_view line, char separator) {
+  std::vector<std::string_view> fields;
+  while (true) {
+    const auto pos = line.find(separator);
+    fields.push_back(trim(line.substr(0, pos)));
+    if (pos == std::string_view::npos) break;
+    line.remove_prefix(pos + 1);
+  }
+  return fields;
+}
+
+// Splits on runs of spaces/tabs (TUM files).
+std::vector<std::string_view> split_whitespace(std::string_view line) {
+  std::vector<std::string_view> fields;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && is_blank(line[i])) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && !is_blank(line[i])) ++i;
+    if (i > start) fields.push_back(line.substr(start, i - start));
+  }
+  return fields;
+}
+
+// Full-consumption parses: "12x" or "" fail instead of reading a prefix.
+bool parse_int64(std::string_view s, std::int64_t& out) {
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
+  return ec == std::errc() && end == s.data() + s.size() && !s.empty();
+}
+
+// Only finite values: a NaN in a trajectory or IMU stream is corrupt data.
+bool parse_double(std::string_view s, double& out) {
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
+  return ec == std::errc() && end == s.data() + s.size() && !s.empty() && std::isfinite(out);
+}
+
+[[noreturn]] void throw_malformed(const fs::path& file, const TextLine& line, const std::string& expected) {
+  throw DataError(file, line.number, "expected " + expected + ", got '" + line.text + "'");
+}
+
+// Enforces strictly increasing timestamps across the lines of one file.
+class MonotonicCheck {
+ public:
+  explicit MonotonicCheck(const fs::path& file) : file_(file) {}
+  void check(TimestampNs t, std::size_t line) {
+    if (has_previous_ && t <= previous_)
+      throw DataError(file_, line,
+                      "timestamp " + std::to_string(t) + " is not after previous " + std::to_string(previous_));
+    previous_ = t;
+    has_previous_ = true;
+  }
+
+ private:
+  const fs::path& file_;
+  TimestampNs previous_ = 0;
+  bool has_previous_ = false;
+};
+
+// Parses fields[first, first + n) as doubles; false when any is not a number.
+bool parse_doubles(const std::vector<std::string_view>& fields, std::size_t first, double* out, std::size_t n) {
+  for (std::size_t k = 0; k < n; ++k)
+    if (!parse_double(fields[first + k], out[k])) return false;
+  return true;
+}
+
+// Unit quaternion from w, x, y, z; a zero (or denormal) norm has no rotation.
+cv::Vec4d normalised_quaternion(double w, double x, double y, double z, const fs::path& file,
+                                const TextLine& line) {
+  const double norm = std::sqrt(w * w + x * x + y * y + z * z);
+  if (!(norm > 1e-12) || !std::isfinite(norm)) throw DataError(file, line.number, "quaternion has zero norm");
+  return {w / norm, x / norm, y / norm, z / norm};
+}
+
+// Exact decimal seconds -> ns ("1403636579.763555584" keeps every digit, which
+// a double cannot); returns false for forms it does not handle (exponents,
+// more than 9 decimals), which then go through llround(t * 1e9).
+bool parse_decimal_seconds(std::string_view s, TimestampNs& out) {
+  bool negative = false;
+  if (!s.empty() && (s.front() == '-' || s.front() == '+')) {
+    negative = s.front() == '-';
+    s.remove_prefix(1);
+  }
+  const auto dot = s.find('.');
+  const std::string_view whole = s.substr(0, dot);
+  std::string frac(dot == std::string_view::npos ? std::string_view() : s.substr(dot + 1));
+  if (whole.empty() || frac.size() > 9) return false;
+  if (!std::all_of(whole.begin(), whole.end(), [](char c) { return c >= '0' && c <= '9'; })) return false;
+  if (!std::all_of(frac.begin(), frac.end(), [](char c) { return c >= '0' && c <= '9'; })) return false;
+  frac.resize(9, '0');
+  std::int64_t seconds = 0;
+  std::int64_t nanos = 0;
+  if (!parse_int64(whole, seconds) || !parse_int64(frac, nanos)) return false;
+  constexpr std::int64_t kMaxSeconds = std::numeric_limits<std::int64_t>::max() / 1'000'000'000 - 1;
+  if (seconds > kMaxSeconds) return false;
+  out = seconds * 1'000'000'000 + nanos;
+  if (negative) out = -out;
+  return true;
+}
+
+bool parse_seconds_as_ns(std::string_view s, TimestampNs& out) {
+  if (parse_decimal_seconds(s, out)) return true;
+  double seconds = 0.0;
+  if (!parse_double(s, seconds)) return false;
+  const double ns = seconds * 1e9;
+  // llround is undefined-ish (FE_INVALID, unspecified value) outside int64.
+  if (!(std::fabs(ns) < 9.2e18)) return false;
+  out = std::llround(ns);
+  return true;
+}
+
+// ---- writing helpers --------------------------------------------------------
+
+std::string format_double(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+// Seconds with 9 decimals from integer ns, exact (no double rounding).
+std::string format_seconds(TimestampNs t) {
+  const bool negative = t < 0;
+  const auto magnitude = negative ? 0ULL - static_cast<unsigned long long>(t) : static_cast<unsigned long long>(t);
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%s%llu.%09llu", negative ? "-" : "", magnitude / 1'000'000'000ULL,
+                magnitude % 1'000'000'000ULL);
+  return buf;
+}
+
+void create_folder(const fs::path& folder) {
+  std::error_code ec;
+  fs::create_directories(folder, ec);
+  if (ec || !fs::is_directory(folder, ec)) throw DataError(folder, "cannot create folder: " + (ec ? ec.message() : std::string("not a directory")));
+}
+
+void open_for_writing(std::ofstream& out, const fs::path& file, const std::string& header) {
+  out.open(file, std::ios::binary | std::ios::trunc);
+  if (!out) throw DataError(file, "cannot open file for writing");
+  out << header << '\n';
+  if (!out) throw DataError(file, "write error");
+}
+
+void check_stream(const std::ofstream& out, const fs::path& file) {
+  if (!out) throw DataError(file, "write error");
+}
+
+std::string size_string(const cv::Size& s) { return std::to_string(s.width) + "x" + std::to_string(s.height); }
+
+// |a - b| without signed overflow (timestamps may be anywhere in int64).
+std::uint64_t time_distance(TimestampNs a, TimestampNs b) {
+  return a >= b ? static_cast<std::uint64_t>(a) - static_cast<std::uint64_t>(b)
+                : static_cast<std::uint64_t>(b) - static_cast<std::uint64_t>(a);
+}
+
+std::vector<ImageEntry> sorted_by_time(const std::vector<ImageEntry>& entries) {
+  std::vector<ImageEntry> copy = entries;
+  std::stable_sort(copy.begin(), copy.end(), [](const ImageEntry& a, const ImageEntry& b) { return a.t_ns < b.t_ns; });
+  return copy;
+}
+
+}  // namespace
+
+// ---- CSV readers ------------------------------------------------------------
+
+std::vector<ImageEntry> read_camera_csv(const fs::path& data_csv) {
+  const fs::path image_folder = fs::absolute(data_csv).parent_path() / "data";
+  MonotonicCheck monotonic(data_csv);
+  std::vector<ImageEntry> entries;
+  for (const TextLine& line : read_data_lines(data_csv)) {
+    const auto fields = split_on(line.text, ',');
+    ImageEntry entry;
+    if (fields.size() != 2 || !parse_int64(fields[0], entry.t_ns) || fields[1].empty())
+      throw_malformed(data_csv, line, "2 values 'timestamp [ns],filename'");
+    monotonic.check(entry.t_ns, line.number);
+    entry.file = image_folder / std::string(fields[1]);
+    entries.push_back(std::move(entry));
+  }
+  return entries;
+}
+
+std::vector<ImuSample> read_imu_csv(const fs::path& data_csv) {
+  MonotonicCheck monotonic(data_csv);
+  std::vector<ImuSample> samples;
+  for (const TextLine& line : read_data_lines(data_csv)) {
+    const auto fields = split_on(line.text, ',');
+    ImuSample s;
+    double v[6];
+    if (fields.size() != 7 || !parse_int64(fields[0], s.t_ns) || !parse_doubles(fields, 1, v, 6))
+      throw_malformed(data_csv, line, "7 numbers 't [ns], w_x, w_y, w_z [rad/s], a_x, a_y, a_z [m/s^2]'");
+    monotonic.check(s.t_ns, line.number);
+    s.gyro = {v[0], v[1], v[2]};
+    s.accel = {v[3], v[4], v[5]};
+    samples.push_back(s);
+  }
+  return samples;
+}
+
+std::vector<PoseStamped> read_groundtruth_asl(const fs::path& data_csv) {
+  MonotonicCheck monotonic(data_csv);
+  std::vector<PoseStamped> poses;
+  for (const TextLine& line : read_data_lines(data_csv)) {
+    const auto fields = split_on(line.text, ',');
+    PoseStamped p;
+    // EuRoC appends velocity and biases (17 columns); they must still be numbers.
+    std::vector<double> v(fields.size() < 8 ? 0 : fields.size() - 1);
+    if (fields.size() < 8 || !parse_int64(fields[0], p.t_ns) || !parse_doubles(fields, 1, v.data(), v.size()))
+      throw_malformed(data_csv, line, "at least 8 numbers 't [ns], p_x, p_y, p_z, q_w, q_x, q_y, q_z'");
+    monotonic.check(p.t_ns, line.number);
+    p.position = {v[0], v[1], v[2]};
+    p.quaternion_wxyz = normalised_quaternion(v[3], v[4], v[5], v[6], data_csv, line);
+    poses.push_back(p);
+  }
+  return poses;
+}
+
+std::vector<PoseStamped> read_groundtruth_tum(const fs::path& tum_file) {
+  MonotonicCheck monotonic(tum_file);
+  std::vector<PoseStamped> poses;
+  for (const TextLine& line : read_data_lines(tum_file)) {
+    const auto fields = split_whitespace(line.text);
+    PoseStamped p;
+    double v[7];
+    if (fields.size() != 8 || !parse_seconds_as_ns(fields[0], p.t_ns) || !parse_doubles(fields, 1, v, 7))
+      throw_malformed(tum_file, line, "8 numbers 't [s] tx ty tz qx qy qz qw'");
+    monotonic.check(p.t_ns, line.number);
+    p.position = {v[0], v[1], v[2]};
+    // TUM stores the quaternion x y z w; ours is w x y z.
+    p.quaternion_wxyz = normalised_quaternion(v[6], v[3], v[4], v[5], tum_file, line);
+    poses.push_back(p);
+  }
+  return poses;
+}
+
+// ---- pairing ----------------------------------------------------------------
+
+PairingResult pair_by_timestamp(const std::vector<ImageEntry>& left_in, const std::vector<ImageEntry>& right_in,
+                                const PairingOptions& options) {
+  // The readers return sorted lists; sorting copies keeps the merge correct
+  // for hand-built inputs too.
+  const std::vector<ImageEntry> left = sorted_by_time(left_in);
+  const std::vector<ImageEntry> right = sorted_by_time(right_in);
+  const auto tolerance = static_cast<std::uint64_t>(std::max<TimestampNs>(options.tolerance_ns, 0));
+  PairingResult result;
+  std::size_t i = 0;
+  std::size_t j = 0;
+  while (i < left.size() && j < right.size()) {
+    const TimestampNs l = left[i].t_ns;
+    const TimestampNs r = right[j].t_ns;
+    const std::uint64_t d = time_distance(l, r);
+    if (d > tolerance) {
+      if (r < l) result.unpaired_right.push_back(right[j++]);
+      else result.unpaired_left.push_back(left[i++]);
+    } else if (j + 1 < right.size() && time_distance(right[j + 1].t_ns, l) < d) {
+      // The next right image is nearer to this left one: this right is left over.
+      result.unpaired_right.push_back(right[j++]);
+    } else if (i + 1 < left.size() && time_distance(left[i + 1].t_ns, r) < d) {
+      result.unpaired_left.push_back(left[i++]);
+    } else {
+      result.pairs.push_back({l, left[i++], right[j++]});
+    }
+  }
+  result.unpaired_left.insert(result.unpaired_left.end(), left.begin() + static_cast<std::ptrdiff_t>(i), left.end());
+  result.unpaired_right.insert(result.unpaired_right.end(), right.begin() + static_cast<std::ptrdiff_t>(j),
+                               right.end());
+  return result;
+}
+
+// ---- images -----------------------------------------------------------------
+
+namespace {
+
+// A 3-channel 8-bit PNG whose channels are identical is a gray image saved by
+// a tool that always writes RGB; anything else carries colour we cannot use.
+bool gray_from_equal_channels(const cv::Mat& bgr, cv::Mat& gray) {
+  std::vector<cv::Mat> channels;
+  cv::split(bgr, channels);
+  if (cv::countNonZero(channels[0] != channels[1]) != 0 || cv::countNonZero(channels[0] != channels[2]) != 0)
+    return false;
+  gray = channels[0];
+  return true;
+}
+
+cv::Mat read_image(const fs::path& file) {
+  cv::Mat image;
+  try {
+    image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    throw DataError(file, std::string("cannot decode image: ") + e.what());
+  }
+  if (image.empty()) throw DataError(file, "cannot decode image (corrupt or not a PNG)");
+  return image;
+}
+
+}  // namespace
+
+Frame load_thermal_png(const fs::path& file, TimestampNs t_ns) {
+  std::error_code ec;
+  if (!fs::exists(file, ec)) throw DataError(file, "file not found");
+  if (!fs::is_regular_file(file, ec)) throw DataError(file, "is not a regular file");
+  cv::Mat image = read_image(file);
+  if (image.type() == CV_8UC3) {
+    cv::Mat gray;
+    if (gray_from_equal_channels(image, gray)) image = gray;
+  }
+  Frame frame;
+  frame.t_ns = t_ns;
+  if (image.type() == CV_16UC1) {
+    frame.raw16 = image;
+    frame.source_bit_depth = 16;
+  } else if (image.type() == CV_8UC1) {
+    image.convertTo(frame.raw16, CV_16U);
+    frame.img8 = image;
+    frame.source_bit_depth = 8;
+  } else {
+    throw DataError(file, "unsupported image type " + cv::typeToString(image.type()) +
+                              " (expected single-channel 8- or 16-bit)");
+  }
+  return frame;
+}
+
+// ---- AslDataset -------------------------------------------------------------
+
+namespace {
+
+fs::path require_camera_csv(const fs::path& mav0, const std::string& camera) {
+  std::error_code ec;
+  const fs::path folder = mav0 / camera;
+  if (!fs::is_directory(folder, ec)) throw DataError(folder, "camera folder not found");
+  const fs::path csv = folder / "data.csv";
+  if (!fs::is_regular_file(csv, ec)) throw DataError(csv, "file not found");
+  return csv;
+}
+
+bool file_exists(const fs::path& file) {
+  std::error_code ec;
+  return fs::is_regular_file(file, ec);
+}
+
+std::optional<StereoCalibration> read_stereo_calibration(const fs::path& mav0) {
+  const fs::path left = mav0 / "cam0" / "sensor.yaml";
+  const fs::path right = mav0 / "cam1" / "sensor.yaml";
+  const bool has_left = file_exists(left);
+  const bool has_right = file_exists(right);
+  if (!has_left && !has_right) return std::nullopt;
+  // Half a calibration is almost certainly a copying mistake; say so.
+  if (!has_left) throw DataError(left, "file not found (cam1 has a sensor.yaml)");
+  if (!has_right) throw DataError(right, "file not found (cam0 has a sensor.yaml)");
+  const CameraModel left_camera = read_euroc_camera(left);
+  const CameraModel right_camera = read_euroc_camera(right);
+  const std::string what = left.string() + " + " + right.string();
+  try {
+    StereoCalibration stereo = stereo_from_euroc(left_camera, right_camera);
+    validate(stereo, what);
+    return stereo;
+  } catch (const CalibrationError& e) {
+    // Name the files: the pair-level check does not know where the cameras came from.
+    const std::string message = e.what();
+    if (message.rfind(what, 0) == 0) throw;
+    throw CalibrationError(what + ": " + message);
+  }
+}
+
+}  // namespace
+
+AslDataset::AslDataset(const fs::path& root, const PairingOptions& pairing) : root_(root) {
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) throw DataError(root, "sequence folder not found");
+  const fs::path mav0 = root / "mav0";
+  const fs::path left_csv = require_camera_csv(mav0, "cam0");
+  const fs::path right_csv = require_camera_csv(mav0, "cam1");
+  pairing_ = pair_by_timestamp(read_camera_csv(left_csv), read_camera_csv(right_csv), pairing);
+  calibration_ = read_stereo_calibration(mav0);
+
+  const fs::path imu_csv = mav0 / "imu0" / "data.csv";
+  if (file_exists(imu_csv)) imu_ = read_imu_csv(imu_csv);
+  const fs::path imu_yaml = mav0 / "imu0" / "sensor.yaml";
+  if (file_exists(imu_yaml)) imu_model_ = read_euroc_imu(imu_yaml);
+
+  const fs::path gt_asl = mav0 / "state_groundtruth_estimate0" / "data.csv";
+  const fs::path gt_tum = root / "groundtruth.tum";
+  if (file_exists(gt_asl)) groundtruth_ = read_groundtruth_asl(gt_asl);
+  else if (file_exists(gt_tum)) groundtruth_ = read_groundtruth_tum(gt_tum);
+}
+
+std::vector<std::size_t> AslDataset::select(const FrameSelection& selection) const {
+  if (selection.stride == 0) throw ConfigError("frame selection: stride must be >= 1, got 0");
+  const std::size_t available = pairs().size();
+  if (selection.first >= available)
+    throw ConfigError("frame selection: first pair " + std::to_string(selection.first) +
+                      " is beyond the end of the sequence (" + std::to_string(available) + " pairs available)");
+  std::vector<std::size_t> indices;
+  for (std::size_t i = selection.first; i < available; i += selection.stride) {
+    if (selection.count && indices.size() >= *selection.count) break;
+    indices.push_back(i);
+    if (available - i <= selection.stride) break;  // i + stride would pass the end (no overflow)
+  }
+  return indices;
+}
+
+namespace {
+
+void check_same_size(const Frame& left, const Frame& right, const StereoEntry& entry) {
+  if (left.raw16.size() == right.raw16.size()) return;
+  throw DataError(entry.left.file, "size " + size_string(left.raw16.size()) + " differs from the right image " +
+                                       entry.right.file.string() + " size " + size_string(right.raw16.size()));
+}
+
+void check_calibrated_size(const Frame& frame, const fs::path& file, const CameraModel& camera) {
+  if (frame.raw16.size() == camera.resolution) return;
+  throw DataError(file, "image size " + size_string(frame.raw16.size()) + " does not match the calibration size " +
+                            size_string(camera.resolution));
+}
+
+std::string depth_string(int bits) { return std::to_string(bits) + "-bit"; }
+
+}  // namespace
+
+StereoFrame AslDataset::load_pair(std::size_t index) const {
+  if (index >= pairs().size())
+    throw ConfigError("pair index " + std::to_string(index) + " is out of range (" + std::to_string(pairs().size()) +
+                      " pairs)");
+  const StereoEntry& entry = pairs()[index];
+  StereoFrame stereo;
+  stereo.t_ns = entry.t_ns;
+  stereo.index = index;
+  stereo.left = load_thermal_png(entry.left.file, entry.left.t_ns);
+  stereo.right = load_thermal_png(entry.right.file, entry.right.t_ns);
+  check_same_size(stereo.left, stereo.right, entry);
+  if (calibration_) {
+    check_calibrated_size(stereo.left, entry.left.file, calibration_->left);
+    check_calibrated_size(stereo.right, entry.right.file, calibration_->right);
+  }
+  if (stereo.right.source_bit_depth != stereo.left.source_bit_depth)
+    throw DataError(entry.right.file, "is " + depth_string(stereo.right.source_bit_depth) +
+                                          " but the left image " + entry.left.file.string() + " is " +
+                                          depth_string(stereo.left.source_bit_depth));
+  // The first pair that loads fixes the depth: the AGC and plugins are set up
+  // for one depth, and a mixed sequence means frames from different cameras.
+  std::lock_guard<std::mutex> lock(depth_mutex_);
+  if (sequence_bit_depth_ == 0) sequence_bit_depth_ = stereo.left.source_bit_depth;
+  if (stereo.left.source_bit_depth != sequence_bit_depth_)
+    throw DataError(entry.left.file, "is " + depth_string(stereo.left.source_bit_depth) + " but the sequence is " +
+                                         depth_string(sequence_bit_depth_));
+  return stereo;
+}
+
+// ---- PrefetchingReader ------------------------------------------------------
+
+PrefetchingReader::PrefetchingReader(const AslDataset& dataset, std::vector<std::size_t> indices,
+                                     std::size_t prefetch)
+    : dataset_(dataset), indices_(std::move(indices)), prefetch_(std::max<std::size_t>(prefetch, 1)) {
+  // Started last: every member the worker reads is initialised by now.
+  thread_ = std::thread(&PrefetchingReader::worker, this);
+}
+
+PrefetchingReader::~PrefetchingReader() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void PrefetchingReader::worker() {
+  for (std::size_t position = 0; position < indices_.size(); ++position) {
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait(lock, [this] { return stop_ || ready_.size() < prefetch_; });
+      if (stop_) return;
+    }
+    // Loaded without the lock so the consumer can take finished slots meanwhile.
+    Slot slot;
+    try {
+      slot.frame = dataset_.load_pair(indices_[position]);
+    } catch (...) {
+      slot.error = std::current_exception();
+    }
+    const bool failed = static_cast<bool>(slot.error);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (stop_) return;
+      ready_.push_back(std::move(slot));
+    }
+    cv_.notify_all();
+    if (failed) return;  // later pairs are not loaded: the consumer stops at the error
+  }
+}
+
+std::optional<StereoFrame> PrefetchingReader::next() {
+  if (consumed_ >= indices_.size()) return std::nullopt;
+  std::unique_lock<std::mutex> lock(mutex_);
+  cv_.wait(lock, [this] { return !ready_.empty(); });
+  // An error slot stays at the front, so calling next() again rethrows it
+  // instead of waiting for a worker that has stopped.
+  if (ready_.front().error) std::rethrow_exception(ready_.front().error);
+  Slot slot = std::move(ready_.front());
+  ready_.pop_front();
+  lock.unlock();
+  cv_.notify_all();
+  ++consumed_;
+  return std::move(slot.frame);
+}
+
+// ---- AslWriter --------------------------------------------------------------
+
+struct AslWriter::Impl {
+  fs::path root;
+  fs::path mav0;
+  fs::path camera_csv[2];
+  std::ofstream camera_out[2];
+  std::optional<TimestampNs> last_image_t[2];
+  fs::path imu_csv;
+  std::ofstream imu_out;
+  std::optional<TimestampNs> last_imu_t;
+
+  explicit Impl(const fs::path& root_folder) : root(root_folder), mav0(root_folder / "mav0") {}
+};
+
+namespace {
+
+constexpr const char* kImuHeader =
+    "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+    "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]";
+constexpr const char* kGroundtruthHeader =
+    "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z []";
+
+void check_increasing(std::optional<TimestampNs>& last, TimestampNs t, const fs::path& file) {
+  if (last && t <= *last)
+    throw DataError(file, "timestamp " + std::to_string(t) + " is not after previous " + std::to_string(*last) +
+                              " (add samples in time order)");
+  last = t;
+}
+
+// The rigid transform x_right = R x_left + T as a 4x4 matrix.
+cv::Matx44d left_to_right(const StereoCalibration& stereo) {
+  cv::Matx44d m = cv::Matx44d::eye();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) m(r, c) = stereo.R(r, c);
+    m(r, 3) = stereo.T[r];
+  }
+  return m;
+}
+
+void write_groundtruth_asl(const fs::path& file, const std::vector<PoseStamped>& poses) {
+  std::ofstream out;
+  open_for_writing(out, file, kGroundtruthHeader);
+  for (const PoseStamped& p : poses) {
+    out << p.t_ns;
+    for (int k = 0; k < 3; ++k) out << ',' << format_double(p.position[k]);
+    for (int k = 0; k < 4; ++k) out << ',' << format_double(p.quaternion_wxyz[k]);
+    out << '\n';
+  }
+  out.close();
+  check_stream(out, file);
+}
+
+void write_groundtruth_tum(const fs::path& file, const std::vector<PoseStamped>& poses) {
+  std::ofstream out;
+  open_for_writing(out, file, "# timestamp[s] tx ty tz qx qy qz qw");
+  for (const PoseStamped& p : poses) {
+    const cv::Vec4d& q = p.quaternion_wxyz;
+    out << format_seconds(p.t_ns);
+    for (int k = 0; k < 3; ++k) out << ' ' << format_double(p.position[k]);
+    out << ' ' << format_double(q[1]) << ' ' << format_double(q[2]) << ' ' << format_double(q[3]) << ' '
+        << format_double(q[0]) << '\n';
+  }
+  out.close();
+  check_stream(out, file);
+}
+
+}  // namespace
+
+AslWriter::AslWriter(const fs::path& root) : impl_(std::make_unique<Impl>(root)) {
+  for (int cam = 0; cam < 2; ++cam) {
+    const fs::path folder = impl_->mav0 / ("cam" + std::to_string(cam));
+    create_folder(folder / "data");
+    impl_->camera_csv[cam] = folder / "data.csv";
+    open_for_writing(impl_->camera_out[cam], impl_->camera_csv[cam], "#timestamp [ns],filename");
+  }
+  impl_->imu_csv = impl_->mav0 / "imu0" / "data.csv";
+}
+
+AslWriter::~AslWriter() = default;  // the ofstreams close themselves; a destructor must not throw
+
+void AslWriter::add_image(int camera, TimestampNs t_ns, const cv::Mat& image) {
+  if (camera != 0 && camera != 1)
+    throw ConfigError("AslWriter::add_image: camera must be 0 or 1, got " + std::to_string(camera));
+  if (image.empty() || (image.type() != CV_8UC1 && image.type() != CV_16UC1))
+    throw ConfigError("AslWriter::add_image: image must be a non-empty CV_8UC1 or CV_16UC1, got " +
+                      (image.empty() ? std::string("an empty image") : cv::typeToString(image.type())));
+  check_increasing(impl_->last_image_t[camera], t_ns, impl_->camera_csv[camera]);
+  const std::string name = std::to_string(t_ns) + ".png";
+  const fs::path file = impl_->camera_csv[camera].parent_path() / "data" / name;
+  bool written = false;
+  try {
+    written = cv::imwrite(file.string(), image);
+  } catch (const cv::Exception& e) {
+    throw DataError(file, std::string("cannot write image: ") + e.what());
+  }
+  if (!written) throw DataError(file, "cannot write image");
+  impl_->camera_out[camera] << t_ns << ',' << name << '\n';
+  check_stream(impl_->camera_out[camera], impl_->camera_csv[camera]);
+}
+
+void AslWriter::add_imu(const ImuSample& sample) {
+  if (!impl_->imu_out.is_open()) {
+    // Opened on first use: a sequence without IMU has no imu0 folder.
+    create_folder(impl_->imu_csv.parent_path());
+    open_for_writing(impl_->imu_out, impl_->imu_csv, kImuHeader);
+  }
+  check_increasing(impl_->last_imu_t, sample.t_ns, impl_->imu_csv);
+  std::ofstream& out = impl_->imu_out;
+  out << sample.t_ns;
+  for (int k = 0; k < 3; ++k) out << ',' << format_double(sample.gyro[k]);
+  for (int k = 0; k < 3; ++k) out << ',' << format_double(sample.accel[k]);
+  out << '\n';
+  check_stream(out, impl_->imu_csv);
+}
+
+void AslWriter::write_calibration(const StereoCalibration& stereo) {
+  // EuRoC stores only each camera's T_BS; R, T are kept by deriving the right
+  // camera's pose from the left one: T_BS_right = T_BS_left * inv(T_right_left).
+  CameraModel right = stereo.right;
+  right.T_BS = stereo.left.T_BS * left_to_right(stereo).inv();
+  write_euroc_camera(impl_->mav0 / "cam0" / "sensor.yaml", stereo.left, "left camera, written by firebot");
+  write_euroc_camera(impl_->mav0 / "cam1" / "sensor.yaml", right, "right camera, written by firebot");
+}
+
+void AslWriter::write_imu_model(const ImuModel& imu) {
+  const fs::path folder = impl_->mav0 / "imu0";
+  create_folder(folder);
+  write_euroc_imu(folder / "sensor.yaml", imu, "IMU, written by firebot");
+}
+
+void AslWriter::write_groundtruth(const std::vector<PoseStamped>& poses) {
+  const fs::path folder = impl_->mav0 / "state_groundtruth_estimate0";
+  const fs::path asl = folder / "data.csv";
+  std::optional<TimestampNs> last;
+  for (const PoseStamped& p : poses) check_increasing(last, p.t_ns, asl);
+  create_folder(folder);
+  write_groundtruth_asl(asl, poses);
+  write_groundtruth_tum(impl_->root / "groundtruth.tum", poses);
+}
+
+void AslWriter::flush() {
+  for (int cam = 0; cam < 2; ++cam) {
+    impl_->camera_out[cam].flush();
+    check_stream(impl_->camera_out[cam], impl_->camera_csv[cam]);
+  }
+  if (impl_->imu_out.is_open()) {
+    impl_->imu_out.flush();
+    check_stream(impl_->imu_out, impl_->imu_csv);
+  }
+}
+
+}  // namespace firebot

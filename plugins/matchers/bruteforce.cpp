@@ -1,0 +1,42 @@
+// Brute-force matching with optional cross-check (the thesis protocol,
+// sec. 4.4.2): Hamming for binary descriptors, L2 for float ones; the norm is
+// taken from the descriptors themselves, never configured separately.
+
+#include <opencv2/features2d.hpp>
+
+#include "core/error.h"
+#include "core/features.h"
+#include "core/registry.h"
+
+namespace firebot {
+namespace {
+
+class BruteForceMatcher final : public Matcher {
+ public:
+  explicit BruteForceMatcher(const Json& p) : cross_check_(p["crossCheck"].get<bool>()) {}
+
+  std::vector<cv::DMatch> match(const FeatureSet& left, const FeatureSet& right) const override {
+    if (left.descriptors.empty() || right.descriptors.empty()) return {};
+    if (left.norm != right.norm || left.descriptors.type() != right.descriptors.type() ||
+        left.descriptors.cols != right.descriptors.cols)
+      throw ConfigError("bruteforce matcher: left and right descriptors differ in type, size or norm");
+    const int norm_type = left.norm == DescriptorNorm::Hamming ? cv::NORM_HAMMING : cv::NORM_L2;
+    cv::BFMatcher matcher(norm_type, cross_check_);
+    std::vector<cv::DMatch> matches;
+    matcher.match(left.descriptors, right.descriptors, matches);
+    return matches;
+  }
+
+ private:
+  bool cross_check_;
+};
+
+const Registrar<Matcher> kRegisterBruteForce({
+    "bruteforce",
+    "brute-force nearest neighbour, Hamming or L2 from the descriptor",
+    {{"crossCheck", true, "keep a match only if it is the best in both directions"}},
+    [](const Json& p) { return std::make_unique<BruteForceMatcher>(p); },
+});
+
+}  // namespace
+}  // namespace firebot

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages Firebot needs (skipping those already
+# installed) and configures + builds the Release tree in build/release.
+#   scripts/setup.sh            install + build everything
+#   scripts/setup.sh --no-build install only
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PACKAGES=(
+  g++ make cmake pkg-config git python3
+  libopencv-dev libeigen3-dev libceres-dev libopengv-dev
+  nlohmann-json3-dev libcli11-dev catch2 libbenchmark-dev
+)
+
+missing=()
+for pkg in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$pkg")
+  fi
+done
+
+if ((${#missing[@]} > 0)); then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""
+  if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -q
+  $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+else
+  echo "setup: all ${#PACKAGES[@]} packages already installed"
+fi
+
+if [[ "${1:-}" == "--no-build" ]]; then exit 0; fi
+
+cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DFIREBOT_WERROR=ON >/dev/null
+cmake --build build/release -j"$(nproc)"

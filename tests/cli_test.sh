@@ -1,0 +1,80 @@
+#!/usr/bin/env bash
+# End-to-end tests of the firebot executable: exit codes, messages, outputs.
+# Usage: cli_test.sh path/to/firebot
+set -uo pipefail
+firebot=$1
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+failures=0
+passes=0
+
+pass() { passes=$((passes + 1)); echo "ok   - $1"; }
+fail() { failures=$((failures + 1)); echo "FAIL - $1"; }
+
+# expect_ok NAME CMD...: exit 0
+expect_ok() {
+  local name=$1; shift
+  if "$@" >"$work/out" 2>"$work/err"; then pass "$name"; else fail "$name (exit $?): $(cat "$work/err")"; fi
+}
+# expect_error NAME PATTERN CMD...: non-zero exit and PATTERN in stderr
+expect_error() {
+  local name=$1 pattern=$2; shift 2
+  "$@" >"$work/out" 2>"$work/err"
+  local rc=$?
+  if [[ $rc -ne 0 ]] && grep -q -- "$pattern" "$work/err"; then pass "$name"
+  else fail "$name (exit $rc, stderr: $(cat "$work/err"))"; fi
+}
+json_check() {  # json_check FILE PYTHON-EXPRESSION-ON-d
+  python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if ($2) else 1)" "$1"
+}
+
+expect_ok "firebot --help" "$firebot" --help
+grep -q "agc" "$work/out" && pass "--help lists agc" || fail "--help lists agc"
+for sub in plugins agc calib make-tiny; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
+expect_error "no subcommand" "subcommand" "$firebot"
+expect_error "unknown subcommand" "" "$firebot" frobnicate
+
+expect_ok "plugins (text)" "$firebot" plugins
+grep -q "fast" "$work/out" && pass "plugins lists fast" || fail "plugins lists fast"
+"$firebot" plugins --json >"$work/plugins.json" 2>"$work/err"
+json_check "$work/plugins.json" "any(e['name']=='fast' and any(p['name']=='threshold' and p['default']==8 for p in e['params']) for e in d['extractors']) and d['matchers']" \
+  && pass "plugins --json has fast.threshold = 8" || fail "plugins --json"
+
+expect_ok "make-tiny 16-bit" "$firebot" make-tiny --out "$work/tiny16" --pairs 10
+expect_ok "agc on tiny 16-bit" "$firebot" agc --dataset "$work/tiny16" --out "$work/agc16" --quiet
+json_check "$work/agc16/agc.json" "d['schema']=='firebot.agc/1' and d['completed'] and len(d['frames'])==10 and sum(f['cam0']['frozen'] for f in d['frames'])==1 and d['frames'][0]['cam0']['high']<=40000 and d['frames'][0]['cam0']['masked_fraction']>0.05 and d['histogram']['total']==2*10*160*128" \
+  && pass "agc.json: 10 frames, one frozen, I_pu capped, hot region masked, histogram complete" || fail "agc.json content"
+n_previews=$(ls "$work/agc16/cam0/preview" | wc -l)
+n_overlays=$(ls "$work/agc16/cam1/overlay" | wc -l)
+[[ $n_previews -eq 10 && $n_overlays -eq 10 ]] && pass "10 previews and overlays per camera" || fail "previews: $n_previews overlays: $n_overlays"
+expect_ok "agc with range and stride" "$firebot" agc --dataset "$work/tiny16" --out "$work/agc_sel" --first 2 --stride 3 --no-images --quiet
+json_check "$work/agc_sel/agc.json" "[f['index'] for f in d['frames']]==[2,5,8]" && pass "selection 2,5,8" || fail "selection"
+
+expect_ok "make-tiny 8-bit" "$firebot" make-tiny --out "$work/tiny8" --pairs 4 --bit-depth 8
+expect_ok "agc on tiny 8-bit" "$firebot" agc --dataset "$work/tiny8" --out "$work/agc8" --quiet
+json_check "$work/agc8/agc.json" "d['frames'][0]['cam0']['gain']==1.0 and d['frames'][0]['cam0']['high']==255" \
+  && pass "8-bit passes through" || fail "8-bit agc.json"
+
+echo '{"agc": {"upper_percent": 98.0}}' >"$work/good.json"
+expect_ok "agc with a config" "$firebot" agc --dataset "$work/tiny16" --out "$work/agc_cfg" --config "$work/good.json" --no-images --quiet
+json_check "$work/agc_cfg/agc.json" "d['config']['agc']['upper_percent']==98.0" && pass "config recorded" || fail "config recorded"
+echo '{"agc": {"upper_percent": 98.0,' >"$work/bad.json"
+expect_error "malformed config names the file" "bad.json: malformed JSON" "$firebot" agc --dataset "$work/tiny16" --out "$work/x" --config "$work/bad.json"
+echo '{"agc": {"upper_percnt": 98.0}}' >"$work/unknown.json"
+expect_error "unknown config key lists valid ones" "valid parameters" "$firebot" agc --dataset "$work/tiny16" --out "$work/x" --config "$work/unknown.json"
+expect_error "missing dataset names the path" "error: .*/nonexistent" "$firebot" agc --dataset "$work/nonexistent" --out "$work/x"
+expect_error "missing required option" "--out" "$firebot" agc --dataset "$work/tiny16"
+
+# A corrupt PNG in the middle: error naming the file, partial agc.json kept.
+victim=$(ls "$work/tiny16/mav0/cam1/data" | sort | sed -n 5p)
+echo "garbage" >"$work/tiny16/mav0/cam1/data/$victim"
+expect_error "corrupt PNG names the file" "$victim" "$firebot" agc --dataset "$work/tiny16" --out "$work/agc_bad" --quiet
+json_check "$work/agc_bad/agc.json" "not d['completed'] and len(d['frames'])==4 and '$victim' in d['error']" \
+  && pass "partial agc.json kept with 4 frames and the error" || fail "partial agc.json"
+
+expect_ok "calib from the tiny dataset" "$firebot" calib --dataset "$work/tiny8" --out "$work/rect.yaml"
+grep -q "P2" "$work/rect.yaml" && pass "rectification written" || fail "rectification written"
+expect_error "calib needs exactly one source" "exactly one" "$firebot" calib --out "$work/r.yaml"
+
+echo "$passes passed, $failures failed"
+[[ $failures -eq 0 ]]
