@@ -47,11 +47,13 @@ target_link_libraries(firebot_core
 target_compile_definitions(firebot_core PUBLIC FIREBOT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # ---- firebot_plugins: extractors, descriptors, matchers ---------------------
+# plugins/common/ holds code that several plugins share (e.g. SURF's integral-
+# image filters used by both its detector and its descriptor).
 # An OBJECT library: every plugin's object file is linked into each consumer,
 # so the static registrars inside them always run (a static archive would let
 # the linker drop them because nothing references them by name).
 file(GLOB FIREBOT_PLUGIN_SOURCES CONFIGURE_DEPENDS
-  plugins/extractors/*.cpp plugins/descriptors/*.cpp plugins/matchers/*.cpp)
+  plugins/extractors/*.cpp plugins/descriptors/*.cpp plugins/matchers/*.cpp plugins/common/*.cpp)
 add_library(firebot_plugins OBJECT ${FIREBOT_PLUGIN_SOURCES})
 target_link_libraries(firebot_plugins PUBLIC firebot_core PRIVATE firebot_warnings)
 

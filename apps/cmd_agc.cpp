@@ -44,8 +44,6 @@ int run(const AgcArgs& args) {
   return 0;
 }
 
-}  // namespace
-
 void add_agc_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("agc", "Linear AGC (eqs. 9-11), hot mask and frozen-frame detection over a sequence");
   auto args = std::make_shared<AgcArgs>();
@@ -62,4 +60,7 @@ void add_agc_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
+const CommandRegistrar kRegister("agc", add_agc_command);
+
+}  // namespace
 }  // namespace firebot::cli

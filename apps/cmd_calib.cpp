@@ -36,8 +36,6 @@ int run(const CalibArgs& args) {
   return 0;
 }
 
-}  // namespace
-
 void add_calib_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("calib", "Validate a stereo calibration and write its rectification");
   auto args = std::make_shared<CalibArgs>();
@@ -49,4 +47,7 @@ void add_calib_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
+const CommandRegistrar kRegister("calib", add_calib_command);
+
+}  // namespace
 }  // namespace firebot::cli

@@ -8,6 +8,8 @@
 
 namespace firebot::cli {
 
+namespace {
+
 void add_make_tiny_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("make-tiny", "Write a tiny synthetic thermal stereo sequence (ASL layout)");
   auto out = std::make_shared<std::string>();
@@ -25,4 +27,7 @@ void add_make_tiny_command(CLI::App& app, Action& action) {
   });
 }
 
+const CommandRegistrar kRegister("make-tiny", add_make_tiny_command);
+
+}  // namespace
 }  // namespace firebot::cli

@@ -29,8 +29,6 @@ void print_registry(const char* title) {
   }
 }
 
-}  // namespace
-
 void add_plugins_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("plugins", "List the registered feature plugins with their parameters");
   auto json = std::make_shared<bool>(false);
@@ -52,4 +50,7 @@ void add_plugins_command(CLI::App& app, Action& action) {
   });
 }
 
+const CommandRegistrar kRegister("plugins", add_plugins_command);
+
+}  // namespace
 }  // namespace firebot::cli

@@ -1,20 +1,30 @@
 #pragma once
 // Each subcommand of `firebot` lives in its own apps/cmd_<name>.cpp: it
-// declares its options on a CLI11 subcommand and returns the function that
-// runs it after parsing (parse -> check -> run, the work itself is a library
-// call that tests call too).
+// declares its options on a CLI11 subcommand and sets the function that runs
+// it after parsing (parse -> check -> run; the work itself is a library call
+// that tests call too). A file registers its subcommand with a static
+// CommandRegistrar, so adding a subcommand needs no edit anywhere else.
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
+#include <vector>
 
 namespace firebot::cli {
 
 using Action = std::function<int()>;  // returns the exit code
+// Adds a subcommand to `app`; when it is chosen, sets `action`.
+using CommandAdder = void (*)(CLI::App& app, Action& action);
 
-// Each adder registers its subcommand and sets `action` when it is chosen.
-void add_plugins_command(CLI::App& app, Action& action);
-void add_agc_command(CLI::App& app, Action& action);
-void add_calib_command(CLI::App& app, Action& action);
-void add_make_tiny_command(CLI::App& app, Action& action);
+struct CommandEntry {
+  std::string name;  // sorts the --help listing
+  CommandAdder add;
+};
+
+std::vector<CommandEntry>& command_list();
+
+struct CommandRegistrar {
+  CommandRegistrar(std::string name, CommandAdder add) { command_list().push_back({std::move(name), add}); }
+};
 
 }  // namespace firebot::cli

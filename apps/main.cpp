@@ -2,22 +2,28 @@
 // Errors from the library are typed (core/error.h); they are printed as
 // "error: ..." and give exit code 1. A bug (any other exception) gives 2.
 
-#include <cstdio>
+#include <algorithm>
 #include <exception>
 #include <iostream>
 
 #include "apps/commands.h"
 #include "core/error.h"
 
+namespace firebot::cli {
+std::vector<CommandEntry>& command_list() {
+  static std::vector<CommandEntry> commands;
+  return commands;
+}
+}  // namespace firebot::cli
+
 int main(int argc, char** argv) {
   CLI::App app{"firebot: thermal stereo(-inertial) feature benchmark and SLAM toolkit"};
   app.set_version_flag("--version", "firebot 0.1.0");
   app.require_subcommand(1);
   firebot::cli::Action action;
-  firebot::cli::add_plugins_command(app, action);
-  firebot::cli::add_agc_command(app, action);
-  firebot::cli::add_calib_command(app, action);
-  firebot::cli::add_make_tiny_command(app, action);
+  auto commands = firebot::cli::command_list();
+  std::sort(commands.begin(), commands.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
+  for (const auto& command : commands) command.add(app, action);
 
   try {
     app.parse(argc, argv);

@@ -9,6 +9,11 @@ const cv::Mat& input_image(const Frame& frame, InputDepth depth) {
   if (image.empty())
     throw ConfigError(std::string("frame has no ") + to_string(depth) +
                       " image (was the AGC run before the 8-bit plugins?)");
+  const int expected = depth == InputDepth::Bits8 ? CV_8UC1 : CV_16UC1;
+  if (image.type() != expected)
+    throw ConfigError(std::string("frame's ") + to_string(depth) + " image has the wrong type (" +
+                      std::to_string(image.channels()) + " channel(s), depth code " + std::to_string(image.depth()) +
+                      ")");
   return image;
 }
 

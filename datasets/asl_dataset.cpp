@@ -79,16 +79,22 @@ std::vector<std::string_view> split_whitespace(std::string_view line) {
   return fields;
 }
 
+// from_chars rejects a leading '+', which some tools write; "+-1" stays invalid.
+std::string_view strip_plus(std::string_view s) {
+  if (s.size() > 1 && s.front() == '+' && s[1] != '-' && s[1] != '+') s.remove_prefix(1);
+  return s;
+}
+
 // Full-consumption parses: "12x" or "" fail instead of reading a prefix.
 bool parse_int64(std::string_view s, std::int64_t& out) {
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  s = strip_plus(s);
   const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
   return ec == std::errc() && end == s.data() + s.size() && !s.empty();
 }
 
 // Only finite values: a NaN in a trajectory or IMU stream is corrupt data.
 bool parse_double(std::string_view s, double& out) {
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  s = strip_plus(s);
   const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
   return ec == std::errc() && end == s.data() + s.size() && !s.empty() && std::isfinite(out);
 }
@@ -188,7 +194,8 @@ std::string format_seconds(TimestampNs t) {
 void create_folder(const fs::path& folder) {
   std::error_code ec;
   fs::create_directories(folder, ec);
-  if (ec || !fs::is_directory(folder, ec)) throw DataError(folder, "cannot create folder: " + (ec ? ec.message() : std::string("not a directory")));
+  if (ec) throw DataError(folder, "cannot create folder: " + ec.message());
+  if (!fs::is_directory(folder, ec)) throw DataError(folder, "cannot create folder: a file is in the way");
 }
 
 void open_for_writing(std::ofstream& out, const fs::path& file, const std::string& header) {

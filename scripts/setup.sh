@@ -32,5 +32,5 @@ fi
 
 if [[ "${1:-}" == "--no-build" ]]; then exit 0; fi
 
-cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DFIREBOT_WERROR=ON >/dev/null
+cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DFIREBOT_WERROR=ON -DFIREBOT_BUILD_BENCHMARKS=ON >/dev/null
 cmake --build build/release -j"$(nproc)"

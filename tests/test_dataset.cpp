@@ -39,7 +39,8 @@ cv::Mat image16(int seed, cv::Size size = {kWidth, kHeight}) {
 cv::Mat image8(int seed, cv::Size size = {kWidth, kHeight}) {
   cv::Mat m(size, CV_8UC1);
   for (int y = 0; y < size.height; ++y)
-    for (int x = 0; x < size.width; ++x) m.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>((x * 7 + y * 3 + seed * 11) % 256);
+    for (int x = 0; x < size.width; ++x)
+      m.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>((x * 7 + y * 3 + seed * 11) % 256);
   return m;
 }
 
@@ -618,8 +619,9 @@ TEST_CASE("malformed CSV and TUM lines name the file, line and content", "[datas
     write_text(imu, "1,0,0,0,0,0,9.8x\n");
     CHECK_THROWS_WITH(read_imu_csv(imu), Catch::Contains("data.csv:1") && Catch::Contains("9.8x"));
   }
-  SECTION("too many values, empty value, NaN") {
-    for (const char* line : {"1,0,0,0,0,0,1,2", "1,0,,0,0,0,1", "1,0,nan,0,0,0,1", "1.5,0,0,0,0,0,1"}) {
+  SECTION("too many values, empty value, NaN, overflow, fractional timestamp") {
+    for (const char* line : {"1,0,0,0,0,0,1,2", "1,0,,0,0,0,1", "1,0,nan,0,0,0,1", "1.5,0,0,0,0,0,1",
+                             "1,+-2,0,0,0,0,1", "1,0,0,0,0,0,1e999", "99999999999999999999,0,0,0,0,0,1"}) {
       write_text(imu, line);
       CHECK_THROWS_AS(read_imu_csv(imu), DataError);
     }
