@@ -228,10 +228,11 @@ std::vector<ImageEntry> sorted_by_time(const std::vector<ImageEntry>& entries) {
 // ---- CSV readers ------------------------------------------------------------
 
 std::vector<ImageEntry> read_camera_csv(const fs::path& data_csv) {
+  const std::vector<TextLine> lines = read_data_lines(data_csv);  // first: names a missing file
   const fs::path image_folder = fs::absolute(data_csv).parent_path() / "data";
   MonotonicCheck monotonic(data_csv);
   std::vector<ImageEntry> entries;
-  for (const TextLine& line : read_data_lines(data_csv)) {
+  for (const TextLine& line : lines) {
     const auto fields = split_on(line.text, ',');
     ImageEntry entry;
     if (fields.size() != 2 || !parse_int64(fields[0], entry.t_ns) || fields[1].empty())
