@@ -10,7 +10,7 @@
 #include <iterator>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
-#include <regex>
+#include <cctype>
 #include <sstream>
 
 #include "core/error.h"
@@ -178,16 +178,20 @@ std::string read_whole_file(const fs::path& path) {
 }
 
 // OpenCV parse errors only carry "(line): problem" inside e.msg; pull them out
-// so the DataError points at the line in the user's file.
+// so the DataError points at the line in the user's file. (A hand-written scan:
+// std::regex trips GCC's -Wmaybe-uninitialized under the sanitizer build.)
 [[noreturn]] void rethrow_parse_error(const fs::path& path, const cv::Exception& e,
                                       int added_lines) {
-  static const std::regex pattern(R"(\((\d+)\): ([^'\n]*))");
-  std::smatch match;
-  if (std::regex_search(e.msg, match, pattern)) {
-    const long line = std::stol(match[1].str()) - added_lines;
-    if (line > 0) {
-      throw DataError(path, static_cast<std::size_t>(line), "malformed YAML: " + match[2].str());
-    }
+  const std::string& msg = e.msg;
+  for (std::size_t open = msg.find('('); open != std::string::npos; open = msg.find('(', open + 1)) {
+    std::size_t end = open + 1;
+    while (end < msg.size() && std::isdigit(static_cast<unsigned char>(msg[end]))) ++end;
+    if (end == open + 1 || msg.compare(end, 3, "): ") != 0) continue;
+    const long line = std::stol(msg.substr(open + 1, end - open - 1)) - added_lines;
+    std::string problem = msg.substr(end + 3);
+    problem = problem.substr(0, problem.find_first_of("'\n"));
+    if (line > 0) throw DataError(path, static_cast<std::size_t>(line), "malformed YAML: " + problem);
+    break;
   }
   throw DataError(path, "malformed YAML: " + e.msg);
 }
