@@ -19,8 +19,15 @@ class OrbDescriptor final : public Descriptor {
   explicit OrbDescriptor(const Json& p) : patch_size_(p["patchSize"].get<int>()) {}
 
   cv::Mat compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints) const override {
-    const auto orb = cv::ORB::create(static_cast<int>(keypoints.size()) + 1, 1.2f, 8, patch_size_, 0, 2,
+    const auto orb = cv::ORB::create(static_cast<int>(keypoints.size()) + 1, 1.2f, kLevels, patch_size_, 0, 2,
                                      cv::ORB::HARRIS_SCORE, patch_size_);
+    // OpenCV reads keypoint.octave as a level of its own 1.2x pyramid and
+    // builds as many levels as the largest value asks for. Other detectors
+    // use the field differently (SIFT packs octave and layer into it), which
+    // would make OpenCV build hundreds of levels: levels outside the pyramid
+    // are described at full resolution instead.
+    for (auto& kp : keypoints)
+      if (kp.octave < 0 || kp.octave >= kLevels) kp.octave = 0;
     cv::Mat descriptors;
     orb->compute(input_image(frame, InputDepth::Bits8), keypoints, descriptors);
     return descriptors;
@@ -29,6 +36,7 @@ class OrbDescriptor final : public Descriptor {
   InputDepth input_depth() const override { return InputDepth::Bits8; }
 
  private:
+  static constexpr int kLevels = 8;
   int patch_size_;
 };
 

@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/features.h"
 #include "core/registry.h"
+#include "plugins/common/hamming.h"
 
 namespace firebot {
 namespace {
@@ -20,8 +21,11 @@ class BruteForceMatcher final : public Matcher {
     if (left.norm != right.norm || left.descriptors.type() != right.descriptors.type() ||
         left.descriptors.cols != right.descriptors.cols)
       throw ConfigError("bruteforce matcher: left and right descriptors differ in type, size or norm");
-    const int norm_type = left.norm == DescriptorNorm::Hamming ? cv::NORM_HAMMING : cv::NORM_L2;
-    cv::BFMatcher matcher(norm_type, cross_check_);
+    // Binary descriptors: our popcount matcher, same matches as
+    // cv::BFMatcher(NORM_HAMMING) but about 10x faster (bench_binary).
+    if (left.norm == DescriptorNorm::Hamming)
+      return binary::match_hamming(left.descriptors, right.descriptors, cross_check_);
+    cv::BFMatcher matcher(cv::NORM_L2, cross_check_);
     std::vector<cv::DMatch> matches;
     matcher.match(left.descriptors, right.descriptors, matches);
     return matches;

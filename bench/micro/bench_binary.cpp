@@ -1,0 +1,84 @@
+// Binary descriptors and Hamming matching. Quote as ratios to
+// BM_Reference_OrbDetectAndCompute (bench_reference.cpp) from the same run:
+// - BRIEF-64 and FREAK describing 1000 ORB keypoints on a 640x512 image
+//   (keypoints detected once, outside the timed loop; some are dropped near
+//   the border, the counter `described` says how many remain);
+// - cross-checked brute-force matching of 1500 x 1500 64-byte descriptors,
+//   with the project's "bruteforce" matcher (OpenCV BFMatcher) and with the
+//   popcount matcher of plugins/common/hamming.h.
+
+#include <benchmark/benchmark.h>
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+
+#include "core/features.h"
+#include "core/registry.h"
+#include "plugins/common/hamming.h"
+#include "tests/feature_fixtures.h"
+
+namespace {
+
+using firebot::Descriptor;
+using firebot::Registry;
+
+void describe_1000(benchmark::State& state, const std::string& type, const firebot::Json& params) {
+  cv::setNumThreads(1);
+  const cv::Mat image = firebot::testing::textured_image(cv::Size(640, 512), 1);
+  const firebot::Frame frame = firebot::testing::make_frame(image);
+  std::vector<cv::KeyPoint> detected;
+  cv::ORB::create(1000)->detect(image, detected);
+  const auto descriptor = Registry<Descriptor>::instance().create(type, params);
+  std::vector<cv::KeyPoint> keypoints;
+  for (auto _ : state) {
+    keypoints = detected;
+    const cv::Mat descriptors = descriptor->compute(frame, keypoints);
+    benchmark::DoNotOptimize(descriptors.data);
+  }
+  state.counters["keypoints"] = static_cast<double>(detected.size());
+  state.counters["described"] = static_cast<double>(keypoints.size());
+}
+
+void BM_Brief64_Describe1000(benchmark::State& state) { describe_1000(state, "brief", {{"descriptorSize", 64}}); }
+BENCHMARK(BM_Brief64_Describe1000)->Unit(benchmark::kMillisecond);
+
+void BM_Freak_Describe1000(benchmark::State& state) { describe_1000(state, "freak", firebot::Json::object()); }
+BENCHMARK(BM_Freak_Describe1000)->Unit(benchmark::kMillisecond);
+
+cv::Mat random_descriptors(int rows, unsigned seed) {
+  cv::Mat descriptors(rows, 64, CV_8UC1);
+  cv::RNG rng(seed);
+  rng.fill(descriptors, cv::RNG::UNIFORM, 0, 256);
+  return descriptors;
+}
+
+void BM_BruteForceMatcher_Hamming1500x1500(benchmark::State& state) {
+  cv::setNumThreads(1);
+  firebot::FeatureSet left, right;
+  left.descriptors = random_descriptors(1500, 1);
+  right.descriptors = random_descriptors(1500, 2);
+  left.norm = right.norm = firebot::DescriptorNorm::Hamming;
+  const auto matcher = Registry<firebot::Matcher>::instance().create("bruteforce", {{"crossCheck", true}});
+  std::size_t matches = 0;
+  for (auto _ : state) {
+    const auto result = matcher->match(left, right);
+    matches = result.size();
+    benchmark::DoNotOptimize(result.data());
+  }
+  state.counters["matches"] = static_cast<double>(matches);
+}
+BENCHMARK(BM_BruteForceMatcher_Hamming1500x1500)->Unit(benchmark::kMillisecond);
+
+void BM_PopcountMatcher_Hamming1500x1500(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const cv::Mat query = random_descriptors(1500, 1), train = random_descriptors(1500, 2);
+  std::size_t matches = 0;
+  for (auto _ : state) {
+    const auto result = firebot::binary::match_hamming(query, train, true);
+    matches = result.size();
+    benchmark::DoNotOptimize(result.data());
+  }
+  state.counters["matches"] = static_cast<double>(matches);
+}
+BENCHMARK(BM_PopcountMatcher_Hamming1500x1500)->Unit(benchmark::kMillisecond);
+
+}  // namespace

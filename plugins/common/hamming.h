@@ -1,0 +1,25 @@
+#pragma once
+// Hamming distance and brute-force matching of binary descriptors (CV_8UC1
+// rows), written for speed: 64-bit words and the CPU's popcount instruction
+// (chosen at run time, a portable fallback otherwise), and cross-check done
+// in the same single pass over all pairs (one row of distances at a time, no
+// distance matrix is stored).
+// Semantics equal cv::BFMatcher(cv::NORM_HAMMING, crossCheck): for each query
+// row the first train row of smallest distance; with cross-check a match is
+// kept only if that query row is also the first of smallest distance for the
+// train row.
+
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace firebot::binary {
+
+// Number of differing bits between two byte strings of length `bytes`.
+int hamming_distance(const std::uint8_t* a, const std::uint8_t* b, int bytes);
+
+// queryIdx indexes rows of `query`, trainIdx rows of `train`; distance in bits.
+// Both must be CV_8UC1 with the same number of columns (Error otherwise).
+std::vector<cv::DMatch> match_hamming(const cv::Mat& query, const cv::Mat& train, bool cross_check);
+
+}  // namespace firebot::binary

@@ -1,0 +1,62 @@
+// BRISK keypoints: AGAST corners in a scale space (Leutenegger et al. 2011),
+// OpenCV features2d.
+// Thesis settings (sec. 4.4.1, listed for BRISK): threshold = 1.0, octaves = 3,
+// patternScale = 1.0. OpenCV's `thresh` is an int, so 1. With threshold 1
+// almost every textured pixel is a corner candidate: expect many keypoints.
+// patternScale only affects the descriptor; it is accepted here so one
+// parameter set serves both BRISK plugins.
+
+#include <opencv2/features2d.hpp>
+
+#include "core/error.h"
+#include "core/features.h"
+#include "core/registry.h"
+
+namespace firebot {
+namespace {
+
+class BriskExtractor final : public Extractor {
+ public:
+  explicit BriskExtractor(const Json& p)
+      : brisk_(make_brisk(p["threshold"].get<int>(), p["octaves"].get<int>(), p["patternScale"].get<double>())) {}
+
+  std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
+    const cv::Mat& image = input_image(frame, InputDepth::Bits8);
+    const cv::Mat mask = detection_mask(frame);
+    std::vector<cv::KeyPoint> keypoints;
+    try {
+      brisk_->detect(image, keypoints, mask);
+    } catch (const cv::Exception& e) {
+      throw Error(std::string("extractor 'brisk': OpenCV failed: ") + e.what());
+    }
+    return keypoints;
+  }
+  InputDepth input_depth() const override { return InputDepth::Bits8; }
+
+ private:
+  // Building BRISK's pattern tables (every scale x 1024 rotations) costs tens
+  // of milliseconds, more than describing 1500 keypoints: done once here.
+  // detect/compute only read the tables, so the const use is safe.
+  static cv::Ptr<cv::BRISK> make_brisk(int threshold, int octaves, double pattern_scale) {
+    try {
+      return cv::BRISK::create(threshold, octaves, static_cast<float>(pattern_scale));
+    } catch (const cv::Exception& e) {
+      throw ConfigError(std::string("extractor 'brisk': OpenCV rejected the parameters: ") + e.what());
+    }
+  }
+  cv::Ptr<cv::BRISK> brisk_;
+};
+
+const Registrar<Extractor> kRegisterBrisk({
+    "brisk",
+    "BRISK scale-space AGAST corners on the 8-bit image (OpenCV)",
+    {
+        {"threshold", 1, "AGAST intensity threshold (thesis 1.0; an int in OpenCV)", 0.0, 255.0},
+        {"octaves", 3, "scale-space octaves (0 = single scale)", 0.0, 8.0},
+        {"patternScale", 1.0, "sampling pattern scale: descriptor only, recorded here", 0.1, 10.0},
+    },
+    [](const Json& p) { return std::make_unique<BriskExtractor>(p); },
+});
+
+}  // namespace
+}  // namespace firebot
