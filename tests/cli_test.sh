@@ -30,7 +30,7 @@ json_check() {  # json_check FILE PYTHON-EXPRESSION-ON-d
 
 expect_ok "firebot --help" "$firebot" --help
 grep -q "agc" "$work/out" && pass "--help lists agc" || fail "--help lists agc"
-for sub in plugins agc calib make-tiny; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
+for sub in plugins agc calib make-tiny simulate train-freak; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
 expect_error "no subcommand" "subcommand" "$firebot"
 expect_error "unknown subcommand" "" "$firebot" frobnicate
 
@@ -75,6 +75,11 @@ json_check "$work/agc_bad/agc.json" "not d['completed'] and len(d['frames'])==4 
 expect_ok "calib from the tiny dataset" "$firebot" calib --dataset "$work/tiny8" --out "$work/rect.yaml"
 grep -q "P2" "$work/rect.yaml" && pass "rectification written" || fail "rectification written"
 expect_error "calib needs exactly one source" "exactly one" "$firebot" calib --out "$work/r.yaml"
+
+expect_ok "simulate tiny, 12 pairs" "$firebot" simulate --preset tiny --frames 12 --out "$work/sim" --quiet
+expect_ok "agc on the simulated sequence" "$firebot" agc --dataset "$work/sim" --out "$work/agc_sim" --quiet --no-images
+json_check "$work/agc_sim/agc.json" "len(d['frames'])==12 and d['completed']" && pass "simulated sequence loads" || fail "simulated sequence loads"
+expect_error "unknown preset is an error" "garage-hott" "$firebot" simulate --preset garage-hott --out "$work/sim_bad"
 
 echo "$passes passed, $failures failed"
 [[ $failures -eq 0 ]]

@@ -1,0 +1,95 @@
+#pragma once
+// Options of the garage simulator: presets and JSON overrides.
+//
+// A preset (tiny, garage-cold, garage-warm, garage-hot) gives a complete set
+// of options; a JSON object may override any of them. The schema is built
+// from the preset, so an unknown key or a value of the wrong type or out of
+// range is a ConfigError that lists the valid names (core/params.h).
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/params.h"
+
+namespace firebot::sim {
+
+enum class HeatLevel { Cold, Warm, Hot };
+enum class Drive { Tiny, ReverseExit, TurnExit };
+
+struct SimOptions {
+  std::string preset = "tiny";
+  std::uint64_t seed = 1;
+  int frames = 0;  // 0: the whole drive
+
+  // Cameras (eqs. 47-50): pinhole + radial-tangential k1 k2 p1 p2 k3.
+  int width = 640;
+  int height = 512;
+  double fx = 408.0, fy = 410.0;
+  double cx_left = 326.0, cy_left = 258.0;
+  double cx_right = 315.0, cy_right = 253.0;
+  std::array<double, 5> distortion_left{-0.26, 0.075, 0.0004, -0.0003, -0.009};
+  std::array<double, 5> distortion_right{-0.255, 0.072, -0.0002, 0.0003, -0.008};
+  double baseline_m = 0.08122;
+  double fps = 20.0;
+  double timestamp_jitter_ms = 1.0;
+
+  // IMU (table 2, eqs. 52-53, sec. 5.2.3).
+  double imu_rate_hz = 100.0;
+  double gyro_noise_density = 1.07e-4;   // rad/s/sqrt(Hz)
+  double gyro_random_walk = 1.54e-6;     // rad/s^2/sqrt(Hz)
+  double accel_noise_density = 4.38e-4;  // m/s^2/sqrt(Hz)
+  double accel_random_walk = 1.13e-5;    // m/s^3/sqrt(Hz)
+  double gyro_bias_init = 0.001;         // std of the initial bias [rad/s]
+  double accel_bias_init = 0.01;         // std of the initial bias [m/s^2]
+  double imu_time_offset_s = 0.063;      // IMU stamps lag the camera
+  bool imu_noise = true;
+  int imu_faulty_axis = -1;              // -1 none, 0..2: that accelerometer axis drifts (sec. 5.2.2)
+
+  // Motion.
+  Drive drive = Drive::Tiny;
+  double speed_mps = 0.6;
+  double camera_height_m = 0.5;
+  double vibration_deg = 0.15;
+
+  // Thermal scene and radiometry.
+  HeatLevel heat = HeatLevel::Warm;
+  bool smoke_haze = true;
+  double counts_at_15c = 22000.0;  // 16-bit counts of a 15 degC surface
+  double counts_per_c = 170.0;
+
+  // Sensor effects (16-bit counts).
+  double temporal_noise_counts = 14.0;
+  double fpn_row_counts = 20.0;
+  double fpn_col_counts = 16.0;
+  double fpn_drift_period_s = 120.0;
+  double vignetting_counts = 350.0;
+  bool ffc_enabled = true;
+  double ffc_interval_min_s = 20.0, ffc_interval_max_s = 60.0;
+  double ffc_freeze_min_s = 0.5, ffc_freeze_max_s = 2.0;
+  double ffc_offset_jump_counts = 150.0;
+
+  // Ground-truth loop closures.
+  double loop_min_separation_s = 30.0;
+  double loop_max_distance_m = 0.5;
+  double loop_max_heading_deg = 20.0;
+
+  int depth_every = 0;  // write a ground-truth depth PNG (mm) every N-th pair; 0 = never
+  int threads = 0;      // 0 = hardware concurrency
+};
+
+std::vector<std::string> preset_names();
+// The options of a preset; ConfigError naming the valid presets when unknown.
+SimOptions preset_options(const std::string& preset);
+// The preset with `overrides` (a JSON object, null = none) applied and
+// checked: ConfigError for unknown keys, wrong types, out-of-range values and
+// options that cannot describe a camera (e.g. an impossible field of view).
+SimOptions resolve_options(const std::string& preset, const Json& overrides);
+// All options as JSON (recorded in scene.json; accepted back as overrides).
+Json to_json(const SimOptions& options);
+
+std::string to_string(HeatLevel heat);
+std::string to_string(Drive drive);
+
+}  // namespace firebot::sim

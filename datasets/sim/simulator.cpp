@@ -1,0 +1,453 @@
+#include "datasets/sim/simulator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <fstream>
+#include <future>
+#include <opencv2/imgcodecs.hpp>
+#include <thread>
+
+#include "core/error.h"
+#include "datasets/sim/sim_random.h"
+
+namespace firebot::sim {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr double kGravity = 9.81;
+constexpr int kTile = 16;  // pixels per side of a culling tile
+
+cv::Matx33d orthonormalise(const cv::Matx33d& M) {
+  cv::Mat w, u, vt;
+  cv::SVD::compute(cv::Mat(M), w, u, vt);
+  cv::Mat R = u * vt;
+  if (cv::determinant(R) < 0) R = -R;
+  return cv::Matx33d(R);
+}
+
+cv::Vec3d cross(const cv::Vec3d& a, const cv::Vec3d& b) { return a.cross(b); }
+
+CameraModel camera_model(const SimOptions& o, double fx, double fy, double cx, double cy, const std::array<double, 5>& d) {
+  CameraModel c;
+  c.resolution = cv::Size(o.width, o.height);
+  c.K = cv::Matx33d(fx, 0, cx, 0, fy, cy, 0, 0, 1);
+  c.distortion = {d[0], d[1], d[2], d[3], d[4]};
+  c.rate_hz = o.fps;
+  return c;
+}
+
+StereoCalibration make_calibration(const SimOptions& o) {
+  StereoCalibration s;
+  s.left = camera_model(o, o.fx, o.fy, o.cx_left, o.cy_left, o.distortion_left);
+  s.right = camera_model(o, o.fx, o.fy, o.cx_right, o.cy_right, o.distortion_right);
+  // Eqs. 49-50: a rotation close to identity, 81 mm along -x, 4 mm in depth.
+  s.R = orthonormalise(cv::Matx33d(0.9999, 0.0052, 0.0102, -0.0053, 0.9999, 0.0111, -0.0101, -0.0112, 0.9999));
+  s.T = cv::Vec3d(-8.122e-2, 3.094e-6, 3.895e-3) * (o.baseline_m / 8.122e-2);
+  validate(s, "simulated stereo pair");
+  return s;
+}
+
+std::vector<FfcEvent> ffc_schedule(const SimOptions& o, double end_s) {
+  std::vector<FfcEvent> events;
+  if (!o.ffc_enabled) return events;
+  for (int cam = 0; cam < 2; ++cam) {
+    Rng rng(o.seed * 31 + 0xffc0 + static_cast<std::uint64_t>(cam));
+    double t = rng.uniform(o.ffc_interval_min_s, o.ffc_interval_max_s) * 0.6;  // the first one comes sooner
+    while (t < end_s) {
+      FfcEvent e;
+      e.camera = cam;
+      e.t_start_s = t;
+      e.duration_s = rng.uniform(o.ffc_freeze_min_s, o.ffc_freeze_max_s);
+      e.offset_jump_counts = o.ffc_offset_jump_counts * rng.normal();
+      events.push_back(e);
+      t += e.duration_s + rng.uniform(o.ffc_interval_min_s, o.ffc_interval_max_s);
+    }
+  }
+  return events;
+}
+
+// Distorts an undistorted normalised point (OpenCV radial-tangential model).
+cv::Vec2d distort(const std::vector<double>& d, double x, double y) {
+  const double r2 = x * x + y * y;
+  const double radial = 1 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
+  return {x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x), y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y};
+}
+
+}  // namespace
+
+void parallel_for(int n, int threads, const std::function<void(int, int)>& body) {
+  int count = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  count = std::max(1, std::min(count, n));
+  if (count == 1) {
+    body(0, 1);
+    return;
+  }
+  std::vector<std::thread> pool;
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(count));
+  for (int k = 0; k < count; ++k)
+    pool.emplace_back([&, k] {
+      try {
+        body(k, count);
+      } catch (...) {
+        errors[static_cast<std::size_t>(k)] = std::current_exception();
+      }
+    });
+  for (auto& t : pool) t.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
+Simulator::Simulator(SimOptions options)
+    : options_(std::move(options)), scene_(options_), trajectory_(make_drive(options_)),
+      calibration_(make_calibration(options_)) {
+  const SimOptions& o = options_;
+  // Eqs. 52-53: IMU axes in the camera frame and the IMU origin in the camera frame.
+  R_ci_ = orthonormalise(cv::Matx33d(-0.1080, 0.9858, 0.1284, -0.9941, -0.1054, -0.02631, -0.01241, -0.1305, 0.9914));
+  t_ci_ = cv::Vec3d(0.0477, -0.0068, -0.01524);
+  frames_ = o.frames > 0 ? o.frames : static_cast<int>(std::floor((trajectory_.duration() - 0.01) * o.fps));
+  if (frames_ < 1) throw ConfigError("simulate: the drive is too short for one frame");
+  ffc_ = ffc_schedule(o, frame_time_s(frames_ - 1) + 1.0);
+  for (FfcEvent& e : ffc_) {
+    for (int i = 0; i < frames_; ++i)
+      if (frozen(e.camera, i) && frame_time_s(i) >= e.t_start_s && frame_time_s(i) < e.t_start_s + e.duration_s) {
+        if (e.first_frame < 0) e.first_frame = i;
+        ++e.frame_count;
+      }
+  }
+  // Undistorted rays of every pixel, and the vignetting (cos^4-like falloff).
+  for (int cam = 0; cam < 2; ++cam) {
+    const CameraModel& c = cam == 0 ? calibration_.left : calibration_.right;
+    rays_[cam].resize(static_cast<std::size_t>(o.width) * o.height * 2);
+    vignetting_[cam].resize(static_cast<std::size_t>(o.width) * o.height);
+    const double corner = std::hypot(std::max(c.K(0, 2), o.width - c.K(0, 2)), std::max(c.K(1, 2), o.height - c.K(1, 2)));
+    for (int y = 0; y < o.height; ++y)
+      for (int x = 0; x < o.width; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
+        const cv::Vec2d r = undistort(cam, x, y);
+        rays_[cam][2 * i] = r[0];
+        rays_[cam][2 * i + 1] = r[1];
+        const double rr = std::hypot(x - c.K(0, 2), y - c.K(1, 2)) / corner;
+        vignetting_[cam][i] = static_cast<float>(o.vignetting_counts * rr * rr);
+      }
+  }
+}
+
+ImuModel Simulator::imu_model() const {
+  ImuModel m;
+  m.gyroscope_noise_density = options_.gyro_noise_density;
+  m.gyroscope_random_walk = options_.gyro_random_walk;
+  m.accelerometer_noise_density = options_.accel_noise_density;
+  m.accelerometer_random_walk = options_.accel_random_walk;
+  m.rate_hz = options_.imu_rate_hz;
+  // T_BS: the IMU in the body (= left camera) frame, p_c = R_ci p_i + t_ci.
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) m.T_BS(r, c) = R_ci_(r, c);
+    m.T_BS(r, 3) = t_ci_[r];
+  }
+  return m;
+}
+
+double Simulator::frame_time_s(int frame) const {
+  const double jitter =
+      (2.0 * unit_from_hash(hash_key(options_.seed, 0x717, static_cast<std::uint64_t>(frame))) - 1.0) * options_.timestamp_jitter_ms * 1e-3;
+  return 0.05 + frame / options_.fps + jitter;  // 50 ms in, so jitter never goes below zero
+}
+
+TimestampNs Simulator::frame_stamp_ns(int frame) const {
+  return kStartNs + static_cast<TimestampNs>(std::llround(frame_time_s(frame) * 1e9));
+}
+
+void Simulator::camera_pose(int camera, double t_s, cv::Matx33d& R_wc, cv::Vec3d& centre) const {
+  const CameraState s = trajectory_.state(t_s);
+  R_wc = s.R_wc;
+  centre = s.position;
+  if (camera == 1) {
+    // x_right = R x_left + T: the right centre is -R^T T in the left frame.
+    const cv::Matx33d Rt = calibration_.R.t();
+    centre = s.position + s.R_wc * (-(Rt * calibration_.T));
+    R_wc = s.R_wc * Rt;
+  }
+}
+
+cv::Vec2d Simulator::undistort(int camera, double u, double v) const {
+  const CameraModel& c = camera == 0 ? calibration_.left : calibration_.right;
+  const double xd = (u - c.K(0, 2)) / c.K(0, 0), yd = (v - c.K(1, 2)) / c.K(1, 1);
+  double x = xd, y = yd;
+  const auto& d = c.distortion;
+  for (int it = 0; it < 500; ++it) {  // fixed point: undistorted = (distorted - tangential) / radial
+    const double r2 = x * x + y * y;
+    const double radial = 1 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
+    const double nx = (xd - (2 * d[2] * x * y + d[3] * (r2 + 2 * x * x))) / radial;
+    const double ny = (yd - (d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y)) / radial;
+    const bool done = std::abs(nx - x) + std::abs(ny - y) < 1e-15;
+    x = nx;
+    y = ny;
+    if (done) break;
+  }
+  const cv::Vec2d back = distort(d, x, y);
+  if (!(std::abs(back[0] - xd) < 1e-9 && std::abs(back[1] - yd) < 1e-9))
+    throw ConfigError("simulate: the distortion of camera " + std::to_string(camera) +
+                      " cannot be inverted at pixel (" + std::to_string(u) + ", " + std::to_string(v) +
+                      "): impossible field of view");
+  return {x, y};
+}
+
+Hit Simulator::hit(int camera, int frame, double u, double v) const {
+  cv::Matx33d R;
+  cv::Vec3d C;
+  camera_pose(camera, frame_time_s(frame), R, C);
+  const cv::Vec2d r = undistort(camera, u, v);
+  return scene_.cast(C, R * cv::Vec3d(r[0], r[1], 1.0));
+}
+
+bool Simulator::frozen(int camera, int frame) const {
+  const double t = frame_time_s(frame);
+  for (const FfcEvent& e : ffc_)
+    if (e.camera == camera && t >= e.t_start_s && t < e.t_start_s + e.duration_s) return frame > 0;
+  return false;
+}
+
+void Simulator::render_rows(int camera, int frame, cv::Mat& out, int row_begin, int row_step) const {  // row_* count bands
+  const SimOptions& o = options_;
+  const double t = frame_time_s(frame);
+  cv::Matx33d R;
+  cv::Vec3d C;
+  camera_pose(camera, t, R, C);
+  // Offsets after the FFCs so far; fixed-pattern noise is redrawn at each FFC
+  // and then drifts slowly.
+  double offset = 0.0, epoch_start = 0.0;
+  std::uint64_t epoch = 0;
+  for (const FfcEvent& e : ffc_)
+    if (e.camera == camera && e.t_start_s + e.duration_s <= t) {
+      offset += e.offset_jump_counts;
+      epoch_start = e.t_start_s + e.duration_s;
+      ++epoch;
+    }
+  const double drift = std::sin(2 * M_PI * (t - epoch_start) / o.fpn_drift_period_s);
+  const std::uint64_t key = hash_key(o.seed, static_cast<std::uint64_t>(camera), epoch, 0xf9a);
+  std::vector<float> column(static_cast<std::size_t>(o.width));
+  for (int x = 0; x < o.width; ++x) {
+    const double a = normal_from_hash(hash_key(key, 1, static_cast<std::uint64_t>(x)));
+    const double b = normal_from_hash(hash_key(key, 2, static_cast<std::uint64_t>(x)));
+    column[static_cast<std::size_t>(x)] = static_cast<float>(o.fpn_col_counts * (0.8 * a + 0.6 * b * drift));
+  }
+  const std::uint64_t noise_key = hash_key(o.seed, static_cast<std::uint64_t>(frame), static_cast<std::uint64_t>(camera), 0x7e);
+  std::vector<double> row(static_cast<std::size_t>(o.height));
+  for (int y = 0; y < o.height; ++y)
+    row[static_cast<std::size_t>(y)] =
+        o.fpn_row_counts * (0.8 * normal_from_hash(hash_key(key, 3, static_cast<std::uint64_t>(y))) +
+                            0.6 * drift * normal_from_hash(hash_key(key, 4, static_cast<std::uint64_t>(y))));
+  const std::vector<double>& rays = rays_[camera];
+  auto ray = [&](int x, int y) {
+    const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
+    return cv::Vec3d(rays[2 * i], rays[2 * i + 1], 1.0);
+  };
+  std::vector<int> candidates;
+  const int bands = (o.height + kTile - 1) / kTile;
+  for (int band = row_begin; band < bands; band += row_step) {
+    const int y0 = band * kTile, y1 = std::min(o.height, y0 + kTile) - 1;
+    for (int x0 = 0; x0 < o.width; x0 += kTile) {
+      const int x1 = std::min(o.width, x0 + kTile) - 1;
+      // Only objects inside the cone of this tile's rays can be hit: the cone
+      // around the mean ray through the tile's corners and edge midpoints,
+      // widened by a quarter because the rays bend slightly between them.
+      const int xm = (x0 + x1) / 2, ym = (y0 + y1) / 2;
+      const cv::Vec3d samples[9] = {ray(x0, y0), ray(x1, y0), ray(x0, y1), ray(x1, y1), ray(xm, y0),
+                                    ray(xm, y1), ray(x0, ym), ray(x1, ym), ray(xm, ym)};
+      cv::Vec3d axis = cv::normalize(samples[8]);
+      double half = 0.0;
+      for (const cv::Vec3d& r : samples) half = std::max(half, std::acos(std::clamp(axis.dot(cv::normalize(r)), -1.0, 1.0)));
+      scene_.objects_in_cone(C, R * axis, 1.25 * half + 1e-3, candidates);
+      for (int y = y0; y <= y1; ++y) {
+        auto* dst = out.ptr<std::uint16_t>(y);
+        for (int x = x0; x <= x1; ++x) {
+          const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
+          const cv::Vec3d dir = R * ray(x, y);
+          const Hit h = scene_.cast(C, dir, candidates);
+          const double T = h.valid ? scene_.apparent_temperature(C, dir, h, t) : 15.0;
+          double counts = o.counts_at_15c + o.counts_per_c * (T - 15.0) + offset + row[static_cast<std::size_t>(y)] +
+                          column[static_cast<std::size_t>(x)] - vignetting_[camera][i];
+          counts += o.temporal_noise_counts * fast_normal_from_hash(hash_key(noise_key, i));
+          // 14-bit data shifted to 16 bits (sec. 4.1).
+          const double c14 = std::clamp(std::round(counts / 4.0), 0.0, 16383.0);
+          dst[x] = static_cast<std::uint16_t>(c14 * 4.0);
+        }
+      }
+    }
+  }
+}
+
+cv::Mat Simulator::render(int camera, int frame) const {
+  cv::Mat out(options_.height, options_.width, CV_16UC1);
+  const int bands = (options_.height + kTile - 1) / kTile;
+  parallel_for(bands, options_.threads, [&](int begin, int step) { render_rows(camera, frame, out, begin, step); });
+  return out;
+}
+
+cv::Mat Simulator::render_depth(int camera, int frame) const {
+  cv::Mat depth(options_.height, options_.width, CV_32FC1, cv::Scalar(0));
+  cv::Matx33d R;
+  cv::Vec3d C;
+  camera_pose(camera, frame_time_s(frame), R, C);
+  for (int y = 0; y < options_.height; ++y)
+    for (int x = 0; x < options_.width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * options_.width + x;
+      const Hit h = scene_.cast(C, R * cv::Vec3d(rays_[camera][2 * i], rays_[camera][2 * i + 1], 1.0));
+      if (h.valid) depth.at<float>(y, x) = static_cast<float>(h.depth);
+    }
+  return depth;
+}
+
+ImuTruth Simulator::imu_truth(double t_true_s) const {
+  const CameraState s = trajectory_.state(t_true_s);
+  ImuTruth m;
+  m.R_wi = s.R_wc * R_ci_;
+  const cv::Vec3d w = s.omega_c;
+  m.position = s.position + s.R_wc * t_ci_;
+  m.velocity = s.velocity + s.R_wc * cross(w, t_ci_);
+  const cv::Vec3d a = s.acceleration + s.R_wc * (cross(s.omega_dot_c, t_ci_) + cross(w, cross(w, t_ci_)));
+  m.gyro = R_ci_.t() * w;
+  m.accel = m.R_wi.t() * (a - cv::Vec3d(0, 0, -kGravity));
+  return m;
+}
+
+std::vector<ImuSample> Simulator::imu_samples(bool noisy) const {
+  const SimOptions& o = options_;
+  const double dt = 1.0 / o.imu_rate_hz;
+  const double t0 = frame_time_s(0), t1 = frame_time_s(frames_ - 1);
+  Rng rng(o.seed * 7 + 0x1b0);
+  cv::Vec3d bg, ba;
+  for (int k = 0; k < 3; ++k) {
+    bg[k] = o.gyro_bias_init * rng.normal();
+    ba[k] = o.accel_bias_init * rng.normal();
+  }
+  const double sg = o.gyro_noise_density * std::sqrt(o.imu_rate_hz), sa = o.accel_noise_density * std::sqrt(o.imu_rate_hz);
+  const double wg = o.gyro_random_walk * std::sqrt(dt), wa = o.accel_random_walk * std::sqrt(dt);
+  std::vector<ImuSample> samples;
+  const auto first = static_cast<long long>(std::ceil(t0 * o.imu_rate_hz));
+  const auto last = static_cast<long long>(std::floor(t1 * o.imu_rate_hz));
+  for (long long k = first; k <= last; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    const ImuTruth truth = imu_truth(t - o.imu_time_offset_s);
+    ImuSample s;
+    s.t_ns = kStartNs + static_cast<TimestampNs>(std::llround(t * 1e9));
+    s.gyro = truth.gyro;
+    s.accel = truth.accel;
+    if (noisy && o.imu_noise) {
+      for (int a = 0; a < 3; ++a) {
+        // The defective axis of sec. 5.2.2: far more noise and drift.
+        const bool faulty = a == o.imu_faulty_axis;
+        s.gyro[a] += bg[a] + sg * rng.normal();
+        s.accel[a] += ba[a] + sa * (faulty ? 30.0 : 1.0) * rng.normal();
+        bg[a] += wg * rng.normal();
+        ba[a] += wa * (faulty ? 2000.0 : 1.0) * rng.normal();
+      }
+    }
+    samples.push_back(s);
+  }
+  return samples;
+}
+
+std::vector<std::pair<int, int>> Simulator::loop_closures() const {
+  const SimOptions& o = options_;
+  std::vector<cv::Vec3d> pos(static_cast<std::size_t>(frames_));
+  std::vector<cv::Vec3d> fwd(static_cast<std::size_t>(frames_));
+  for (int i = 0; i < frames_; ++i) {
+    const CameraState s = trajectory_.state(frame_time_s(i));
+    pos[static_cast<std::size_t>(i)] = s.position;
+    fwd[static_cast<std::size_t>(i)] = s.R_wc * cv::Vec3d(0, 0, 1);
+  }
+  const double cos_max = std::cos(o.loop_max_heading_deg * M_PI / 180.0);
+  std::vector<std::pair<int, int>> loops;
+  // For each frame, the nearest earlier frame that is old enough, if near enough.
+  for (int j = 0; j < frames_; ++j) {
+    int best = -1;
+    double best_d = o.loop_max_distance_m;
+    for (int i = 0; i < j; ++i) {
+      if (frame_time_s(j) - frame_time_s(i) < o.loop_min_separation_s) break;
+      const auto a = static_cast<std::size_t>(i), b = static_cast<std::size_t>(j);
+      const double d = cv::norm(pos[a] - pos[b]);
+      if (d <= best_d && fwd[a].dot(fwd[b]) >= cos_max) {
+        best_d = d;
+        best = i;
+      }
+    }
+    if (best >= 0) loops.emplace_back(best, j);
+  }
+  return loops;
+}
+
+Json Simulator::scene_json() const {
+  Json ffc = Json::array();
+  for (const FfcEvent& e : ffc_)
+    ffc.push_back({{"camera", e.camera}, {"t_start_ns", kStartNs + static_cast<TimestampNs>(std::llround(e.t_start_s * 1e9))},
+                   {"duration_s", e.duration_s}, {"offset_jump_counts", e.offset_jump_counts},
+                   {"first_frozen_pair", e.first_frame}, {"frozen_pairs", e.frame_count}});
+  Json loops = Json::array();
+  for (auto [i, j] : loop_closures()) loops.push_back({i, j});
+  Json j = scene_.to_json();
+  j["schema"] = 1;
+  j["generator"] = "firebot simulate";
+  j["preset"] = options_.preset;
+  j["seed"] = static_cast<long long>(options_.seed);
+  j["heat_level"] = to_string(options_.heat);
+  j["frames"] = frames_;
+  j["duration_s"] = frame_time_s(frames_ - 1) - frame_time_s(0);
+  j["groundtruth_frame"] = "cam0 (body = left camera; world: x along the garage, z up)";
+  j["imu_time_offset_s"] = options_.imu_time_offset_s;
+  j["ffc_events"] = ffc;
+  j["loop_closures"] = loops;
+  j["options"] = to_json(options_);
+  j["options"].erase("threads");  // changes the speed only, never the output
+  return j;
+}
+
+void Simulator::write(const fs::path& root, const std::function<void(int, int)>& progress) const {
+  AslWriter writer(root);
+  writer.write_calibration(calibration_);
+  writer.write_imu_model(imu_model());
+  for (const ImuSample& s : imu_samples(true)) writer.add_imu(s);
+  std::vector<PoseStamped> poses;
+  for (int i = 0; i < frames_; ++i) {
+    const CameraState s = trajectory_.state(frame_time_s(i));
+    poses.push_back({frame_stamp_ns(i), s.position, quaternion_wxyz(s.R_wc)});
+  }
+  writer.write_groundtruth(poses);
+  const fs::path depth_dir = root / "mav0" / "depth0" / "data";
+  if (options_.depth_every > 0) fs::create_directories(depth_dir);
+
+  // Rendering runs on all cores while the previous pair is compressed and
+  // written on one background task; memory stays at two pairs.
+  cv::Mat last[2];
+  std::future<void> pending;
+  for (int i = 0; i < frames_; ++i) {
+    cv::Mat images[2];
+    for (int cam = 0; cam < 2; ++cam) images[cam] = frozen(cam, i) && !last[cam].empty() ? last[cam] : render(cam, i);
+    if (pending.valid()) pending.get();
+    const TimestampNs t = frame_stamp_ns(i);
+    cv::Mat depth;
+    if (options_.depth_every > 0 && i % options_.depth_every == 0) depth = render_depth(0, i);
+    pending = std::async(std::launch::async, [&writer, t, left = images[0], right = images[1], depth, depth_dir] {
+      writer.add_image(0, t, left);
+      writer.add_image(1, t, right);
+      if (!depth.empty()) {
+        cv::Mat mm;
+        depth.convertTo(mm, CV_16UC1, 1000.0);
+        const fs::path file = depth_dir / (std::to_string(t) + ".png");
+        if (!cv::imwrite(file.string(), mm)) throw DataError(file, "cannot write depth image");
+      }
+    });
+    last[0] = images[0];
+    last[1] = images[1];
+    if (progress) progress(i + 1, frames_);
+  }
+  if (pending.valid()) pending.get();
+  writer.flush();
+  const fs::path scene_file = root / "scene.json";
+  std::ofstream out(scene_file);
+  out << scene_json().dump(2) << '\n';
+  if (!out) throw DataError(scene_file, "cannot write");
+}
+
+}  // namespace firebot::sim

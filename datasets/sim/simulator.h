@@ -1,0 +1,108 @@
+#pragma once
+// `firebot simulate`: a thermal stereo-inertial sequence of the mock-up
+// garage with exact ground truth, written in the ASL layout.
+//
+//   <out>/mav0/cam0|cam1/data/<t_ns>.png   16-bit (14-bit data << 2)
+//   <out>/mav0/cam0|cam1/sensor.yaml       the exact calibration used to render
+//   <out>/mav0/imu0/data.csv, sensor.yaml  100 Hz, noise of table 2
+//   <out>/mav0/state_groundtruth_estimate0/data.csv and <out>/groundtruth.tum
+//                                          pose of the left camera (= body) in the world
+//   <out>/mav0/depth0/data/<t_ns>.png      optional: left depth [mm], uint16
+//   <out>/scene.json                       objects, heat level, FFC events, loop closures
+//
+// Everything is a pure function of the options and the seed: per-pixel noise
+// is a hash of (seed, frame, camera, pixel), so any number of threads gives
+// byte-identical files.
+
+#include <filesystem>
+#include <functional>
+#include <utility>
+#include <vector>
+
+#include "core/calibration.h"
+#include "core/frame.h"
+#include "datasets/asl_dataset.h"
+#include "datasets/sim/sim_options.h"
+#include "datasets/sim/sim_scene.h"
+#include "datasets/sim/sim_trajectory.h"
+
+namespace firebot::sim {
+
+struct FfcEvent {
+  int camera = 0;
+  double t_start_s = 0;     // from the start of the drive
+  double duration_s = 0;    // the stream repeats the last image this long
+  double offset_jump_counts = 0;
+  int first_frame = -1;     // first frozen pair index (-1: between frames / after the end)
+  int frame_count = 0;      // number of frozen pairs
+};
+
+// Kinematic truth of the IMU at a true instant.
+struct ImuTruth {
+  cv::Matx33d R_wi;   // IMU -> world
+  cv::Vec3d position, velocity;
+  cv::Vec3d gyro, accel;  // what a perfect IMU measures (IMU frame, with gravity)
+};
+
+class Simulator {
+ public:
+  explicit Simulator(SimOptions options);
+
+  const SimOptions& options() const { return options_; }
+  const Scene& scene() const { return scene_; }
+  const Trajectory& trajectory() const { return trajectory_; }
+  const StereoCalibration& calibration() const { return calibration_; }
+  ImuModel imu_model() const;
+  int frame_count() const { return frames_; }
+
+  double frame_time_s(int frame) const;        // seconds since the drive's start
+  TimestampNs frame_stamp_ns(int frame) const;
+  static constexpr TimestampNs kStartNs = 1'000'000'000;
+
+  // Pose of camera `camera` (0 left, 1 right) at time t: camera -> world.
+  void camera_pose(int camera, double t_s, cv::Matx33d& R_wc, cv::Vec3d& centre) const;
+  // The undistorted normalised ray (x, y, 1) of pixel (u, v) of the rendered,
+  // distorted image; ConfigError if the distortion cannot be inverted there.
+  cv::Vec2d undistort(int camera, double u, double v) const;
+  // The surface seen through pixel (u, v) at a frame; depth = camera z [m].
+  Hit hit(int camera, int frame, double u, double v) const;
+
+  // Raw 16-bit image with all sensor effects except the FFC freeze.
+  cv::Mat render(int camera, int frame) const;
+  // Depth [m] (CV_32F) of every pixel; 0 where nothing is hit.
+  cv::Mat render_depth(int camera, int frame) const;
+  bool frozen(int camera, int frame) const;
+  const std::vector<FfcEvent>& ffc_events() const { return ffc_; }
+
+  ImuTruth imu_truth(double t_true_s) const;
+  // IMU samples from the first to the last frame; each stamp t measures the
+  // motion at t - imu_time_offset_s.
+  std::vector<ImuSample> imu_samples(bool noisy) const;
+
+  // Frame pairs (i < j) observing the same place from nearby poses.
+  std::vector<std::pair<int, int>> loop_closures() const;
+  Json scene_json() const;
+
+  // Writes the whole sequence; `progress(done, total)` after each pair.
+  void write(const std::filesystem::path& root, const std::function<void(int, int)>& progress = {}) const;
+
+ private:
+  // Renders bands of 16 rows: band_begin, band_begin + band_step, ...
+  void render_rows(int camera, int frame, cv::Mat& out, int band_begin, int band_step) const;
+  std::vector<double> rays_[2];   // per pixel x, y of the undistorted ray
+  SimOptions options_;
+  Scene scene_;
+  Trajectory trajectory_;
+  StereoCalibration calibration_;
+  cv::Matx33d R_ci_;  // IMU -> camera (eq. 52, orthonormalised)
+  cv::Vec3d t_ci_;    // IMU origin in the camera frame (eq. 53)
+  int frames_ = 0;
+  std::vector<FfcEvent> ffc_;
+  std::vector<float> vignetting_[2];
+};
+
+// Runs a function over [0, n) on `threads` threads (0 = hardware), each
+// taking every threads-th index. Exceptions are rethrown on the caller.
+void parallel_for(int n, int threads, const std::function<void(int begin, int step)>& body);
+
+}  // namespace firebot::sim

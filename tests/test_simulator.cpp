@@ -1,0 +1,349 @@
+// Tests of the garage simulator (datasets/sim/): geometry through the written
+// calibration, IMU integration and noise, radiometry, FFC, determinism, and
+// option errors. Everything runs on the tiny preset or a few frames.
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "core/calibration.h"
+#include "core/error.h"
+#include "core/thermal.h"
+#include "datasets/asl_dataset.h"
+#include "datasets/sim/sim_random.h"
+#include "datasets/sim/simulator.h"
+#include "tests/tests_support.h"
+
+using namespace firebot;
+using namespace firebot::sim;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string file_bytes(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Every file under root, relative path -> bytes.
+std::map<std::string, std::string> tree(const fs::path& root) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(root))
+    if (e.is_regular_file()) files[fs::relative(e.path(), root).string()] = file_bytes(e.path());
+  return files;
+}
+
+SimOptions tiny(int frames, std::uint64_t seed = 3) {
+  return resolve_options("tiny", Json{{"frames", frames}, {"seed", static_cast<long long>(seed)}});
+}
+
+cv::Matx33d exp_so3(const cv::Vec3d& w) {
+  cv::Matx33d R;
+  cv::Rodrigues(w, R);
+  return R;
+}
+
+double rotation_angle_deg(const cv::Matx33d& R) {
+  const double c = std::clamp((cv::trace(R) - 1.0) / 2.0, -1.0, 1.0);
+  return std::acos(c) * 180.0 / M_PI;
+}
+
+}  // namespace
+
+TEST_CASE("simulator value noise and samplers are deterministic and bounded", "[simulator]") {
+  for (int i = 0; i < 1000; ++i) {
+    const double v = value_noise(i * 0.37, i * 0.11, 5);
+    REQUIRE(v >= -1.0);
+    REQUIRE(v <= 1.0);
+    REQUIRE(v == value_noise(i * 0.37, i * 0.11, 5));
+  }
+  // Continuous (smooth interpolation between lattice values) and not constant.
+  CHECK(std::abs(value_noise(2.5, 3.25, 9) - value_noise(2.5 + 1e-7, 3.25, 9)) < 1e-5);
+  CHECK(value_noise(2.0, 3.0, 9) != value_noise(3.0, 3.0, 9));
+  Rng a(4), b(4);
+  double sum = 0, sum2 = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const double x = a.normal();
+    REQUIRE(x == b.normal());
+    sum += x;
+    sum2 += x * x;
+  }
+  CHECK(std::abs(sum / 20000) < 0.03);
+  CHECK(std::sqrt(sum2 / 20000) == Approx(1.0).epsilon(0.03));
+}
+
+TEST_CASE("simulator geometry: rendered surface points project through the written calibration", "[simulator]") {
+  testing::TempDir dir("sim-geometry");
+  const Simulator sim(tiny(2));
+  sim.write(dir.path());
+  const CameraModel left = read_euroc_camera(dir.path() / "mav0/cam0/sensor.yaml");
+  const CameraModel right = read_euroc_camera(dir.path() / "mav0/cam1/sensor.yaml");
+  const StereoCalibration stereo = stereo_from_euroc(left, right);
+  const Rectification rect = build_rectification(stereo, 0.0);
+
+  cv::Matx33d R_wc;
+  cv::Vec3d C;
+  sim.camera_pose(0, sim.frame_time_s(1), R_wc, C);
+  int checked = 0;
+  double worst_reprojection = 0, worst_disparity = 0;
+  for (int y = 20; y < 256; y += 40)
+    for (int x = 20; x < 320; x += 40) {
+      const Hit h = sim.hit(0, 1, x, y);
+      REQUIRE(h.valid);
+      // The hit in the left camera frame: its z is the rendered depth.
+      const cv::Vec3d X = R_wc.t() * (h.point - C);
+      REQUIRE(X[2] == Approx(h.depth).epsilon(1e-9));
+      std::vector<cv::Point2d> projected;
+      cv::projectPoints(std::vector<cv::Point3d>{{X[0], X[1], X[2]}}, cv::Vec3d(), cv::Vec3d(), cv::Mat(left.K),
+                        left.distortion, projected);
+      worst_reprojection = std::max(worst_reprojection, cv::norm(projected[0] - cv::Point2d(x, y)));
+      // Into the right camera, and the right renderer sees the same point there.
+      const cv::Vec3d Xr = stereo.R * X + stereo.T;
+      cv::projectPoints(std::vector<cv::Point3d>{{Xr[0], Xr[1], Xr[2]}}, cv::Vec3d(), cv::Vec3d(), cv::Mat(right.K),
+                        right.distortion, projected);
+      const cv::Point2d pr = projected[0];
+      if (pr.x < 1 || pr.y < 1 || pr.x > 318 || pr.y > 254) continue;
+      const Hit hr = sim.hit(1, 1, pr.x, pr.y);
+      REQUIRE(hr.valid);
+      CHECK(cv::norm(hr.point - h.point) < 1e-6 * std::max(1.0, h.depth));
+      // Rectified disparity = f B / Z (Z in the rectified left frame).
+      std::vector<cv::Point2d> rl, rr;
+      cv::undistortPoints(std::vector<cv::Point2d>{{static_cast<double>(x), static_cast<double>(y)}}, rl, cv::Mat(left.K),
+                          left.distortion, cv::Mat(rect.R1), cv::Mat(rect.P1),
+                          cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
+      cv::undistortPoints(std::vector<cv::Point2d>{pr}, rr, cv::Mat(right.K), right.distortion, cv::Mat(rect.R2),
+                          cv::Mat(rect.P2), cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
+      const double Z = (rect.R1 * X)[2];
+      const double expected = rect.P1(0, 0) * rect.baseline / Z;
+      worst_disparity = std::max(worst_disparity, std::abs((rl[0].x - rr[0].x) - expected));
+      CHECK(std::abs(rl[0].y - rr[0].y) < 0.5);
+      ++checked;
+    }
+  CHECK(checked > 20);
+  CHECK(worst_reprojection < 0.01);
+  CHECK(worst_disparity < 0.5);
+  CHECK(rect.baseline == Approx(0.0813).epsilon(0.01));
+}
+
+TEST_CASE("simulator geometry: a pixel on the floor has the depth of the ground plane", "[simulator]") {
+  // Hand computation: a ray hitting the floor (z = 0) from height h along
+  // world direction d ends at t = -h / d_z.
+  const Simulator sim(tiny(1));
+  cv::Matx33d R;
+  cv::Vec3d C;
+  sim.camera_pose(0, sim.frame_time_s(0), R, C);
+  const cv::Vec2d r = sim.undistort(0, 160, 250);
+  const cv::Vec3d d = R * cv::Vec3d(r[0], r[1], 1.0);
+  const Hit h = sim.hit(0, 0, 160, 250);
+  REQUIRE(h.material == Material::Concrete);
+  CHECK(h.depth == Approx(-C[2] / d[2]).epsilon(1e-9));
+  CHECK(h.point[2] == Approx(0.0).margin(1e-9));
+}
+
+TEST_CASE("simulator IMU: integrating the noiseless IMU reproduces the ground truth", "[simulator]") {
+  SimOptions o = resolve_options("garage-warm", Json{{"frames", 20}});
+  const Simulator sim(o);
+  const double dt = 1.0 / o.imu_rate_hz;
+  const cv::Vec3d g(0, 0, -9.81);
+  double worst_p = 0, worst_deg = 0;
+  for (double t_start : {2.0, 9.0, 23.5, 41.0, 60.0}) {
+    ImuTruth s = sim.imu_truth(t_start);
+    cv::Matx33d R = s.R_wi;
+    cv::Vec3d p = s.position, v = s.velocity;
+    const int steps = static_cast<int>(std::lround(1.0 / dt));
+    // RK4 on (R, v, p) with the measurements at the ends and the middle of each step.
+    for (int k = 0; k < steps; ++k) {
+      const double t = t_start + k * dt;
+      const ImuTruth m0 = sim.imu_truth(t), m1 = sim.imu_truth(t + 0.5 * dt), m2 = sim.imu_truth(t + dt);
+      const cv::Matx33d Rm = R * exp_so3(0.25 * dt * (m0.gyro + m1.gyro));
+      const cv::Matx33d R1 = R * exp_so3(dt / 6.0 * (m0.gyro + 4.0 * m1.gyro + m2.gyro));
+      const cv::Vec3d a0 = R * m0.accel + g, am = Rm * m1.accel + g, a1 = R1 * m2.accel + g;
+      p += v * dt + dt * dt / 6.0 * (a0 + 2.0 * am);
+      v += dt / 6.0 * (a0 + 4.0 * am + a1);
+      R = R1;
+    }
+    const ImuTruth e = sim.imu_truth(t_start + steps * dt);
+    worst_p = std::max(worst_p, cv::norm(p - e.position));
+    worst_deg = std::max(worst_deg, rotation_angle_deg(R.t() * e.R_wi));
+  }
+  CHECK(worst_p < 1e-3);
+  CHECK(worst_deg < 0.05);
+
+  // The written samples are these measurements, shifted by the time offset.
+  const std::vector<ImuSample> clean = sim.imu_samples(false);
+  REQUIRE(clean.size() > 5);
+  const double t_stamp = static_cast<double>(clean[3].t_ns - Simulator::kStartNs) * 1e-9;
+  const ImuTruth at = sim.imu_truth(t_stamp - o.imu_time_offset_s);
+  CHECK(cv::norm(clean[3].gyro - at.gyro) < 1e-12);
+  CHECK(cv::norm(clean[3].accel - at.accel) < 1e-12);
+  // At rest (the first samples) the accelerometer measures gravity, plus a
+  // little vibration.
+  CHECK(std::abs(cv::norm(clean[0].accel) - 9.81) < 0.1);
+}
+
+TEST_CASE("simulator IMU: noise statistics match the configured densities", "[simulator]") {
+  SimOptions o = resolve_options("garage-warm", Json{{"frames", 1200}, {"gyro_bias_init", 0.0}, {"accel_bias_init", 0.0}});
+  const Simulator sim(o);
+  const auto clean = sim.imu_samples(false), noisy = sim.imu_samples(true);
+  REQUIRE(clean.size() == noisy.size());
+  REQUIRE(clean.size() > 5000);
+  // First differences of the error cancel the slowly wandering bias: var = 2 sigma^2.
+  double sg = 0, sa = 0;
+  std::size_t n = 0;
+  for (std::size_t k = 1; k < clean.size(); ++k) {
+    for (int a = 0; a < 3; ++a) {
+      const double dg = (noisy[k].gyro[a] - clean[k].gyro[a]) - (noisy[k - 1].gyro[a] - clean[k - 1].gyro[a]);
+      const double da = (noisy[k].accel[a] - clean[k].accel[a]) - (noisy[k - 1].accel[a] - clean[k - 1].accel[a]);
+      sg += dg * dg;
+      sa += da * da;
+    }
+    n += 3;
+  }
+  const double gyro_sigma = std::sqrt(sg / n / 2.0), accel_sigma = std::sqrt(sa / n / 2.0);
+  CHECK(gyro_sigma == Approx(o.gyro_noise_density * std::sqrt(o.imu_rate_hz)).epsilon(0.10));
+  CHECK(accel_sigma == Approx(o.accel_noise_density * std::sqrt(o.imu_rate_hz)).epsilon(0.10));
+}
+
+TEST_CASE("simulator radiometry: environment, fire and the hot ceiling", "[simulator]") {
+  const Simulator sim(tiny(1));
+  const cv::Mat img = sim.render(0, 0);
+  REQUIRE(img.type() == CV_16UC1);
+  int env = 0, env_in_range = 0, fire = 0, fire_hot = 0;
+  for (int y = 0; y < img.rows; y += 2)
+    for (int x = 0; x < img.cols; x += 2) {
+      const Hit h = sim.hit(0, 0, x, y);
+      const int value = img.at<std::uint16_t>(y, x);
+      REQUIRE(value % 4 == 0);  // 14-bit data shifted to 16 bits
+      if (h.material == Material::Fire) {
+        ++fire;
+        fire_hot += value > 40000;
+      } else if (h.point[2] < 1.6) {  // below the smoke
+        ++env;
+        env_in_range += value >= 20500 && value <= 33000;
+      }
+    }
+  REQUIRE(fire > 10);
+  CHECK(fire_hot == fire);
+  REQUIRE(env > 1000);
+  CHECK(env_in_range >= 0.98 * env);
+
+  // Same pose, three heat levels: the hot mask covers more of the ceiling as the heat rises.
+  auto masked = [](const std::string& preset) {
+    const Simulator s(resolve_options(preset, Json{{"frames", 1}, {"seed", 3}}));
+    const cv::Mat raw = s.render(0, 0);
+    const cv::Mat mask = hot_region_mask(raw, 40000, 5);
+    return 1.0 - cv::countNonZero(mask) / static_cast<double>(mask.total());
+  };
+  const double cold = masked("garage-cold"), warm = masked("garage-warm"), hot = masked("garage-hot");
+  CHECK(cold < warm);
+  CHECK(warm < hot);
+  CHECK(hot - cold > 0.05);
+}
+
+TEST_CASE("simulator FFC: frozen frames repeat bit for bit and the detector finds them", "[simulator]") {
+  testing::TempDir dir("sim-ffc");
+  const Simulator sim(tiny(80));
+  sim.write(dir.path());
+  const AslDataset data(dir.path());
+  REQUIRE(data.pairs().size() == 80);
+  REQUIRE(data.calibration().has_value());
+  REQUIRE(data.imu_model().has_value());
+  REQUIRE(data.groundtruth().size() == 80);
+  REQUIRE(!data.imu().empty());
+  int events_checked = 0;
+  for (int cam = 0; cam < 2; ++cam) {
+    FrozenFrameDetector detector;
+    std::vector<bool> found;
+    for (std::size_t i = 0; i < data.pairs().size(); ++i) {
+      const StereoFrame pair = data.load_pair(i);
+      found.push_back(detector.update(cam == 0 ? pair.left.raw16 : pair.right.raw16));
+    }
+    for (int i = 0; i < sim.frame_count(); ++i) CHECK(found[static_cast<std::size_t>(i)] == sim.frozen(cam, i));
+    for (const FfcEvent& e : sim.ffc_events()) {
+      if (e.camera != cam || e.first_frame < 0) continue;
+      // The freeze lasts its duration: frames = duration * fps within one frame.
+      CHECK(std::abs(e.frame_count - e.duration_s * 20.0) <= 1.0);
+      CHECK(e.duration_s >= 0.5);
+      CHECK(e.duration_s <= 0.7);
+      const StereoFrame before = data.load_pair(static_cast<std::size_t>(e.first_frame - 1));
+      for (int k = 0; k < e.frame_count; ++k) {
+        const StereoFrame p = data.load_pair(static_cast<std::size_t>(e.first_frame + k));
+        const cv::Mat& a = cam == 0 ? before.left.raw16 : before.right.raw16;
+        const cv::Mat& b = cam == 0 ? p.left.raw16 : p.right.raw16;
+        CHECK(cv::countNonZero(a != b) == 0);
+      }
+      ++events_checked;
+    }
+  }
+  CHECK(events_checked >= 2);
+  // scene.json records the heat level, the objects and the FFC events.
+  const Json scene = read_json_file((dir.path() / "scene.json").string());
+  CHECK(scene["heat_level"] == "warm");
+  CHECK(scene["objects"].size() > 20);
+  CHECK(scene["ffc_events"].size() == sim.ffc_events().size());
+}
+
+TEST_CASE("simulator determinism: same seed identical, other seed different", "[simulator]") {
+  testing::TempDir a("sim-det-a"), b("sim-det-b"), c("sim-det-c");
+  SimOptions one = tiny(6, 11);
+  one.threads = 1;
+  SimOptions two = tiny(6, 11);
+  two.threads = 2;
+  Simulator(one).write(a.path());
+  Simulator(two).write(b.path());
+  Simulator(tiny(6, 12)).write(c.path());
+  const auto ta = tree(a.path()), tb = tree(b.path()), tc = tree(c.path());
+  REQUIRE(ta.size() == tb.size());
+  CHECK(ta == tb);
+  CHECK(ta.at("mav0/cam0/data.csv") != tc.at("mav0/cam0/data.csv"));  // the jitter differs
+  std::size_t differing = 0;
+  for (const auto& [name, bytes] : ta)
+    if (tc.count(name) == 0 || tc.at(name) != bytes) ++differing;
+  CHECK(differing > ta.size() / 2);
+}
+
+TEST_CASE("simulator loop closures of the garage drive", "[simulator]") {
+  for (const char* preset : {"garage-warm", "garage-hot"}) {
+    const Simulator other(resolve_options(preset, Json::object()));
+    CHECK(other.frame_count() >= 1200);
+    CHECK(other.frame_count() <= 2500);
+    CHECK(!other.loop_closures().empty());
+  }
+  const Simulator sim(resolve_options("garage-cold", Json::object()));
+  CHECK(sim.frame_count() >= 1200);
+  CHECK(sim.frame_count() <= 2500);
+  const auto loops = sim.loop_closures();
+  REQUIRE(!loops.empty());
+  for (auto [i, j] : loops) {
+    REQUIRE(i < j);
+    CHECK(sim.frame_time_s(j) - sim.frame_time_s(i) >= 30.0);
+    const CameraState a = sim.trajectory().state(sim.frame_time_s(i)), b = sim.trajectory().state(sim.frame_time_s(j));
+    CHECK(cv::norm(a.position - b.position) <= 0.5);
+  }
+  // Speed of a ground vehicle.
+  double max_speed = 0;
+  for (double t = 0; t < sim.trajectory().duration(); t += 0.1)
+    max_speed = std::max(max_speed, cv::norm(sim.trajectory().state(t).velocity));
+  CHECK(max_speed <= 0.85);
+  CHECK(max_speed >= 0.2);
+}
+
+TEST_CASE("simulator bad options give clear errors", "[simulator]") {
+  CHECK_THROWS_WITH(resolve_options("garage-lukewarm", Json::object()), Catch::Contains("unknown preset") && Catch::Contains("garage-hot"));
+  CHECK_THROWS_AS(resolve_options("tiny", Json{{"fps", -5.0}}), ConfigError);
+  CHECK_THROWS_WITH(resolve_options("tiny", Json{{"imu_rate_hz", -100.0}}), Catch::Contains("imu_rate_hz"));
+  CHECK_THROWS_WITH(resolve_options("tiny", Json{{"hfov_deg", 190.0}}), Catch::Contains("impossible field of view"));
+  CHECK_THROWS_WITH(resolve_options("tiny", Json{{"fx", 10.0}, {"fy", 10.0}}), Catch::Contains("field of view"));
+  CHECK_THROWS_WITH(resolve_options("tiny", Json{{"colour", "red"}}), Catch::Contains("colour") && Catch::Contains("heat_level"));
+  CHECK_THROWS_AS(resolve_options("tiny", Json{{"distortion_left", {0.1, 0.2}}}), ConfigError);
+  CHECK_THROWS_AS(resolve_options("tiny", Json{{"heat_level", "boiling"}}), ConfigError);
+  CHECK_NOTHROW(resolve_options("garage-hot", Json{{"hfov_deg", 80.0}}));
+  // 95 deg as a pinhole FOV needs more than this lens's distortion can give.
+  CHECK_THROWS_WITH(resolve_options("garage-hot", Json{{"hfov_deg", 95.0}}), Catch::Contains("impossible field of view"));
+}
