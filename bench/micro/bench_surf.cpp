@@ -37,7 +37,7 @@ BENCHMARK(BM_SurfDetect)->Unit(benchmark::kMillisecond);
 static void BM_SurfDetectAndDescribe64(benchmark::State& state) {
   cv::setNumThreads(1);
   const auto extractor = surf_extractor();
-  const auto descriptor = firebot::Registry<firebot::Descriptor>::instance().create("surf", {{"extended", false}});
+  const auto descriptor = firebot::Registry<firebot::Descriptor>::instance().create("surf", {{"extended", false}, {"reuseOrientation", true}});
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
   for (auto _ : state) {
@@ -49,11 +49,17 @@ static void BM_SurfDetectAndDescribe64(benchmark::State& state) {
 }
 BENCHMARK(BM_SurfDetectAndDescribe64)->Unit(benchmark::kMillisecond);
 
-// 128-d description only (orientation included, as in the descriptor
-// plugin), reported per 1000 keypoints.
+// 128-d description only, reported per 1000 keypoints. The keypoints come
+// from our extractor with their angles, which the descriptor reuses
+// (reuseOrientation = true, as in the SURF pipeline); `recompute` = 1 sets
+// reuseOrientation = false, so the orientation is computed again per keypoint
+// (what OpenCV's SURF::compute does, and what this benchmark measured before
+// the parameter existed).
 static void BM_SurfDescribe128Per1000(benchmark::State& state) {
   cv::setNumThreads(1);
-  const auto descriptor = firebot::Registry<firebot::Descriptor>::instance().create("surf", {{"extended", true}});
+  const bool recompute = state.range(0) != 0;
+  const auto descriptor = firebot::Registry<firebot::Descriptor>::instance().create(
+      "surf", {{"extended", true}, {"reuseOrientation", !recompute}});
   const std::vector<cv::KeyPoint> detected = surf_extractor()->detect(surf_bench_frame());
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
@@ -68,4 +74,4 @@ static void BM_SurfDescribe128Per1000(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(state.iterations()) * static_cast<double>(detected.size()) / 1000.0,
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
-BENCHMARK(BM_SurfDescribe128Per1000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SurfDescribe128Per1000)->ArgName("recompute")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 
 #include "core/error.h"
 
@@ -23,7 +25,11 @@ IntegralImage::IntegralImage(const cv::Mat& image) {
   double* table = sum_.ptr<double>();
   const int w = stride();
   std::fill(table, table + w, 0.0);
-  if (image.depth() == CV_8U) sum32_ = cv::Mat::zeros(height_ + 1, width_ + 1, CV_32S);
+  if (image.depth() == CV_8U) {
+    sum32_.create(height_ + 1, width_ + 1, CV_32S);  // every entry is written below
+    data32_ = sum32_.ptr<std::uint32_t>();
+    std::fill(sum32_.ptr<std::uint32_t>(), sum32_.ptr<std::uint32_t>() + w, 0u);
+  }
   for (int y = 0; y < height_; ++y) {
     double row_sum = 0.0;
     double* out = table + (y + 1) * w;
@@ -220,6 +226,62 @@ void fill_layer32(const IntegralImage& integral, int step, ResponseLayer& layer)
   }
 }
 
+// fill_layer32 evaluated row by row from three row-difference arrays, which
+// read 10 table rows per sample row instead of 32 corners per sample. With
+// p_k = round(k size / 9) the columns/rows of the 9x9 pattern and the filter
+// corner at table row `top`, column c:
+//   Dxx = [D(c+p9) - D(c) - 3 (D(c+p6) - D(c+p3))] / lobe,  D = A(top+p7) - A(top+p2)
+//   Dyy = [C(c+p7) - C(c+p2)] / lobe,  C = A(top+p9) - A(top) - 3 (A(top+p6) - A(top+p3))
+//   Dxy = [E(c+p4) - E(c+p1) - E(c+p8) + E(c+p5)] / xy_lobe,  E = (A(top+p4) - A(top+p1)) - (A(top+p8) - A(top+p5))
+// (A = a row of the table). Both passes run over contiguous arrays and
+// vectorise; all arithmetic wraps in 32 bits, and the final differences are
+// the exact box sums (as in apply_filter). Returns false, doing nothing,
+// when the rounded lobes are not all equal (never for 9 + 6k and doublings).
+void hessian_row_differences(const std::uint32_t* top, int stride, const int (&p)[10], std::uint32_t* __restrict dd,
+                             std::uint32_t* __restrict cc, std::uint32_t* __restrict ee) {
+  const std::uint32_t *a0 = top, *a1 = top + p[1] * stride, *a2 = top + p[2] * stride, *a3 = top + p[3] * stride,
+                      *a4 = top + p[4] * stride, *a5 = top + p[5] * stride, *a6 = top + p[6] * stride,
+                      *a7 = top + p[7] * stride, *a8 = top + p[8] * stride, *a9 = top + p[9] * stride;
+  for (int x = 0; x < stride; ++x) {
+    dd[x] = a7[x] - a2[x];
+    cc[x] = a9[x] - a0[x] - 3u * (a6[x] - a3[x]);
+    ee[x] = (a4[x] - a1[x]) - (a8[x] - a5[x]);
+  }
+}
+
+template <int kStep>
+bool fill_layer32_rows(const IntegralImage& integral, int step, ResponseLayer& layer) {
+  const int stride_j = kStep > 0 ? kStep : step;
+  const double ratio = layer.size / 9.0;
+  int p[10];
+  for (int k = 0; k < 10; ++k) p[k] = static_cast<int>(std::lround(ratio * k));
+  const int lobe_area = (p[6] - p[3]) * (p[7] - p[2]);
+  const int xy_area = (p[4] - p[1]) * (p[4] - p[1]);
+  if (p[3] - p[0] != p[6] - p[3] || p[9] - p[6] != p[6] - p[3] || p[8] - p[5] != p[4] - p[1]) return false;
+  const float lobe_weight = 1.f / static_cast<float>(lobe_area), xy_weight = 1.f / static_cast<float>(xy_area);
+  const int stride = integral.stride();
+  std::vector<std::uint32_t> d(static_cast<std::size_t>(stride)), c(d.size()), e(d.size());
+  std::uint32_t* __restrict dd = d.data();
+  std::uint32_t* __restrict cc = c.data();
+  std::uint32_t* __restrict ee = e.data();
+  for (int i = layer.first_row; i <= layer.last_row; ++i) {
+    const std::uint32_t* top = integral.data32() + (i * stride_j - layer.half) * stride;
+    hessian_row_differences(top, stride, p, dd, cc, ee);
+    float* out = layer.det.ptr<float>(i);
+    for (int j = layer.first_col; j <= layer.last_col; ++j) {
+      const int x = j * stride_j - layer.half;
+      const auto sum_xx = static_cast<std::int32_t>(dd[x + p[9]] - dd[x] - 3u * (dd[x + p[6]] - dd[x + p[3]]));
+      const auto sum_yy = static_cast<std::int32_t>(cc[x + p[7]] - cc[x + p[2]]);
+      const auto sum_xy = static_cast<std::int32_t>(ee[x + p[4]] - ee[x + p[1]] - ee[x + p[8]] + ee[x + p[5]]);
+      const float dxx = static_cast<float>(sum_xx) * lobe_weight;
+      const float dyy = static_cast<float>(sum_yy) * lobe_weight;
+      const float dxy = static_cast<float>(sum_xy) * xy_weight;
+      out[j] = dxx * dyy - 0.81f * dxy * dxy;  // unit is 1 for 8-bit images
+    }
+  }
+  return true;
+}
+
 ResponseLayer compute_layer(const IntegralImage& integral, int size, int step, cv::Size grid) {
   ResponseLayer layer;
   layer.size = size;
@@ -236,17 +298,27 @@ ResponseLayer compute_layer(const IntegralImage& integral, int size, int step, c
   // use the 32-bit table (boxes up to side 2900 cannot exceed 2^31).
   const bool use_32bit = integral.data32() != nullptr && size < 2900;
   switch (step) {
-    case 1: use_32bit ? fill_layer32<1>(integral, step, layer) : fill_layer<1>(integral, step, layer); break;
-    case 2: use_32bit ? fill_layer32<2>(integral, step, layer) : fill_layer<2>(integral, step, layer); break;
-    case 4: use_32bit ? fill_layer32<4>(integral, step, layer) : fill_layer<4>(integral, step, layer); break;
-    default: use_32bit ? fill_layer32<0>(integral, step, layer) : fill_layer<0>(integral, step, layer); break;
+    case 1:
+      if (!(use_32bit && fill_layer32_rows<1>(integral, step, layer)))
+        use_32bit ? fill_layer32<1>(integral, step, layer) : fill_layer<1>(integral, step, layer);
+      break;
+    case 2:
+      if (!(use_32bit && fill_layer32_rows<2>(integral, step, layer)))
+        use_32bit ? fill_layer32<2>(integral, step, layer) : fill_layer<2>(integral, step, layer);
+      break;
+    default:
+      if (!(use_32bit && fill_layer32_rows<0>(integral, step, layer)))
+        use_32bit ? fill_layer32<0>(integral, step, layer) : fill_layer<0>(integral, step, layer);
+      break;
   }
   return layer;
 }
 
 bool is_strict_maximum(const ResponseLayer* layers, int layer, int i, int j) {
   const float value = layers[layer].det(i, j);
-  for (int l = layer - 1; l <= layer + 1; ++l)
+  // Own layer first: its 8 neighbours reject most candidates (the result does
+  // not depend on the order).
+  for (const int l : {layer, layer - 1, layer + 1})
     for (int di = -1; di <= 1; ++di) {
       const float* row = layers[l].det.ptr<float>(i + di);
       for (int dj = -1; dj <= 1; ++dj) {
@@ -285,6 +357,11 @@ std::vector<cv::KeyPoint> detect_fast_hessian(const IntegralImage& integral, con
                                               const cv::Mat& mask) {
   std::vector<cv::KeyPoint> keypoints;
   const int filters_per_octave = params.octave_layers + 2;
+  // The threshold as a float no larger than it, for the float pre-test.
+  auto threshold_below = static_cast<float>(params.hessian_threshold);
+  if (static_cast<double>(threshold_below) > params.hessian_threshold)
+    threshold_below = std::nextafter(threshold_below, -std::numeric_limits<float>::infinity());
+  std::vector<std::uint8_t> candidate(static_cast<std::size_t>(integral.width() + 2));
   for (int octave = 0; octave < params.octaves; ++octave) {
     const int step = 1 << octave;
     const cv::Size grid(integral.width() / step + 1, integral.height() / step + 1);
@@ -299,9 +376,21 @@ std::vector<cv::KeyPoint> detect_fast_hessian(const IntegralImage& integral, con
     for (int l = 1; l + 1 < filters_per_octave; ++l) {
       // The largest neighbour layer fits least: search where its 3x3 fits.
       const ResponseLayer& above = layers[static_cast<std::size_t>(l) + 1];
+      const cv::Mat_<float>& det = layers[static_cast<std::size_t>(l)].det;
       for (int i = above.first_row + 1; i < above.last_row; ++i) {
-        const float* row = layers[static_cast<std::size_t>(l)].det.ptr<float>(i);
+        const float* row = det.ptr<float>(i);
+        // A branch-free (vectorising) pre-test of every sample against the
+        // threshold and its 4 neighbours in the layer leaves few candidates
+        // for the exact tests below; it only ever lets more through.
+        const float* up = det.ptr<float>(i - 1);
+        const float* down = det.ptr<float>(i + 1);
         for (int j = above.first_col + 1; j < above.last_col; ++j) {
+          const float v = row[j];
+          candidate[static_cast<std::size_t>(j)] = static_cast<std::uint8_t>(
+              (v >= threshold_below) & (v > row[j - 1]) & (v > row[j + 1]) & (v > up[j]) & (v > down[j]));
+        }
+        for (int j = above.first_col + 1; j < above.last_col; ++j) {
+          if (candidate[static_cast<std::size_t>(j)] == 0) continue;
           if (!(row[j] > params.hessian_threshold)) continue;
           if (!is_strict_maximum(layers.data(), l, i, j)) continue;
           cv::Vec3d offset;
@@ -355,6 +444,39 @@ inline HaarResponse haar_inside(const IntegralImage& integral, int left, int top
   return {(right_half - left_half) * inv_area, (bottom_half - top_half) * inv_area};
 }
 
+// The same on the 32-bit table of an 8-bit image, in float: the differences
+// of half sums are exact as 32-bit integers (wrapping, see data32()) for
+// wavelets up to side 2900; as float they keep 24 significant bits (exact up
+// to side 512). Half the memory of the double table and twice the SIMD width.
+struct HaarResponseF {
+  float dx = 0, dy = 0;
+};
+inline HaarResponseF haar_inside32(const std::uint32_t* table, int stride, int left, int top, int size,
+                                   float inv_area) {
+  const int half = size / 2;
+  const std::uint32_t* t = table + top * stride + left;
+  const std::uint32_t* m = t + half * stride;
+  const std::uint32_t* b = t + size * stride;
+  const std::uint32_t t0 = t[0], t1 = t[half], t2 = t[size];
+  const std::uint32_t m0 = m[0], m2 = m[size];
+  const std::uint32_t b0 = b[0], b1 = b[half], b2 = b[size];
+  // (right - left) = (b2 - t2 - b1 + t1) - (b1 - t1 - b0 + t0), likewise (bottom - top).
+  const auto dx = static_cast<std::int32_t>(b2 - t2 - 2 * b1 + 2 * t1 + b0 - t0);
+  const auto dy = static_cast<std::int32_t>(b2 - 2 * m2 + t2 - b0 + 2 * m0 - t0);
+  return {static_cast<float>(dx) * inv_area, static_cast<float>(dy) * inv_area};
+}
+
+// Haar responses of a wavelet inside the image in raw units (as
+// haar_clipped): the 32-bit float path for 8-bit images, the double table for
+// 16-bit ones.
+// inv_area = 1 / (size / 2 * size), computed once per keypoint by the caller.
+inline HaarResponseF haar_inside_fast(const IntegralImage& integral, int left, int top, int size, float inv_area) {
+  if (integral.data32() != nullptr && size < 2900)
+    return haar_inside32(integral.data32(), integral.stride(), left, top, size, inv_area);
+  const HaarResponse r = haar_inside(integral, left, top, size);
+  return {static_cast<float>(r.dx), static_cast<float>(r.dy)};
+}
+
 inline double difference_or_zero(double a, double b) { return std::isnan(a) || std::isnan(b) ? 0.0 : a - b; }
 
 // Side of a Haar wavelet of nominal side `nominal` (4s or 2s): even, >= 2.
@@ -384,17 +506,21 @@ namespace {
 
 struct OrientationSample {
   int i, j;  // grid offsets in units of s
-  double weight;
+  float weight;
 };
 
-// The 109 grid points of spacing s inside the circle of radius 6s, with the
-// Gaussian weight of sigma 2s.
-const std::vector<OrientationSample>& orientation_samples() {
-  static const std::vector<OrientationSample> samples = [] {
-    std::vector<OrientationSample> out;
+// The 113 grid points of spacing s inside the circle of radius 6s (i^2 + j^2
+// <= 36), with the Gaussian weight of sigma 2s.
+constexpr int kOrientationSamples = 113;
+const std::array<OrientationSample, kOrientationSamples>& orientation_samples() {
+  static const std::array<OrientationSample, kOrientationSamples> samples = [] {
+    std::array<OrientationSample, kOrientationSamples> out{};
+    std::size_t n = 0;
     for (int i = -6; i <= 6; ++i)
       for (int j = -6; j <= 6; ++j)
-        if (i * i + j * j <= 36) out.push_back({i, j, std::exp(-(i * i + j * j) / (2.0 * 2.0 * 2.0))});
+        if (i * i + j * j <= 36)
+          out.at(n++) = {i, j, static_cast<float>(std::exp(-(i * i + j * j) / (2.0 * 2.0 * 2.0)))};
+    if (n != out.size()) throw std::logic_error("surf: orientation sample count");
     return out;
   }();
   return samples;
@@ -403,20 +529,21 @@ const std::vector<OrientationSample>& orientation_samples() {
 constexpr double kPi = 3.14159265358979323846;
 
 // atan2 in degrees [0, 360) by a polynomial in t = min/max of |x|, |y|
-// (the odd minimax fit of atan on [0, 1], error < 1e-5 rad), inline: the
-// orientation calls it 109 times per keypoint.
-inline double fast_atan2_degrees(double y, double x) {
-  const double ax = std::abs(x), ay = std::abs(y);
-  const double big = std::max(ax, ay), small = std::min(ax, ay);
-  if (big == 0.0) return 0.0;
-  const double t = small / big, t2 = t * t;
-  double a = t * (0.99997726 + t2 * (-0.33262347 + t2 * (0.19354346 + t2 * (-0.11643287 + t2 * (0.05265332 +
-                                                                                          t2 * -0.01172120)))));
-  if (ay > ax) a = kPi / 2 - a;
-  if (x < 0) a = kPi - a;
-  if (y < 0) a = 2 * kPi - a;
-  double degrees = a * (180.0 / kPi);
-  return degrees >= 360.0 ? degrees - 360.0 : degrees;
+// (the odd minimax fit of atan on [0, 1], error < 1e-5 rad), in float and
+// written with selects only, so that the loop over a keypoint's 113 samples
+// vectorises. (0, 0) gives 0.
+inline float fast_atan2_degrees(float y, float x) {
+  const float ax = std::abs(x), ay = std::abs(y);
+  const float big = std::max(ax, ay), small = std::min(ax, ay);
+  const float t = big > 0.f ? small / big : 0.f, t2 = t * t;
+  float a = t * (0.99997726f +
+                 t2 * (-0.33262347f + t2 * (0.19354346f + t2 * (-0.11643287f + t2 * (0.05265332f + t2 * -0.01172120f)))));
+  constexpr auto kPiF = static_cast<float>(kPi);
+  a = ay > ax ? kPiF / 2 - a : a;
+  a = x < 0 ? kPiF - a : a;
+  a = y < 0 ? 2 * kPiF - a : a;
+  const float degrees = a * static_cast<float>(180.0 / kPi);
+  return degrees >= 360.f ? degrees - 360.f : degrees;
 }
 
 }  // namespace
@@ -429,44 +556,66 @@ float dominant_orientation(const IntegralImage& integral, const cv::KeyPoint& ke
   // of sorting exact angles per keypoint (which cost 4x more). The angle
   // returned is that of the exact sum of the best window.
   constexpr int kBins = 72, kWindow = 12;
-  constexpr double kDegreesPerBin = 360.0 / kBins;
-  std::array<double, kBins> bin_x{}, bin_y{};
-  bool any = false;
+  constexpr float kBinsPerDegree = kBins / 360.f;
+  // Three passes, so that the middle one (the arctangents) vectorises:
+  // weighted responses of the samples whose wavelet lies inside the image,
+  // their direction bins, then the votes. Samples of zero response vote
+  // nothing, as before.
+  std::array<float, kOrientationSamples> response_x, response_y;
+  std::array<int, kOrientationSamples> bins;
+  int count = 0;
+  const double shift = (side - 1) / 2.0;
+  const float inv_area = 1.f / static_cast<float>((side / 2) * side);
   for (const OrientationSample& sample : orientation_samples()) {
-    const int left = cvRound(keypoint.pt.x + sample.j * s - (side - 1) / 2.0);
-    const int top = cvRound(keypoint.pt.y + sample.i * s - (side - 1) / 2.0);
+    const int left = cvRound(keypoint.pt.x + sample.j * s - shift);
+    const int top = cvRound(keypoint.pt.y + sample.i * s - shift);
     if (left < 0 || top < 0 || left + side > integral.width() || top + side > integral.height()) continue;
-    const HaarResponse r = haar_inside(integral, left, top, side);
-    const double dx = r.dx * sample.weight, dy = r.dy * sample.weight;
-    if (dx == 0.0 && dy == 0.0) continue;
-    const int bin = std::min(kBins - 1, static_cast<int>(fast_atan2_degrees(dy, dx) / kDegreesPerBin));
-    bin_x[static_cast<std::size_t>(bin)] += dx;
-    bin_y[static_cast<std::size_t>(bin)] += dy;
-    any = true;
+    const HaarResponseF r = haar_inside_fast(integral, left, top, side, inv_area);
+    response_x[static_cast<std::size_t>(count)] = r.dx * sample.weight;
+    response_y[static_cast<std::size_t>(count)] = r.dy * sample.weight;
+    ++count;
   }
-  if (!any) return 0.f;
-  double sum_x = 0, sum_y = 0;
+  for (std::size_t k = 0; k < static_cast<std::size_t>(count); ++k)
+    bins[k] = std::min(kBins - 1, static_cast<int>(fast_atan2_degrees(response_y[k], response_x[k]) * kBinsPerDegree));
+  std::array<float, kBins> bin_x{}, bin_y{};
+  for (std::size_t k = 0; k < static_cast<std::size_t>(count); ++k) {
+    bin_x[static_cast<std::size_t>(bins[k])] += response_x[k];
+    bin_y[static_cast<std::size_t>(bins[k])] += response_y[k];
+  }
+  float sum_x = 0, sum_y = 0;
   for (int b = 0; b < kWindow; ++b) {
     sum_x += bin_x[static_cast<std::size_t>(b)];
     sum_y += bin_y[static_cast<std::size_t>(b)];
   }
-  double best_x = sum_x, best_y = sum_y, best = sum_x * sum_x + sum_y * sum_y;
+  float best_x = sum_x, best_y = sum_y, best = sum_x * sum_x + sum_y * sum_y;
   for (int start = 1; start < kBins; ++start) {  // window [start, start + kWindow) modulo kBins
     const auto leaving = static_cast<std::size_t>(start - 1);
     const auto entering = static_cast<std::size_t>((start + kWindow - 1) % kBins);
     sum_x += bin_x[entering] - bin_x[leaving];
     sum_y += bin_y[entering] - bin_y[leaving];
-    const double magnitude = sum_x * sum_x + sum_y * sum_y;
+    const float magnitude = sum_x * sum_x + sum_y * sum_y;
     if (magnitude > best) {
       best = magnitude;
       best_x = sum_x;
       best_y = sum_y;
     }
   }
-  double degrees = std::atan2(best_y, best_x) * 180.0 / kPi;
+  if (!(best > 0.f)) return 0.f;  // no sample inside, or all responses zero
+  double degrees = std::atan2(static_cast<double>(best_y), static_cast<double>(best_x)) * 180.0 / kPi;
   if (degrees < 0) degrees += 360.0;
   if (degrees >= 360.0) degrees -= 360.0;
   return static_cast<float>(degrees);
+}
+
+std::vector<std::size_t> top_to_bottom_order(const std::vector<cv::KeyPoint>& keypoints) {
+  std::vector<std::size_t> order(keypoints.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const cv::Point2f& pa = keypoints[a].pt;
+    const cv::Point2f& pb = keypoints[b].pt;
+    return pa.y != pb.y ? pa.y < pb.y : (pa.x != pb.x ? pa.x < pb.x : a < b);
+  });
+  return order;
 }
 
 // ---------------------------------------------------------------------------
@@ -513,7 +662,6 @@ inline void accumulate(float* bins, float rx, float ry, bool extended) {
 void describe(const IntegralImage& integral, const cv::KeyPoint& keypoint, bool extended, bool upright, float* out) {
   const int length = descriptor_length(extended);
   const int bins_per_region = length / 16;
-  std::fill(out, out + length, 0.f);
   const double s = scale_of_size(keypoint.size);
   const int side = wavelet_side(2 * s);
   const double theta = upright ? 0.0 : keypoint.angle * kPi / 180.0;
@@ -521,8 +669,10 @@ void describe(const IntegralImage& integral, const cv::KeyPoint& keypoint, bool 
   const int last_left = integral.width() - side, last_top = integral.height() - side;
   const auto& weights = descriptor_weights();
   const double corner_shift = (side - 1) / 2.0;
-  // First the rotated, weighted responses of all 400 samples, then the sums
-  // per subregion (keeps the bins out of the loop that reads the image).
+  const float inv_area = 1.f / static_cast<float>((side / 2) * side);
+  // First the Haar responses of all 400 samples, then (a loop that
+  // vectorises) their rotation into the keypoint's frame and weighting, then
+  // the sums per subregion (keeps the bins out of the loop that reads the image).
   std::array<float, kSamples * kSamples> response_x, response_y;
   for (int i = 0; i < kSamples; ++i) {
     const double v = (i - 9.5) * s;
@@ -534,17 +684,36 @@ void describe(const IntegralImage& integral, const cv::KeyPoint& keypoint, bool 
       const int left = cvRound(px - corner_shift);
       const int top = cvRound(py - corner_shift);
       const bool inside = left >= 0 && top >= 0 && left <= last_left && top <= last_top;
-      const HaarResponse r = inside ? haar_inside(integral, left, top, side) : haar_clipped(integral, left, top, side);
       const auto k = static_cast<std::size_t>(i * kSamples + j);
-      response_x[k] = static_cast<float>(weights[k] * (r.dx * c + r.dy * sn));
-      response_y[k] = static_cast<float>(weights[k] * (-r.dx * sn + r.dy * c));
+      if (inside) {
+        const HaarResponseF r = haar_inside_fast(integral, left, top, side, inv_area);
+        response_x[k] = r.dx;
+        response_y[k] = r.dy;
+      } else {
+        const HaarResponse r = haar_clipped(integral, left, top, side);
+        response_x[k] = static_cast<float>(r.dx);
+        response_y[k] = static_cast<float>(r.dy);
+      }
     }
   }
-  for (int i = 0; i < kSamples; ++i)
-    for (int j = 0; j < kSamples; ++j) {
-      const auto k = static_cast<std::size_t>(i * kSamples + j);
-      accumulate(out + ((i / 5) * 4 + j / 5) * bins_per_region, response_x[k], response_y[k], extended);
-    }
+  const auto cf = static_cast<float>(c), sf = static_cast<float>(sn);
+  for (std::size_t k = 0; k < response_x.size(); ++k) {
+    const float dx = response_x[k], dy = response_y[k];
+    response_x[k] = weights[k] * (dx * cf + dy * sf);
+    response_y[k] = weights[k] * (-dx * sf + dy * cf);
+  }
+  // Subregion by subregion into local bins (kept in registers), visiting its
+  // 5 x 5 samples row by row.
+  for (int region = 0; region < 16; ++region) {
+    std::array<float, 8> bins{};
+    const int first_i = (region / 4) * 5, first_j = (region % 4) * 5;
+    for (int i = first_i; i < first_i + 5; ++i)
+      for (int j = first_j; j < first_j + 5; ++j) {
+        const auto k = static_cast<std::size_t>(i * kSamples + j);
+        accumulate(bins.data(), response_x[k], response_y[k], extended);
+      }
+    std::copy(bins.begin(), bins.begin() + bins_per_region, out + region * bins_per_region);
+  }
   double squared = 0;
   for (int k = 0; k < length; ++k) squared += static_cast<double>(out[k]) * out[k];
   const float scale = static_cast<float>(1.0 / (std::sqrt(squared) + 1e-12));

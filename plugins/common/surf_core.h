@@ -42,7 +42,7 @@ class IntegralImage {
   // the difference of four corners is exact as long as the box's true sum
   // fits in 31 bits, and integer/float arithmetic is twice as wide in SIMD
   // as double. nullptr for 16-bit images.
-  const std::uint32_t* data32() const { return sum32_.empty() ? nullptr : sum32_.ptr<std::uint32_t>(); }
+  const std::uint32_t* data32() const { return data32_; }
   // Elements per row of the table (width + 1).
   int stride() const { return width_ + 1; }
 
@@ -60,6 +60,7 @@ class IntegralImage {
  private:
   cv::Mat sum_;
   cv::Mat sum32_;
+  const std::uint32_t* data32_ = nullptr;  // sum32_'s data (shared by copies of the Mat), kept for the inner loops
   int width_ = 0, height_ = 0;
   double unit_ = 1.0;
 };
@@ -112,6 +113,12 @@ HaarResponse haar_clipped(const IntegralImage& integral, int left, int top, int 
 // sum. Samples whose wavelet leaves the image are skipped; with none left
 // the angle is 0.
 float dominant_orientation(const IntegralImage& integral, const cv::KeyPoint& keypoint);
+
+// Indices of the keypoints sorted by y (then x): orientation and description
+// visit them in this order so that neighbouring keypoints reuse the rows of
+// the integral image already in cache (the keypoints themselves, strongest
+// first, keep their order). Much faster than response order on large images.
+std::vector<std::size_t> top_to_bottom_order(const std::vector<cv::KeyPoint>& keypoints);
 
 // Descriptor length for the two variants.
 inline int descriptor_length(bool extended) { return extended ? 128 : 64; }

@@ -1,10 +1,18 @@
 // SURF descriptor (Bay et al., CVIU 2008), our own implementation
 // (plugins/common/surf_core.h). Thesis setting (sec. 4.4.1): extended = true
-// (128-d). Like OpenCV's SURF::compute, the orientation is (re)computed from
-// the image for every keypoint, whichever detector found it, and written to
-// KeyPoint::angle (0 when upright). Keypoints whose centre lies outside the
-// image or whose size is not positive are dropped; windows that stick out of
-// the image are described from the part inside (clipped Haar wavelets).
+// (128-d). Orientation (written to KeyPoint::angle, 0 when upright): by
+// default (reuseOrientation = false) the SURF orientation is computed for
+// every keypoint, as OpenCV's SURF::compute does, so keypoints of any
+// detector are described the SURF way. With reuseOrientation = true a
+// keypoint that already has an angle (>= 0) is described along it: meant for
+// keypoints of our "surf" extractor (the same orientation from the same
+// image), which saves computing it twice (the SURF pipeline of
+// configs/thesis.json sets it). ORB, SIFT and BRISK keypoints carry angles of
+// their own conventions (SIFT's runs the other way round), which is why it is
+// not the default.
+// Keypoints whose centre lies outside the image or whose size is not positive
+// are dropped; windows that stick out of the image are described from the
+// part inside (clipped Haar wavelets).
 
 #include "core/features.h"
 #include "core/registry.h"
@@ -18,6 +26,7 @@ class SurfDescriptor final : public Descriptor {
   explicit SurfDescriptor(const Json& p)
       : extended_(p["extended"].get<bool>()),
         upright_(p["upright"].get<bool>()),
+        reuse_orientation_(p["reuseOrientation"].get<bool>()),
         depth_(p["depth"].get<std::string>() == "16" ? InputDepth::Bits16 : InputDepth::Bits8) {}
 
   cv::Mat compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints) const override {
@@ -27,9 +36,12 @@ class SurfDescriptor final : public Descriptor {
                                 k.pt.y <= integral.height() - 1);
     });
     cv::Mat descriptors(static_cast<int>(keypoints.size()), surf::descriptor_length(extended_), CV_32F);
-    for (std::size_t k = 0; k < keypoints.size(); ++k) {
+    for (const std::size_t k : surf::top_to_bottom_order(keypoints)) {
       cv::KeyPoint& keypoint = keypoints[k];
-      keypoint.angle = upright_ ? 0.f : surf::dominant_orientation(integral, keypoint);
+      if (upright_)
+        keypoint.angle = 0.f;
+      else if (!(reuse_orientation_ && keypoint.angle >= 0.f))
+        keypoint.angle = surf::dominant_orientation(integral, keypoint);
       surf::describe(integral, keypoint, extended_, upright_, descriptors.ptr<float>(static_cast<int>(k)));
     }
     return descriptors;
@@ -40,6 +52,7 @@ class SurfDescriptor final : public Descriptor {
  private:
   bool extended_;
   bool upright_;
+  bool reuse_orientation_;
   InputDepth depth_;
 };
 
@@ -49,6 +62,9 @@ const Registrar<Descriptor> kRegisterSurf({
     {
         {"extended", true, "128-d descriptor (sums split by sign) instead of 64-d"},
         {"upright", false, "no rotation invariance: describe along the image axes (angle 0)"},
+        {"reuseOrientation", false,
+         "describe along the keypoint's angle when it has one (>= 0, e.g. from the surf extractor) instead of "
+         "recomputing the SURF orientation"},
         {"depth", std::string("8"), "input image: 8 = img8, 16 = raw16", {}, {}, {"8", "16"}},
     },
     [](const Json& p) { return std::make_unique<SurfDescriptor>(p); },

@@ -8,7 +8,9 @@
 // responses, so lower hessianThreshold by the square of that fraction to get
 // as many blobs as on its AGC'd 8-bit view.
 // Each keypoint gets its SURF orientation (angle in degrees) unless upright,
-// the sign of the Laplacian in class_id and its octave.
+// the sign of the Laplacian in class_id and its octave. The "surf"
+// descriptor reuses that angle by default (its reuseOrientation), so the
+// orientation is computed once per keypoint.
 
 #include "core/features.h"
 #include "core/registry.h"
@@ -30,8 +32,8 @@ class SurfExtractor final : public Extractor {
   std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
     const surf::IntegralImage integral(input_image(frame, depth_));
     std::vector<cv::KeyPoint> keypoints = surf::detect_fast_hessian(integral, params_, detection_mask(frame));
-    for (cv::KeyPoint& keypoint : keypoints)
-      keypoint.angle = upright_ ? 0.f : surf::dominant_orientation(integral, keypoint);
+    for (const std::size_t k : surf::top_to_bottom_order(keypoints))
+      keypoints[k].angle = upright_ ? 0.f : surf::dominant_orientation(integral, keypoints[k]);
     return keypoints;
   }
   InputDepth input_depth() const override { return depth_; }
