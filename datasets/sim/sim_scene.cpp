@@ -76,6 +76,25 @@ double detail(double u, double v, std::uint64_t seed, double amplitude) {
   }
   return amplitude * sum;
 }
+
+// Fine grain below detail(): aggregate, pores, dirt and emissivity specks at
+// 9, 4 and 1.8 cm. Real LWIR images show this texture up close (a linear AGC
+// stretches it); each octave fades out as the pixel footprint grows from a
+// fifth to half of its wavelength, because the detector averages what is finer than
+// a pixel (no aliasing into per-pixel noise far away).
+double grain(double u, double v, std::uint64_t seed, double amplitude, double footprint) {
+  double sum = 0.0;
+  double scale = 0.09, amp = 1.0;
+  for (int k = 0; k < 3; ++k) {
+    const double keep = 1.0 - smoothstep(0.2 * scale, 0.5 * scale, footprint);
+    if (keep <= 0.0) break;
+    sum += amp * keep * value_noise(u / scale, v / scale, seed + 104729 + static_cast<std::uint64_t>(k) * 7919);
+    scale *= 0.45;  // 9, 4, 1.8 cm
+    amp *= 0.8;
+  }
+  return amplitude * sum;
+}
+
 }  // namespace
 
 Scene::Scene(const SimOptions& options) : heat_(heat_profile(options)), seed_(options.seed) {
@@ -288,6 +307,11 @@ void Scene::objects_in_cone(const cv::Vec3d& origin, const cv::Vec3d& axis, doub
   }
 }
 
+// Amplitudes of grain() [degC] on the floor and on walls, ceiling and pillars;
+// tuned so that the keypoint counts match the thesis's real frames (tables 10-12).
+constexpr double kFloorGrain = 2.3;
+constexpr double kWallGrain = 1.8;
+
 double Scene::surface_temperature(const Hit& h, double t_s) const {
   const cv::Vec3d& p = h.point;
   const std::uint64_t s = seed_ * 1315423911ULL + static_cast<std::uint64_t>(static_cast<int>(h.material)) * 97;
@@ -300,13 +324,13 @@ double Scene::surface_temperature(const Hit& h, double t_s) const {
       return h.base_c + 45.0 * flicker;
     }
     case Material::Concrete:
-      T += detail(u, v, s, 0.55);
+      T += detail(u, v, s, 0.55) + grain(u, v, s, kFloorGrain, h.footprint_m);
       // Painted bay lines (lower emissivity) and expansion joints.
       T -= 0.9 * (seam(v - 0.4, 2.8, 0.10) + seam(u, 5.0, 0.10) * (v < 3.2 || v > 11.8 ? 1.0 : 0.0));
       T -= 0.5 * (seam(u, 6.0, 0.02) + seam(v, 6.0, 0.02));
       break;
     case Material::Wall:
-      T += detail(u, v, s, 0.45);
+      T += detail(u, v, s, 0.45) + grain(u, v, s, kWallGrain, h.footprint_m);
       // Concrete blocks 0.4 x 0.2 m with mortar seams, staggered rows.
       {
         const double row = std::floor(v / 0.2);
@@ -318,10 +342,10 @@ double Scene::surface_temperature(const Hit& h, double t_s) const {
       }
       break;
     case Material::Ceiling:
-      T += detail(u, v, s, 0.5) + 0.9 * (1.0 - smoothstep(0.15, 0.3, seam_distance(u, 2.5)));
+      T += detail(u, v, s, 0.5) + grain(u, v, s, kWallGrain, h.footprint_m) + 0.9 * (1.0 - smoothstep(0.15, 0.3, seam_distance(u, 2.5)));
       break;
     case Material::Pillar:
-      T += detail(u, v, s, 0.4) - 0.6 * seam(v, 1.0, 0.03);
+      T += detail(u, v, s, 0.4) + grain(u, v, s, kWallGrain, h.footprint_m) - 0.6 * seam(v, 1.0, 0.03);
       break;
     case Material::CarBody:
       T += detail(u, v, s, 0.5) - 0.8 * seam(u, 1.1, 0.02) + 0.6 * seam(v, 0.45, 0.03);

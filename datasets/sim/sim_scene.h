@@ -61,6 +61,9 @@ struct Hit {
   double u = 0, v = 0;    // surface coordinates [m] for the texture
   double base_c = 15.0;
   double edge_distance = 1.0;  // distance to the nearest face edge [m]
+  // Size of the pixel's footprint on the surface [m]; texture finer than it is
+  // averaged out by the detector instead of aliasing. 0 = unknown: full detail.
+  double footprint_m = 0.0;
 };
 
 struct HeatProfile {

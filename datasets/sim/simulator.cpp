@@ -264,7 +264,10 @@ void Simulator::render_rows(int camera, int frame, cv::Mat& out, int row_begin, 
         for (int x = x0; x <= x1; ++x) {
           const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
           const cv::Vec3d dir = R * ray(x, y);
-          const Hit h = scene_.cast(C, dir, candidates);
+          Hit h = scene_.cast(C, dir, candidates);
+          // Footprint across the ray: distance over focal length (at grazing
+          // incidence it stretches along one direction only, so that is ignored).
+          h.footprint_m = h.depth * cv::norm(dir) / o.fx;
           const double T = h.valid ? scene_.apparent_temperature(C, dir, h, t) : 15.0;
           double counts = o.counts_at_15c + o.counts_per_c * (T - 15.0) + offset + row[static_cast<std::size_t>(y)] +
                           column[static_cast<std::size_t>(x)] - vignetting_[camera][i];
