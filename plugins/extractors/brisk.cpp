@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/features.h"
 #include "core/registry.h"
+#include "plugins/common/brisk_factory.h"
 
 namespace firebot {
 namespace {
@@ -18,7 +19,7 @@ namespace {
 class BriskExtractor final : public Extractor {
  public:
   explicit BriskExtractor(const Json& p)
-      : brisk_(make_brisk(p["threshold"].get<int>(), p["octaves"].get<int>(), p["patternScale"].get<double>())) {}
+      : brisk_(make_brisk("extractor 'brisk'", p["threshold"].get<int>(), p["octaves"].get<int>(), p["patternScale"].get<double>())) {}
 
   std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
     const cv::Mat& image = input_image(frame, InputDepth::Bits8);
@@ -34,16 +35,7 @@ class BriskExtractor final : public Extractor {
   InputDepth input_depth() const override { return InputDepth::Bits8; }
 
  private:
-  // Building BRISK's pattern tables (every scale x 1024 rotations) costs tens
-  // of milliseconds, more than describing 1500 keypoints: done once here.
-  // detect/compute only read the tables, so the const use is safe.
-  static cv::Ptr<cv::BRISK> make_brisk(int threshold, int octaves, double pattern_scale) {
-    try {
-      return cv::BRISK::create(threshold, octaves, static_cast<float>(pattern_scale));
-    } catch (const cv::Exception& e) {
-      throw ConfigError(std::string("extractor 'brisk': OpenCV rejected the parameters: ") + e.what());
-    }
-  }
+  // Created once (plugins/common/brisk_factory.h explains why).
   cv::Ptr<cv::BRISK> brisk_;
 };
 
