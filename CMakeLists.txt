@@ -38,7 +38,7 @@ find_package(Threads REQUIRED)
 # ---- firebot_core: frames, AGC, masks, calibration, dataset I/O, registry ---
 # Sources are globbed per folder so that adding a file (a plugin, a module)
 # never needs an edit here; CONFIGURE_DEPENDS re-globs on every build.
-file(GLOB FIREBOT_CORE_SOURCES CONFIGURE_DEPENDS core/*.cpp datasets/*.cpp datasets/sim/*.cpp bench/*.cpp)
+file(GLOB FIREBOT_CORE_SOURCES CONFIGURE_DEPENDS core/*.cpp datasets/*.cpp datasets/sim/*.cpp bench/*.cpp reports/*.cpp)
 add_library(firebot_core STATIC ${FIREBOT_CORE_SOURCES})
 target_include_directories(firebot_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(firebot_core

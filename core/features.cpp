@@ -26,3 +26,11 @@ cv::Mat detection_mask(const Frame& frame) {
 }
 
 }  // namespace firebot
+
+namespace firebot {
+
+std::vector<cv::DMatch> Matcher::track(const FeatureSet&, const Frame&, std::vector<cv::KeyPoint>&) const {
+  throw ConfigError("this matcher does not track: give it right keypoints and call match()");
+}
+
+}  // namespace firebot

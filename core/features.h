@@ -58,6 +58,16 @@ class Matcher {
   virtual ~Matcher() = default;
   // queryIdx indexes left.keypoints, trainIdx right.keypoints.
   virtual std::vector<cv::DMatch> match(const FeatureSet& left, const FeatureSet& right) const = 0;
+
+  // A tracking matcher (the gradient method's NCC tracker, sec. 4.2) finds
+  // each left keypoint in the right image itself, so the right image needs
+  // no detection: the benchmark and SLAM then call track() instead of match().
+  virtual bool tracks() const { return false; }
+  // Fills right_keypoints with the tracked positions (one per match, in the
+  // order of the matches); queryIdx indexes left.keypoints, trainIdx
+  // right_keypoints. Only for matchers whose tracks() is true.
+  virtual std::vector<cv::DMatch> track(const FeatureSet& left, const Frame& right_frame,
+                                        std::vector<cv::KeyPoint>& right_keypoints) const;
 };
 
 // The mask a detector should honour: frame.mask, or an empty Mat (all usable).

@@ -24,3 +24,4 @@ endforeach()
 # End-to-end tests of the firebot executable itself (exit codes, messages).
 add_test(NAME "cli: end to end" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:firebot>)
 set_tests_properties("cli: end to end" PROPERTIES TIMEOUT 300)
+

@@ -81,5 +81,23 @@ expect_ok "agc on the simulated sequence" "$firebot" agc --dataset "$work/sim" -
 json_check "$work/agc_sim/agc.json" "len(d['frames'])==12 and d['completed']" && pass "simulated sequence loads" || fail "simulated sequence loads"
 expect_error "unknown preset is an error" "garage-hott" "$firebot" simulate --preset garage-hott --out "$work/sim_bad"
 
+
+# firebot bench (issue 5): a small run, then what a user can get wrong.
+expect_ok "bench --help" "$firebot" bench --help
+expect_ok "bench two pipelines on the simulated sequence" "$firebot" bench --dataset "$work/sim" --pipelines ORB,GFTT-BRIEF --frames 4 --out "$work/run.json" --quiet
+json_check "$work/run.json" "d['schema']=='firebot.bench/1' and d['completed'] and len(d['results'])==2 and d['results'][0]['metrics']['true_precision'] is None and d['datasets'][0]['ground_truth']=='none'" \
+  && pass "run file has both results, no ground truth" || fail "run file content"
+expect_error "bench: unknown pipeline name lists the valid ones" "no pipeline named \"ORBB\".*valid: SIFT" "$firebot" bench --dataset "$work/sim" --pipelines ORBB --out "$work/r.json"
+echo '{"pipelines": [{"name": "X", "extractor": {"type": "orb"}, "descriptor": {"type": "orb"}, "matchr": {"type": "bruteforce"}}]}' >"$work/typo.json"
+expect_error "bench: config typo names the file and key" "typo.json.*unknown key \"matchr\"" "$firebot" bench --dataset "$work/sim" --config "$work/typo.json" --out "$work/r.json"
+mkdir -p "$work/nopairs/mav0/cam0/data" "$work/nopairs/mav0/cam1/data"
+printf '#timestamp [ns],filename\n' >"$work/nopairs/mav0/cam0/data.csv"
+printf '#timestamp [ns],filename\n' >"$work/nopairs/mav0/cam1/data.csv"
+expect_error "bench: dataset without pairs" "nopairs" "$firebot" bench --dataset "$work/nopairs" --pipelines ORB --out "$work/r.json"
+expect_error "bench: corrupt PNG names the file" "$victim" "$firebot" bench --dataset "$work/tiny16" --pipelines ORB --out "$work/run_bad.json" --quiet
+json_check "$work/run_bad.json" "not d['completed'] and '$victim' in d['error'] and d['datasets'][0]['error'] is not None" \
+  && pass "partial run file kept with the error" || fail "partial run file"
+expect_error "bench: --update-baseline needs --baseline" "needs --baseline" "$firebot" bench --dataset "$work/sim" --update-baseline --out "$work/r.json"
+
 echo "$passes passed, $failures failed"
 [[ $failures -eq 0 ]]

@@ -13,10 +13,10 @@
 // "15x15" is read as the window of template centres, not the image region
 // containing the templates (which would leave only +-2 px of search).
 //
-// Limitation of the Matcher interface: a DMatch can only point at an existing
-// right keypoint. When right.keypoints is empty there is nothing to point at
-// and match() returns no matches; callers that want the tracked positions call
-// track_ncc() directly. When right keypoints are given, a tracked point is
+// Use track() (tracks() is true): it needs no right keypoints and returns the
+// tracked positions as right keypoints, as the thesis's gradient method does.
+// match() exists for pipelines that detect in both images: a DMatch can only
+// point at an existing right keypoint, so there a tracked point is
 // matched to the nearest right keypoint within 1 px; if two left points claim
 // the same right keypoint, the one with the higher NCC keeps it.
 
@@ -75,6 +75,26 @@ class NccMatcher final : public Matcher {
     for (const auto& [unused, m] : by_right) matches.push_back(m);
     std::sort(matches.begin(), matches.end(),
               [](const cv::DMatch& a, const cv::DMatch& b) { return a.queryIdx < b.queryIdx; });
+    return matches;
+  }
+
+  bool tracks() const override { return true; }
+
+  // The thesis's use (sec. 4.2): no right detection; each tracked position
+  // becomes a right keypoint with the left keypoint's size and angle.
+  std::vector<cv::DMatch> track(const FeatureSet& left, const Frame& right_frame,
+                                std::vector<cv::KeyPoint>& right_keypoints) const override {
+    if (left.frame == nullptr) throw ConfigError("matcher 'ncc': the left feature set needs its frame");
+    right_keypoints.clear();
+    std::vector<cv::DMatch> matches;
+    if (left.keypoints.empty()) return matches;
+    for (const TrackedPoint& t : track_ncc(*left.frame, left.keypoints, right_frame, params_)) {
+      cv::KeyPoint k = left.keypoints[static_cast<std::size_t>(t.index)];
+      k.pt = t.position;
+      k.response = static_cast<float>(t.score);
+      matches.emplace_back(t.index, static_cast<int>(right_keypoints.size()), static_cast<float>(1.0 - t.score));
+      right_keypoints.push_back(k);
+    }
     return matches;
   }
 

@@ -1,0 +1,84 @@
+#include "bench/baseline.h"
+
+#include <cstdio>
+#include <optional>
+
+#include "core/error.h"
+
+namespace firebot {
+namespace {
+
+// Higher-is-better metrics compared with an absolute tolerance.
+const char* const kRates[] = {"match_rate", "recall", "efficiency", "true_precision", "inlier_precision"};
+
+// A metric's value: a number, or the mean of a {"mean", "std"} object; none when null.
+std::optional<double> value_of(const Json& metrics, const char* name) {
+  if (!metrics.contains(name)) return std::nullopt;
+  const Json& v = metrics[name];
+  if (v.is_number()) return v.get<double>();
+  if (v.is_object() && v.contains("mean") && v["mean"].is_number()) return v["mean"].get<double>();
+  return std::nullopt;
+}
+
+const Json* find_result(const Json& run, const std::string& dataset, const std::string& pipeline) {
+  for (const Json& r : run["results"])
+    if (r["dataset"] == dataset && r["pipeline"] == pipeline) return &r;
+  return nullptr;
+}
+
+void check_schema(const Json& j, const char* which) {
+  if (!j.is_object() || j.value("schema", "") != "firebot.bench/1" || !j.contains("results") || !j["results"].is_array())
+    throw ConfigError(std::string("baseline comparison: the ") + which + " is not a firebot.bench/1 run file");
+}
+
+}  // namespace
+
+std::vector<BaselineChange> compare_to_baseline(const Json& run, const Json& baseline,
+                                                const BaselineTolerances& tolerances) {
+  check_schema(run, "run");
+  check_schema(baseline, "baseline");
+  std::vector<BaselineChange> changes;
+  for (const Json& b : baseline["results"]) {
+    const std::string dataset = b["dataset"].get<std::string>(), pipeline = b["pipeline"].get<std::string>();
+    const Json* r = find_result(run, dataset, pipeline);
+    if (r == nullptr) {
+      changes.push_back({dataset, pipeline, "-", 0, 0, 0, "missing from the run"});
+      continue;
+    }
+    const Json& bm = b["metrics"];
+    const Json& rm = (*r)["metrics"];
+    auto compare = [&](const char* metric, bool higher_is_better, double allowed) {
+      const auto was = value_of(bm, metric);
+      if (!was) return;
+      const auto now = value_of(rm, metric);
+      if (!now) {
+        changes.push_back({dataset, pipeline, metric, *was, 0, allowed, "missing from the run"});
+        return;
+      }
+      if (higher_is_better ? *now < allowed : *now > allowed)
+        changes.push_back({dataset, pipeline, metric, *was, *now, allowed, "worse"});
+    };
+    for (const char* metric : kRates)
+      if (const auto was = value_of(bm, metric)) compare(metric, true, *was - tolerances.rate_abs);
+    if (const auto was = value_of(bm, "entropy")) compare("entropy", false, *was * (1.0 + tolerances.entropy_rel));
+    if (const auto was = value_of(bm, "speed_ratio"))
+      compare("speed_ratio", false, *was * (1.0 + tolerances.speed_ratio_rel));
+  }
+  return changes;
+}
+
+std::string format_changes(const std::vector<BaselineChange>& changes) {
+  std::string out;
+  char line[512];
+  std::snprintf(line, sizeof line, "%-22s %-26s %-17s %10s %10s %10s  %s\n", "dataset", "pipeline", "metric",
+                "baseline", "now", "allowed", "problem");
+  out += line;
+  for (const BaselineChange& c : changes) {
+    std::snprintf(line, sizeof line, "%-22s %-26s %-17s %10.4f %10.4f %10.4f  %s\n", c.dataset.c_str(),
+                  c.pipeline.c_str(), c.metric.c_str(), c.baseline, c.current, c.allowed, c.problem.c_str());
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace firebot

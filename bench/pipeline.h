@@ -1,0 +1,57 @@
+#pragma once
+// A feature pipeline of the benchmark (and of SLAM): extractor + optional
+// descriptor + matcher, built from the JSON pipeline objects of DESIGN.md:
+//   { "name": "SURF-BRIEF", "extractor": {"type": "surf", "params": {...}},
+//     "descriptor": {"type": "brief"}, "matcher": {"type": "bruteforce"} }
+// A pipeline whose matcher tracks (the gradient method's NCC tracker) has no
+// descriptor and detects on the left image only.
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/features.h"
+#include "core/params.h"
+
+namespace firebot {
+
+// What one stereo pair gives: keypoints of both images (for a tracker the
+// right ones are the tracked positions), the matches, and the time of the
+// timed part (detection + description + matching) in seconds.
+struct PairFeatures {
+  std::vector<cv::KeyPoint> left;
+  std::vector<cv::KeyPoint> right;
+  std::vector<cv::DMatch> matches;
+  double seconds = 0.0;
+};
+
+class Pipeline {
+ public:
+  // `where` names the source (config file and index) in error messages.
+  Pipeline(const Json& spec, const std::string& where);
+
+  const std::string& name() const { return name_; }
+  const std::string& extractor_type() const { return extractor_type_; }
+  const std::string& descriptor_type() const { return descriptor_type_; }  // empty for trackers
+  const std::string& matcher_type() const { return matcher_type_; }
+  bool tracks() const { return matcher_->tracks(); }
+
+  // Runs the pipeline on a preprocessed, rectified pair, timing it with a
+  // steady clock. Single-threaded only if the caller set cv::setNumThreads(1).
+  PairFeatures run(const Frame& left, const Frame& right) const;
+
+ private:
+  std::string name_, extractor_type_, descriptor_type_, matcher_type_;
+  std::unique_ptr<Extractor> extractor_;
+  std::unique_ptr<Descriptor> descriptor_;
+  std::unique_ptr<Matcher> matcher_;
+};
+
+// Reads {"schema": "firebot.pipelines/1", "pipelines": [...]}: every pipeline
+// is built (so unknown plugins and parameters fail here, naming the file,
+// the pipeline and the valid names), and names must be unique.
+std::vector<std::unique_ptr<Pipeline>> load_pipelines(const std::filesystem::path& config_file);
+std::vector<std::unique_ptr<Pipeline>> load_pipelines(const Json& config, const std::string& where);
+
+}  // namespace firebot
