@@ -29,7 +29,7 @@ if(FIREBOT_SANITIZE)
 endif()
 
 # ---- dependencies (all Debian packages, see scripts/setup.sh) --------------
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d dnn)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)

@@ -320,8 +320,14 @@ void run_dataset(const fs::path& root, const BenchOptions& options,
   std::size_t frozen_skipped = 0;
   // Writes the dataset's block from what was measured; `error` marks a
   // dataset cut short (a corrupt frame), whose means cover the pairs before it.
+  const auto wall_start = std::chrono::steady_clock::now();
   auto record_results = [&](std::size_t pairs_done, const char* error) {
     std::size_t used = records.empty() ? 0 : records[0].size();
+    // The runner's own overhead: wall time of the dataset minus the timed part.
+    double timed_s = 0.0;
+    for (const auto& per_pipeline : records)
+      for (const FrameRecord& r : per_pipeline) timed_s += r.seconds;
+    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
     const auto heat = heat_level(root);
     run["datasets"].push_back({{"name", name},
                                {"path", root.string()},
@@ -331,7 +337,10 @@ void run_dataset(const fs::path& root, const BenchOptions& options,
                                {"pairs_used", used},
                                {"frozen_skipped", frozen_skipped},
                                {"ground_truth", truth.available() ? "depth" : "none"},
-                               {"error", error ? Json(error) : Json()}});
+                               {"error", error ? Json(error) : Json()},
+                               {"wall_s", wall_s},
+                               {"timed_s", timed_s},
+                               {"overhead_share", wall_s > 0 && options.jobs == 1 ? Json(1.0 - timed_s / wall_s) : Json()}});
     const std::size_t first = run["results"].size();
     for (std::size_t p = 0; p < pipelines.size(); ++p)
       run["results"].push_back(summarise(*pipelines[p], name, records[p], options.per_frame));

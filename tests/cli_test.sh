@@ -97,6 +97,11 @@ expect_error "bench: dataset without pairs" "nopairs" "$firebot" bench --dataset
 expect_error "bench: corrupt PNG names the file" "$victim" "$firebot" bench --dataset "$work/tiny16" --pipelines ORB --out "$work/run_bad.json" --quiet
 json_check "$work/run_bad.json" "not d['completed'] and '$victim' in d['error'] and d['datasets'][0]['error'] is not None" \
   && pass "partial run file kept with the error" || fail "partial run file"
+expect_ok "report on the run file" "$firebot" report "$work/run.json" --out "$work/report"
+[[ -s "$work/report/report.html" && -s "$work/report/report.md" ]] && grep -q "<svg" "$work/report/report.html" \
+  && pass "report.html with plots and report.md written" || fail "report files"
+echo '{"schema": "firebot.bench/1", "results": [' >"$work/broken_run.json"
+expect_error "report: malformed run file names the file" "broken_run.json" "$firebot" report "$work/broken_run.json" --out "$work/report_bad"
 expect_error "bench: --update-baseline needs --baseline" "needs --baseline" "$firebot" bench --dataset "$work/sim" --update-baseline --out "$work/r.json"
 
 echo "$passes passed, $failures failed"

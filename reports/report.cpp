@@ -1,0 +1,563 @@
+#include "reports/report.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+
+#include "core/error.h"
+#include "reports/scoring.h"
+#include "reports/svg_plot.h"
+
+namespace firebot::report {
+namespace {
+
+// The report is built once as a list of blocks, then rendered to HTML and to
+// Markdown, so both files always hold the same tables and numbers.
+struct Table {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  std::vector<bool> bold;        // per row: the top candidates, as in the thesis tables
+  std::size_t text_columns = 1;  // the first columns are text (left-aligned), the rest numbers
+};
+
+struct Block {
+  enum class Kind { Heading, Paragraph, Note, List, Table, Chart, Code };
+  Kind kind = Kind::Paragraph;
+  int level = 2;   // headings
+  std::string id;  // heading anchor
+  std::string text;
+  std::vector<std::string> items;
+  Table table;
+  BarChart chart;
+};
+
+using Document = std::vector<Block>;
+
+Block heading(int level, std::string id, std::string text) {
+  Block b;
+  b.kind = Block::Kind::Heading;
+  b.level = level;
+  b.id = std::move(id);
+  b.text = std::move(text);
+  return b;
+}
+Block text_block(Block::Kind kind, std::string text) {
+  Block b;
+  b.kind = kind;
+  b.text = std::move(text);
+  return b;
+}
+Block list_block(std::vector<std::string> items) {
+  Block b;
+  b.kind = Block::Kind::List;
+  b.items = std::move(items);
+  return b;
+}
+Block table_block(Table table) {
+  Block b;
+  b.kind = Block::Kind::Table;
+  b.table = std::move(table);
+  return b;
+}
+Block chart_block(BarChart chart) {
+  Block b;
+  b.kind = Block::Kind::Chart;
+  b.chart = std::move(chart);
+  return b;
+}
+
+// A name usable as an HTML id: letters and digits, the rest as '-'.
+std::string slug(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    const bool alnum = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
+    if (alnum)
+      out += static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);
+    else if (!out.empty() && out.back() != '-')
+      out += '-';
+  }
+  while (!out.empty() && out.back() == '-') out.pop_back();
+  return out.empty() ? "x" : out;
+}
+
+// A JSON value for a reader: strings bare, fractions at 4 significant digits.
+std::string json_text(const Json& value) {
+  if (value.is_string()) return value.get<std::string>();
+  if (value.is_number_float()) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", value.get<double>());
+    return buf;
+  }
+  return value.dump();
+}
+
+std::vector<const ResultRow*> rows_of(const MergedRuns& m, const std::string& dataset) {
+  std::vector<const ResultRow*> rows;
+  for (const std::string& pipeline : m.pipelines)
+    if (const ResultRow* row = find_row(m, dataset, pipeline)) rows.push_back(row);
+  return rows;
+}
+
+// ---- views -----------------------------------------------------------------
+
+// Tables 10-12, plus the normalised entropy and the ground-truth columns that
+// any row of the dataset has.
+Table results_table(const MergedRuns& m, const std::string& dataset, const std::set<std::string>& top) {
+  const auto rows = rows_of(m, dataset);
+  const auto any = [&](std::optional<double> ResultRow::*field) {
+    return std::any_of(rows.begin(), rows.end(), [&](const ResultRow* r) { return (r->*field).has_value(); });
+  };
+  const bool tp = any(&ResultRow::true_precision), ip = any(&ResultRow::inlier_precision),
+             wi = any(&ResultRow::wrong_inliers);
+  Table t;
+  t.header = {"Combination",     "FPS",        "Keypoints", "Match rate",          "Total matches", "Recall",
+              "Correct matches", "Efficiency", "Entropy",   "Entropy (normalised)"};
+  if (tp) t.header.push_back("True precision");
+  if (ip) t.header.push_back("Inlier precision");
+  if (wi) t.header.push_back("Wrong inliers");
+  for (const ResultRow* r : rows) {
+    std::vector<std::string> cells = {r->pipeline,
+                                      format_number(r->fps, 1),
+                                      format_number(r->keypoints, 0),
+                                      format_number(r->match_rate, 3),
+                                      format_number(r->matches, 0),
+                                      format_number(r->recall, 3),
+                                      format_number(r->correct_matches, 0),
+                                      format_number(r->efficiency, 3),
+                                      format_number(r->entropy_counts, 0),
+                                      format_number(r->entropy, 2)};
+    if (tp) cells.push_back(format_number(r->true_precision, 3));
+    if (ip) cells.push_back(format_number(r->inlier_precision, 3));
+    if (wi) cells.push_back(format_number(r->wrong_inliers, 1));
+    t.rows.push_back(std::move(cells));
+    t.bold.push_back(top.count(r->pipeline) > 0);
+  }
+  return t;
+}
+
+// How each mean came about: frames counted, frames that needed special
+// handling, speed relative to the reference pipeline, and the source file.
+Table frames_table(const MergedRuns& m, const std::vector<RunFile>& runs, const std::string& dataset) {
+  Table t;
+  t.header = {"Combination", "Extractor",       "Descriptor",           "Matcher",         "Run file",
+              "Frames",      "Without matches", "Below RANSAC minimum", "Without inliers", "Speed ratio"};
+  t.text_columns = 5;
+  for (const ResultRow* r : rows_of(m, dataset)) {
+    t.rows.push_back({r->pipeline, r->extractor, r->descriptor.value_or("none (tracker)"),
+                      r->matcher.empty() ? "-" : r->matcher, runs[r->run].path.filename().string(),
+                      format_number(r->frames, 0), format_number(r->frames_without_matches, 0),
+                      format_number(r->frames_below_ransac_minimum, 0), format_number(r->frames_without_inliers, 0),
+                      format_number(r->speed_ratio, 2)});
+    t.bold.push_back(false);
+  }
+  return t;
+}
+
+// The dataset's entry of the run file in words: the schema's fields in its
+// order, then any others.
+std::string dataset_summary(const Json& info) {
+  static const std::vector<std::string> kOrder = {"path",       "heat_level",     "pairs_selected",
+                                                  "pairs_used", "frozen_skipped", "ground_truth"};
+  std::string text;
+  const auto add = [&](const std::string& key, const Json& value) {
+    text += (text.empty() ? "" : "; ") + key + ": " + json_text(value);
+  };
+  for (const std::string& key : kOrder)
+    if (info.contains(key)) add(key, info.at(key));
+  for (const auto& [key, value] : info.items())
+    if (key != "name" && std::find(kOrder.begin(), kOrder.end(), key) == kOrder.end()) add(key, value);
+  return text.empty() ? "No details recorded." : text + ".";
+}
+
+// Fig. 5.14: one group per extractor, one bar per dataset. Pipelines sharing
+// an extractor detect the same keypoints; their mean is shown.
+BarChart keypoints_chart(const MergedRuns& m) {
+  BarChart c;
+  c.id = "fig-keypoints";
+  c.title = "Keypoints per extractor over the datasets (fig. 5.14)";
+  c.y_label = "Mean keypoints (left image)";
+  c.decimals = 0;
+  for (const ResultRow& r : m.rows)
+    if (std::find(c.groups.begin(), c.groups.end(), r.extractor) == c.groups.end()) c.groups.push_back(r.extractor);
+  for (const std::string& dataset : m.datasets) {
+    BarSeries s{dataset, {}};
+    for (const std::string& extractor : c.groups) {
+      double sum = 0;
+      int n = 0;
+      for (const ResultRow& r : m.rows)
+        if (r.dataset == dataset && r.extractor == extractor) sum += r.keypoints, ++n;
+      s.values.push_back(n > 0 ? std::optional<double>(sum / n) : std::nullopt);
+    }
+    c.series.push_back(std::move(s));
+  }
+  return c;
+}
+
+// Fig. 5.15: match rate, recall and efficiency per combination of one dataset.
+BarChart rates_chart(const MergedRuns& m, const std::string& dataset) {
+  BarChart c;
+  c.id = "fig-rates-" + slug(dataset);
+  c.title = "Rate metrics, " + dataset + " (fig. 5.15)";
+  c.y_label = "Rate";
+  c.decimals = 3;
+  BarSeries rate{"Match rate", {}}, recall{"Recall", {}}, efficiency{"Efficiency", {}};
+  for (const ResultRow* r : rows_of(m, dataset)) {
+    c.groups.push_back(r->pipeline);
+    rate.values.push_back(r->match_rate);
+    recall.values.push_back(r->recall);
+    efficiency.values.push_back(r->efficiency);
+  }
+  c.series = {rate, recall, efficiency};
+  return c;
+}
+
+// Figs. 5.16-5.17: relative change (a - b) / b of each rate, in percent.
+BarChart change_chart(const MergedRuns& m, const std::string& a, const std::string& b) {
+  BarChart c;
+  c.id = "fig-change-" + slug(a) + "-vs-" + slug(b);
+  c.title = "Change in rate metrics in " + a + " relative to " + b + " (figs. 5.16-5.17)";
+  c.y_label = "Relative change (%)";
+  c.decimals = 1;
+  c.value_suffix = "%";
+  const auto change = [](double va, double vb) {
+    return vb != 0 ? std::optional<double>(100.0 * (va - vb) / vb) : std::nullopt;
+  };
+  BarSeries rate{"Match rate", {}}, recall{"Recall", {}}, efficiency{"Efficiency", {}};
+  for (const std::string& pipeline : m.pipelines) {
+    const ResultRow* ra = find_row(m, a, pipeline);
+    const ResultRow* rb = find_row(m, b, pipeline);
+    if (!ra || !rb) continue;
+    c.groups.push_back(pipeline);
+    rate.values.push_back(change(ra->match_rate, rb->match_rate));
+    recall.values.push_back(change(ra->recall, rb->recall));
+    efficiency.values.push_back(change(ra->efficiency, rb->efficiency));
+  }
+  c.series = {rate, recall, efficiency};
+  return c;
+}
+
+// Figs. 5.18 and 5.19: one metric per combination, one bar per dataset.
+BarChart per_dataset_chart(const MergedRuns& m, std::string id, std::string title, std::string y_label, int decimals,
+                           std::optional<double> (*get)(const ResultRow&)) {
+  BarChart c;
+  c.id = std::move(id);
+  c.title = std::move(title);
+  c.y_label = std::move(y_label);
+  c.decimals = decimals;
+  c.groups = m.pipelines;
+  for (const std::string& dataset : m.datasets) {
+    BarSeries s{dataset, {}};
+    for (const std::string& pipeline : m.pipelines) {
+      const ResultRow* r = find_row(m, dataset, pipeline);
+      s.values.push_back(r ? get(*r) : std::nullopt);
+    }
+    c.series.push_back(std::move(s));
+  }
+  return c;
+}
+
+std::string rated(double score) {
+  return std::string(rating_name(rating_of(score))) + " (" + format_number(score, 2) + ")";
+}
+
+Table ranking_table(const std::vector<Candidate>& top) {
+  Table t;
+  t.header = {"Rank",      "Candidate",       "Number of keypoints", "Efficiency", "Distribution of keypoints",
+              "Real-time", "BoVW compatible", "Mean score",          "Datasets"};
+  t.text_columns = 7;
+  for (std::size_t i = 0; i < top.size(); ++i) {
+    const Candidate& c = top[i];
+    t.rows.push_back({std::to_string(i + 1), c.pipeline, rated(c.keypoints), rated(c.efficiency), rated(c.distribution),
+                      rated(c.real_time), c.bovw ? "Yes" : "No", format_number(c.mean, 2), std::to_string(c.datasets)});
+    t.bold.push_back(false);
+  }
+  return t;
+}
+
+Table bands_table() {
+  Table t;
+  t.header = {"Rating", "Insufficient", "Sufficient", "Good", "Very good", "High", "Excellent"};
+  t.rows = {{"Score", "< 5.5", "[5.5, 6.5)", "[6.5, 7.5)", "[7.5, 8.5)", "[8.5, 10.0)", "10.0"}};
+  t.bold = {false};
+  t.text_columns = 7;
+  return t;
+}
+
+// What produced a run: its file, status, environment and protocol.
+void add_run_section(Document& doc, const RunFile& run, std::size_t index) {
+  const Json& j = run.json;
+  doc.push_back(
+      heading(3, "run-" + std::to_string(index + 1), "Run " + std::to_string(index + 1) + ": " + run.path.string()));
+  Table t;
+  t.header = {"Field", "Value"};
+  t.text_columns = 2;
+  const auto add = [&](const std::string& key, const Json& value) {
+    t.rows.push_back({key, json_text(value)});
+    t.bold.push_back(false);
+  };
+  for (const char* key : {"schema", "created_utc", "completed", "error", "reference_pipeline"})
+    if (j.contains(key)) add(key, j.at(key));
+  for (const auto& [key, value] : j.at("environment").items()) add("environment." + key, value);
+  std::string names;
+  for (const Json& d : j.at("datasets")) names += (names.empty() ? "" : ", ") + d.at("name").get<std::string>();
+  add("datasets", names.empty() ? Json("none") : Json(names));
+  add("results", j.at("results").size());
+  doc.push_back(table_block(std::move(t)));
+  doc.push_back(text_block(Block::Kind::Paragraph, "Protocol:"));
+  doc.push_back(text_block(Block::Kind::Code, j.at("protocol").dump(2)));
+}
+
+// Warnings a reader must see before trusting the numbers.
+std::vector<std::string> run_warnings(const std::vector<RunFile>& runs) {
+  std::vector<std::string> notes;
+  for (const RunFile& run : runs) {
+    const Json& j = run.json;
+    if (!j.at("completed").get<bool>()) {
+      const std::string why =
+          j.contains("error") && j.at("error").is_string() ? j.at("error").get<std::string>() : "no reason recorded";
+      notes.push_back(run.path.string() + " did not complete (" + why + "): its results may be partial.");
+    }
+    const Json& env = j.at("environment");
+    if (env.at("timing_under_load").get<bool>()) {
+      const std::string jobs = env.contains("jobs") ? json_text(env.at("jobs")) : "several";
+      notes.push_back(run.path.string() + ": timings were taken under load (" + jobs +
+                      " jobs in parallel): FPS and speed ratios are not isolated.");
+    }
+  }
+  return notes;
+}
+
+Document build_document(const std::vector<RunFile>& runs, const MergedRuns& m) {
+  const std::vector<Candidate> top = rank_candidates(m, 6);
+  std::set<std::string> top_names;
+  for (const Candidate& c : top) top_names.insert(c.pipeline);
+  if (top_names.size() == m.pipelines.size()) top_names.clear();  // bold only means something when some are left out
+
+  Document doc;
+  std::string files;
+  for (const RunFile& run : runs) files += (files.empty() ? "" : ", ") + run.path.string();
+  std::string datasets;
+  for (const std::string& d : m.datasets) datasets += (datasets.empty() ? "" : ", ") + d;
+  doc.push_back(text_block(Block::Kind::Paragraph,
+                           "Generated by firebot report from " + std::to_string(runs.size()) + " run file(s): " +
+                               files + ". Datasets in the order given: " + (datasets.empty() ? "none" : datasets) +
+                               " (give them from the coldest to the hottest to read the change plots as in the "
+                               "thesis). Bold rows are the top candidates of the ranking."));
+  for (const std::string& note : run_warnings(runs)) doc.push_back(text_block(Block::Kind::Note, note));
+  if (m.rows.empty()) doc.push_back(text_block(Block::Kind::Note, "The run files hold no results."));
+
+  doc.push_back(heading(2, "results", "Results per dataset (tables 10-12)"));
+  doc.push_back(text_block(Block::Kind::Paragraph,
+                           "Means over the frames of each dataset. Entropy is on the thesis's scale (chi-squared on "
+                           "inlier counts per bin, 320 bins); Entropy (normalised) is eq. 44 with shares, 0 (uniform) "
+                           "to 319 (one bin). Ground-truth columns appear when the dataset has ground truth."));
+  for (std::size_t d = 0; d < m.datasets.size(); ++d) {
+    const std::string& dataset = m.datasets[d];
+    doc.push_back(heading(3, "results-" + slug(dataset), dataset));
+    const Json& info = m.dataset_info[d];
+    if (info.contains("error") && info.at("error").is_string())
+      doc.push_back(text_block(Block::Kind::Note, dataset + ": " + info.at("error").get<std::string>()));
+    doc.push_back(text_block(Block::Kind::Paragraph, dataset_summary(m.dataset_info[d])));
+    doc.push_back(table_block(results_table(m, dataset, top_names)));
+    doc.push_back(table_block(frames_table(m, runs, dataset)));
+  }
+
+  doc.push_back(heading(2, "keypoints", "Keypoints per extractor (fig. 5.14)"));
+  doc.push_back(chart_block(keypoints_chart(m)));
+
+  doc.push_back(heading(2, "rates", "Rate metrics (fig. 5.15)"));
+  for (const std::string& dataset : m.datasets) doc.push_back(chart_block(rates_chart(m, dataset)));
+
+  doc.push_back(heading(2, "change", "Change of the rates between datasets (figs. 5.16-5.17)"));
+  if (m.datasets.size() < 2) {
+    doc.push_back(text_block(Block::Kind::Paragraph, "Needs at least two datasets."));
+  } else {
+    doc.push_back(text_block(Block::Kind::Paragraph,
+                             "For each pair of consecutive datasets A, B: 100 x (A - B) / B per combination. Negative "
+                             "values are a decrease in A with respect to B, as figs. 5.16-5.17 show for TSC 1 and "
+                             "TSC 2 with respect to TSC 3."));
+    for (std::size_t d = 0; d + 1 < m.datasets.size(); ++d)
+      doc.push_back(chart_block(change_chart(m, m.datasets[d], m.datasets[d + 1])));
+  }
+
+  doc.push_back(heading(2, "entropy", "Mean entropy (fig. 5.18)"));
+  doc.push_back(chart_block(per_dataset_chart(m, "fig-entropy", "Mean entropy per frame (fig. 5.18, thesis scale)",
+                                              "Entropy (chi-squared on counts)", 0,
+                                              [](const ResultRow& r) { return r.entropy_counts; })));
+  doc.push_back(heading(2, "fps", "Frames per second (fig. 5.19)"));
+  doc.push_back(chart_block(per_dataset_chart(m, "fig-fps", "Average frames per second (fig. 5.19)", "FPS (timed part)",
+                                              1, [](const ResultRow& r) { return std::optional<double>(r.fps); })));
+
+  doc.push_back(heading(2, "ranking", "Ranking of the top candidates (tables 13-14)"));
+  doc.push_back(list_block(scoring_rule_text()));
+  doc.push_back(table_block(bands_table()));
+  doc.push_back(table_block(ranking_table(top)));
+  doc.push_back(text_block(Block::Kind::Paragraph, "Scores of all combinations, by the same rule:"));
+  doc.push_back(table_block(ranking_table(rank_candidates(m, m.pipelines.size()))));
+
+  doc.push_back(heading(2, "runs", "Runs: environment and protocol"));
+  for (std::size_t r = 0; r < runs.size(); ++r) add_run_section(doc, runs[r], r);
+  doc.push_back(heading(3, "merge", "Merged results"));
+  if (m.overrides.empty())
+    doc.push_back(text_block(Block::Kind::Paragraph, "No dataset x pipeline appears in more than one run file."));
+  else
+    doc.push_back(list_block(m.overrides));
+  return doc;
+}
+
+// ---- rendering -------------------------------------------------------------
+
+constexpr const char* kTitle = "Firebot benchmark report";
+
+constexpr const char* kStyle = R"(body { font-family: sans-serif; margin: 24px; color: #222; }
+table { border-collapse: collapse; margin: 8px 0 20px 0; font-size: 13px; }
+th, td { border: 1px solid #bbb; padding: 3px 8px; }
+th { background: #eef1f5; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
+tr.top td { font-weight: bold; }
+.note { background: #fff3cd; border-left: 4px solid #e0a800; padding: 6px 10px; margin: 8px 0; }
+.plot { margin: 8px 0 24px 0; }
+.plot svg { max-width: 100%; height: auto; }
+figure { margin: 0; }
+figcaption { font-size: 12px; color: #555; }
+pre { background: #f6f8fa; padding: 8px; font-size: 12px; overflow-x: auto; }
+nav li { margin: 2px 0; })";
+
+std::string html_table(const Table& t) {
+  std::ostringstream out;
+  out << "<table>\n<thead><tr>";
+  for (const auto& h : t.header) out << "<th>" << xml_escape(h) << "</th>";
+  out << "</tr></thead>\n<tbody>\n";
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    out << (t.bold[r] ? "<tr class=\"top\">" : "<tr>");
+    for (std::size_t c = 0; c < t.rows[r].size(); ++c)
+      out << (c < t.text_columns ? "<td>" : "<td class=\"num\">") << xml_escape(t.rows[r][c]) << "</td>";
+    out << "</tr>\n";
+  }
+  out << "</tbody>\n</table>\n";
+  return out.str();
+}
+
+std::string render_html(const Document& doc) {
+  std::ostringstream out;
+  out << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\"/>\n<title>" << kTitle
+      << "</title>\n<style>\n"
+      << kStyle << "\n</style>\n</head>\n<body>\n<h1>" << kTitle << "</h1>\n";
+  out << "<nav>\n<ul>\n";
+  for (const Block& b : doc)
+    if (b.kind == Block::Kind::Heading && b.level == 2)
+      out << "<li><a href=\"#" << b.id << "\">" << xml_escape(b.text) << "</a></li>\n";
+  out << "</ul>\n</nav>\n";
+  for (const Block& b : doc) {
+    switch (b.kind) {
+      case Block::Kind::Heading:
+        out << "<h" << b.level << " id=\"" << b.id << "\">" << xml_escape(b.text) << "</h" << b.level << ">\n";
+        break;
+      case Block::Kind::Paragraph:
+        out << "<p>" << xml_escape(b.text) << "</p>\n";
+        break;
+      case Block::Kind::Note:
+        out << "<p class=\"note\"><strong>Note:</strong> " << xml_escape(b.text) << "</p>\n";
+        break;
+      case Block::Kind::List:
+        out << "<ul>\n";
+        for (const auto& item : b.items) out << "<li>" << xml_escape(item) << "</li>\n";
+        out << "</ul>\n";
+        break;
+      case Block::Kind::Table:
+        out << html_table(b.table);
+        break;
+      case Block::Kind::Chart:
+        out << "<figure id=\"" << b.chart.id << "\">\n<div class=\"plot\">\n"
+            << bar_chart_svg(b.chart) << "</div>\n<figcaption>" << xml_escape(b.chart.title)
+            << ". The numbers are also in report.md.</figcaption>\n</figure>\n";
+        break;
+      case Block::Kind::Code:
+        out << "<pre>" << xml_escape(b.text) << "</pre>\n";
+        break;
+    }
+  }
+  out << "</body>\n</html>\n";
+  return out.str();
+}
+
+std::string markdown_table(const Table& t) {
+  std::ostringstream out;
+  out << '|';
+  for (const auto& h : t.header) out << ' ' << markdown_cell(h) << " |";
+  out << "\n|";
+  for (std::size_t c = 0; c < t.header.size(); ++c) out << (c < t.text_columns ? "---|" : "---:|");
+  out << '\n';
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    out << '|';
+    for (const auto& cell : t.rows[r]) {
+      const std::string text = markdown_cell(cell);
+      out << ' ' << (t.bold[r] && text != "-" ? "**" + text + "**" : text) << " |";
+    }
+    out << '\n';
+  }
+  return out.str();
+}
+
+std::string render_markdown(const Document& doc) {
+  std::ostringstream out;
+  out << "# " << kTitle << "\n\n";
+  for (const Block& b : doc) {
+    switch (b.kind) {
+      case Block::Kind::Heading:
+        out << std::string(static_cast<std::size_t>(b.level), '#') << ' ' << b.text << "\n\n";
+        break;
+      case Block::Kind::Paragraph:
+        out << b.text << "\n\n";
+        break;
+      case Block::Kind::Note:
+        out << "> **Note:** " << b.text << "\n\n";
+        break;
+      case Block::Kind::List:
+        for (const auto& item : b.items) out << "- " << item << '\n';
+        out << '\n';
+        break;
+      case Block::Kind::Table:
+        out << markdown_table(b.table) << '\n';
+        break;
+      case Block::Kind::Chart:
+        out << "**" << b.chart.title << "** (plot: report.html#" << b.chart.id << "; " << b.chart.y_label << ")\n\n"
+            << bar_chart_markdown(b.chart) << '\n';
+        break;
+      case Block::Kind::Code:
+        out << "```json\n" << b.text << "\n```\n\n";
+        break;
+    }
+  }
+  return out.str();
+}
+
+void write_file(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  out.close();
+  if (!out) throw DataError(path, "cannot write the report");
+}
+
+}  // namespace
+
+ReportFiles write_report(const std::vector<RunFile>& runs, const std::filesystem::path& out_dir) {
+  if (runs.empty()) throw ConfigError("report: no run files given");
+  for (const RunFile& run : runs) validate_run(run);
+  const MergedRuns merged = merge_runs(runs);
+  const Document doc = build_document(runs, merged);
+
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec || !std::filesystem::is_directory(out_dir)) throw DataError(out_dir, "cannot create the output folder");
+  ReportFiles files{out_dir / "report.md", out_dir / "report.html"};
+  write_file(files.markdown, render_markdown(doc));
+  write_file(files.html, render_html(doc));
+  return files;
+}
+
+}  // namespace firebot::report
