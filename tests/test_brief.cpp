@@ -257,6 +257,29 @@ TEST_CASE("brief descriptor sizes 16 32 64 use prefixes of the pattern") {
   }
 }
 
+TEST_CASE("brief gives the same bits from 8-bit and 16-bit data of the same values") {
+  // An 8-bit frame's raw16 holds the same values widened: the 8-bit path
+  // smooths into 16-bit integers, the 16-bit path into float; both box sums
+  // are exact, so every comparison and bit agrees, also in keypoint order
+  // (the tests run top to bottom, the rows stay in keypoint order).
+  const Frame frame = make_frame(testing::textured_image(cv::Size(320, 240), 4));
+  std::vector<cv::KeyPoint> keypoints;
+  for (int k = 0; k < 200; ++k)
+    keypoints.emplace_back(cv::Point2f(static_cast<float>(30 + (k * 37) % 260), static_cast<float>(220 - (k * 53) % 190)),
+                           7.f);
+  auto keypoints16 = keypoints;
+  const cv::Mat d8 = brief({{"depth", "8"}})->compute(frame, keypoints);
+  const cv::Mat d16 = brief({{"depth", "16"}})->compute(frame, keypoints16);
+  REQUIRE(d8.rows > 150);
+  REQUIRE(d8.rows == d16.rows);
+  CHECK(cv::norm(d8, d16, cv::NORM_HAMMING) == 0.0);
+  for (std::size_t k = 0; k < keypoints.size(); ++k) CHECK(keypoints[k].pt == keypoints16[k].pt);
+  // And the row of a keypoint does not depend on the others.
+  std::vector<cv::KeyPoint> one{keypoints[17]};
+  const cv::Mat single = brief()->compute(frame, one);
+  CHECK(cv::norm(single, d8.row(17), cv::NORM_HAMMING) == 0.0);
+}
+
 TEST_CASE("brief errors are typed") {
   CHECK_THROWS_AS(brief({{"descriptorSize", 20}}), ConfigError);
   CHECK_THROWS_WITH(brief({{"descriptorSize", 20}}), Catch::Contains("descriptorSize") && Catch::Contains("16, 32, 64"));

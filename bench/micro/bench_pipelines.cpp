@@ -1,64 +1,98 @@
-// Whole stereo pairs of the thesis combinations: detect left and right,
-// describe both, match with cross-check, as the benchmark protocol times them
-// (sec. 4.4.2). The right image is the left one shifted by 12 px with noise,
-// like the reference pair in ../shared/reference/opencv-contrib-4.6.
-// Compare with BM_Reference_OrbDetectAndCompute of the same run.
+// Whole stereo pairs of every thesis combination of configs/thesis.json
+// (tables 10-12, with the thesis parameters of sec. 4.4.1, e.g. SURF's
+// hessianThreshold = 5), as the benchmark protocol times them (sec. 4.4.2):
+// detect left and right, describe both, match (brute force with cross-check;
+// the gradient method's NCC tracker, which needs no descriptor). On the
+// textured pair and the garage-hot pair (bench_frames.h). Registered at start
+// from the config: BM_StereoPair/<combination>/<image>. Compare with
+// BM_Reference_OrbDetectAndCompute(_GarageHot) of the same run.
+// Counters: keypoints_left, keypoints_right (after description), matches.
 
 #include <benchmark/benchmark.h>
+
+#include <fstream>
 #include <opencv2/core.hpp>
 
+#include "bench/micro/bench_frames.h"
 #include "core/features.h"
+#include "core/params.h"
 #include "core/registry.h"
-#include "tests/feature_fixtures.h"
 
 namespace {
 
-struct StereoBenchPair {
-  firebot::Frame left;
-  firebot::Frame right;
-};
+using firebot::Json;
+using firebot::Registry;
+using firebot::microbench::BenchImage;
 
-const StereoBenchPair& bench_pair() {
-  static const StereoBenchPair pair = [] {
-    const cv::Mat left = firebot::testing::textured_image(cv::Size(640, 512), 1);
-    const cv::Mat shifted = firebot::testing::warp(left, firebot::testing::translation(-12.0, 0.0));
-    return StereoBenchPair{firebot::testing::make_frame(left),
-                           firebot::testing::make_frame(firebot::testing::add_gaussian_noise(shifted, 3.0))};
-  }();
-  return pair;
-}
-
-void run_pipeline(benchmark::State& state, const char* extractor_type, const char* descriptor_type,
-                  const firebot::Json& descriptor_params) {
+// A pipeline object of configs/thesis.json: {"name", "extractor": {"type",
+// "params"}, "descriptor": {...} (optional), "matcher": {...}}.
+void run_pipeline(benchmark::State& state, const Json& pipeline, BenchImage image) {
   cv::setNumThreads(1);
-  using firebot::Registry;
-  const auto extractor = Registry<firebot::Extractor>::instance().create(extractor_type);
-  const auto descriptor = Registry<firebot::Descriptor>::instance().create(descriptor_type, descriptor_params);
-  const auto matcher = Registry<firebot::Matcher>::instance().create("bruteforce");
-  const auto& pair = bench_pair();
-  std::size_t matches = 0, keypoints = 0;
+  auto params = [](const Json& stage) { return stage.value("params", Json::object()); };
+  const Json& e = pipeline.at("extractor");
+  const Json& m = pipeline.at("matcher");
+  const auto extractor = Registry<firebot::Extractor>::instance().create(e.at("type").get<std::string>(), params(e));
+  const auto matcher = Registry<firebot::Matcher>::instance().create(m.at("type").get<std::string>(), params(m));
+  std::unique_ptr<firebot::Descriptor> descriptor;
+  if (pipeline.contains("descriptor")) {
+    const Json& d = pipeline.at("descriptor");
+    descriptor = Registry<firebot::Descriptor>::instance().create(d.at("type").get<std::string>(), params(d));
+  }
+  const auto& pair = firebot::microbench::bench_pair(image);
+  const firebot::DescriptorNorm norm = descriptor ? descriptor->norm() : firebot::DescriptorNorm::L2;
+  std::size_t matches = 0, left_count = 0, right_count = 0;
   for (auto _ : state) {
-    firebot::FeatureSet left{&pair.left, extractor->detect(pair.left), {}, descriptor->norm()};
-    firebot::FeatureSet right{&pair.right, extractor->detect(pair.right), {}, descriptor->norm()};
-    left.descriptors = descriptor->compute(pair.left, left.keypoints);
-    right.descriptors = descriptor->compute(pair.right, right.keypoints);
+    firebot::FeatureSet left{&pair.left, extractor->detect(pair.left), {}, norm};
+    firebot::FeatureSet right{&pair.right, extractor->detect(pair.right), {}, norm};
+    if (descriptor) {
+      left.descriptors = descriptor->compute(pair.left, left.keypoints);
+      right.descriptors = descriptor->compute(pair.right, right.keypoints);
+    }
     const auto found = matcher->match(left, right);
     matches = found.size();
-    keypoints = left.keypoints.size();
+    left_count = left.keypoints.size();
+    right_count = right.keypoints.size();
     benchmark::DoNotOptimize(found.data());
   }
-  state.counters["keypoints_left"] = static_cast<double>(keypoints);
+  state.counters["keypoints_left"] = static_cast<double>(left_count);
+  state.counters["keypoints_right"] = static_cast<double>(right_count);
   state.counters["matches"] = static_cast<double>(matches);
 }
 
-void BM_StereoPair_SurfBrief(benchmark::State& state) { run_pipeline(state, "surf", "brief", {}); }
-void BM_StereoPair_SurfSurf(benchmark::State& state) {
-  run_pipeline(state, "surf", "surf", {{"reuseOrientation", true}});
+// "Gradient-based (8-bit)" -> "Gradient-based_8-bit": names usable in --benchmark_filter.
+std::string benchmark_name(const std::string& combination) {
+  std::string out;
+  for (const char c : combination) {
+    if (c == '(' || c == ')') continue;
+    out += c == ' ' ? '_' : c;
+  }
+  return out;
 }
-void BM_StereoPair_OrbOrb(benchmark::State& state) { run_pipeline(state, "orb", "orb", {}); }
+
+// Runs before main (benchmark_main): reads the config and registers one
+// benchmark per combination and image; a broken config registers one that fails.
+const bool kRegistered = [] {
+  const std::string file = FIREBOT_SOURCE_DIR "/configs/thesis.json";
+  try {
+    std::ifstream in(file);
+    if (!in) throw std::runtime_error("cannot open");
+    const Json config = Json::parse(in);
+    for (const Json& pipeline : config.at("pipelines")) {
+      const std::string name = "BM_StereoPair/" + benchmark_name(pipeline.at("name").get<std::string>());
+      for (const auto& [suffix, image] : {std::pair{"/textured", BenchImage::Textured},
+                                         std::pair{"/garage_hot", BenchImage::GarageHot}})
+        benchmark::RegisterBenchmark((name + suffix).c_str(),
+                                     [pipeline, image = image](benchmark::State& state) {
+                                       run_pipeline(state, pipeline, image);
+                                     })
+            ->Unit(benchmark::kMillisecond);
+    }
+  } catch (const std::exception& error) {
+    const std::string message = file + ": " + error.what();
+    benchmark::RegisterBenchmark("BM_StereoPair/config_error",
+                                 [message](benchmark::State& state) { state.SkipWithError(message.c_str()); });
+  }
+  return true;
+}();
 
 }  // namespace
-
-BENCHMARK(BM_StereoPair_SurfBrief)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_StereoPair_SurfSurf)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_StereoPair_OrbOrb)->Unit(benchmark::kMillisecond);

@@ -1,77 +1,104 @@
-// Our SURF (plugins/common/surf_core.h) on the 640x512 textured image, single
-// thread. Compare with BM_Reference_OrbDetectAndCompute of the same run
+// Our SURF (plugins/common/surf_core.h), single thread, on the textured
+// image and on the garage-hot frame (bench_frames.h; its mask honoured).
+// Compare with BM_Reference_OrbDetectAndCompute of the same run and image
 // (bench_reference.cpp); target: detect + 64-d describe <= 2x that.
+// Counters: keypoints per image, s_per_1000kp (time per 1000 keypoints).
 
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 
+#include "bench/micro/bench_frames.h"
 #include "core/features.h"
 #include "core/registry.h"
-#include "tests/feature_fixtures.h"
+#include "plugins/common/surf_core.h"
 
 namespace {
 
-const firebot::Frame& surf_bench_frame() {
-  static const firebot::Frame frame = firebot::testing::make_frame(firebot::testing::textured_image(cv::Size(640, 512), 1));
-  return frame;
-}
+using firebot::microbench::bench_frame;
+using firebot::microbench::BenchImage;
 
 std::unique_ptr<firebot::Extractor> surf_extractor() {
   return firebot::Registry<firebot::Extractor>::instance().create("surf");
 }
 
-}  // namespace
+void set_keypoint_counters(benchmark::State& state, std::size_t keypoints) {
+  state.counters["keypoints"] = static_cast<double>(keypoints);
+  state.counters["s_per_1000kp"] = benchmark::Counter(static_cast<double>(keypoints) / 1000.0,
+                                                      benchmark::Counter::kIsIterationInvariantRate |
+                                                          benchmark::Counter::kInvert);
+}
 
-static void BM_SurfDetect(benchmark::State& state) {
+void BM_SurfDetect(benchmark::State& state, BenchImage image) {
   cv::setNumThreads(1);
   const auto extractor = surf_extractor();
+  const firebot::Frame& frame = bench_frame(image);
   std::vector<cv::KeyPoint> keypoints;
   for (auto _ : state) {
-    keypoints = extractor->detect(surf_bench_frame());
+    keypoints = extractor->detect(frame);
     benchmark::DoNotOptimize(keypoints.data());
   }
-  state.counters["keypoints"] = static_cast<double>(keypoints.size());
+  set_keypoint_counters(state, keypoints.size());
 }
-BENCHMARK(BM_SurfDetect)->Unit(benchmark::kMillisecond);
 
-static void BM_SurfDetectAndDescribe64(benchmark::State& state) {
+// Detection (with orientation) followed by the 64-d description of the same
+// frame, along the detector's angles (reuseOrientation, as the SURF pipeline).
+void BM_SurfDetectAndDescribe64(benchmark::State& state, BenchImage image) {
   cv::setNumThreads(1);
   const auto extractor = surf_extractor();
-  const auto descriptor = firebot::Registry<firebot::Descriptor>::instance().create("surf", {{"extended", false}, {"reuseOrientation", true}});
+  const auto descriptor = firebot::Registry<firebot::Descriptor>::instance().create(
+      "surf", {{"extended", false}, {"reuseOrientation", true}});
+  const firebot::Frame& frame = bench_frame(image);
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
   for (auto _ : state) {
-    keypoints = extractor->detect(surf_bench_frame());
-    descriptors = descriptor->compute(surf_bench_frame(), keypoints);
+    keypoints = extractor->detect(frame);
+    descriptors = descriptor->compute(frame, keypoints);
     benchmark::DoNotOptimize(descriptors.data);
   }
-  state.counters["keypoints"] = static_cast<double>(keypoints.size());
+  set_keypoint_counters(state, keypoints.size());
 }
-BENCHMARK(BM_SurfDetectAndDescribe64)->Unit(benchmark::kMillisecond);
 
-// 128-d description only, reported per 1000 keypoints. The keypoints come
-// from our extractor with their angles, which the descriptor reuses
-// (reuseOrientation = true, as in the SURF pipeline); `recompute` = 1 sets
-// reuseOrientation = false, so the orientation is computed again per keypoint
-// (what OpenCV's SURF::compute does, and what this benchmark measured before
-// the parameter existed).
-static void BM_SurfDescribe128Per1000(benchmark::State& state) {
+// 128-d description only. The keypoints come from our extractor with their
+// angles, which the descriptor reuses (reuseOrientation = true, as in the
+// SURF pipeline); `recompute` = 1 sets reuseOrientation = false, so the
+// orientation is computed again per keypoint (what OpenCV's SURF::compute
+// does). `own_table` = 0: the descriptor finds the integral image the
+// detection kept (surf_core.h), as in a pipeline that describes the frame it
+// has just detected on; 1: the kept tables are dropped before every
+// description, which then builds its own (e.g. keypoints of another detector).
+void BM_SurfDescribe128(benchmark::State& state, BenchImage image) {
   cv::setNumThreads(1);
-  const bool recompute = state.range(0) != 0;
+  const bool recompute = state.range(0) != 0, own_table = state.range(1) != 0;
   const auto descriptor = firebot::Registry<firebot::Descriptor>::instance().create(
       "surf", {{"extended", true}, {"reuseOrientation", !recompute}});
-  const std::vector<cv::KeyPoint> detected = surf_extractor()->detect(surf_bench_frame());
+  const firebot::Frame& frame = bench_frame(image);
+  const std::vector<cv::KeyPoint> detected = surf_extractor()->detect(frame);
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
   for (auto _ : state) {
+    if (own_table) firebot::surf::forget_kept_integrals();
     keypoints = detected;
-    descriptors = descriptor->compute(surf_bench_frame(), keypoints);
+    descriptors = descriptor->compute(frame, keypoints);
     benchmark::DoNotOptimize(descriptors.data);
   }
-  state.counters["keypoints"] = static_cast<double>(keypoints.size());
-  // Seconds per 1000 keypoints: elapsed time / (iterations * keypoints / 1000).
-  state.counters["s_per_1000_keypoints"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * static_cast<double>(detected.size()) / 1000.0,
-                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  set_keypoint_counters(state, detected.size());
 }
-BENCHMARK(BM_SurfDescribe128Per1000)->ArgName("recompute")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_CAPTURE(BM_SurfDetect, textured, BenchImage::Textured)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_SurfDetect, garage_hot, BenchImage::GarageHot)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_SurfDetectAndDescribe64, textured, BenchImage::Textured)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_SurfDetectAndDescribe64, garage_hot, BenchImage::GarageHot)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_SurfDescribe128, textured, BenchImage::Textured)
+    ->ArgNames({"recompute", "own_table"})
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({0, 1})
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_SurfDescribe128, garage_hot, BenchImage::GarageHot)
+    ->ArgNames({"recompute", "own_table"})
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({0, 1})
+    ->Unit(benchmark::kMillisecond);

@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 
 #include "core/error.h"
 
@@ -210,15 +211,50 @@ std::vector<PointPair> generate_brief_pattern(int pairs, int patch_size, std::ui
   return pattern;
 }
 
-void brief_tests(const cv::Mat& smoothed, cv::Point centre, const std::vector<PointPair>& pairs, int bits,
-                 std::uint8_t* out) {
-  std::fill(out, out + bits / 8, std::uint8_t{0});
+PairOffsets pair_offsets(const std::vector<PointPair>& pairs, int bits, std::size_t row_elements) {
+  if (bits < 0 || bits % 8 != 0 || static_cast<std::size_t>(bits) > pairs.size())
+    throw std::logic_error("brief: " + std::to_string(bits) + " bits from " + std::to_string(pairs.size()) + " pairs");
+  PairOffsets offsets;
+  const auto row = static_cast<std::ptrdiff_t>(row_elements);
   for (int i = 0; i < bits; ++i) {
     const PointPair& pair = pairs[static_cast<std::size_t>(i)];
-    const float first = smoothed.at<float>(centre.y + pair.y1, centre.x + pair.x1);
-    const float second = smoothed.at<float>(centre.y + pair.y2, centre.x + pair.x2);
-    set_bit(out, i, first < second);
+    offsets.first.push_back(pair.y1 * row + pair.x1);
+    offsets.second.push_back(pair.y2 * row + pair.x2);
   }
+  return offsets;
+}
+
+namespace {
+
+// Eight tests per byte, each bit set from a comparison without a branch (the
+// outcomes are random, a branch per bit would be mispredicted half the time).
+template <typename T>
+void brief_tests_typed(const cv::Mat& smoothed, cv::Point centre, const PairOffsets& offsets, std::uint8_t* out) {
+  const T* at = smoothed.ptr<T>(centre.y) + centre.x;
+  const std::ptrdiff_t* first = offsets.first.data();
+  const std::ptrdiff_t* second = offsets.second.data();
+  const std::size_t bytes = offsets.first.size() / 8;
+  for (std::size_t byte = 0; byte < bytes; ++byte, first += 8, second += 8) {
+    unsigned value = 0;
+    for (unsigned bit = 0; bit < 8; ++bit) value |= static_cast<unsigned>(at[first[bit]] < at[second[bit]]) << bit;
+    out[byte] = static_cast<std::uint8_t>(value);
+  }
+}
+
+}  // namespace
+
+void brief_tests(const cv::Mat& smoothed, cv::Point centre, const PairOffsets& offsets, std::uint8_t* out) {
+  if (smoothed.type() == CV_32FC1)
+    brief_tests_typed<float>(smoothed, centre, offsets, out);
+  else if (smoothed.type() == CV_16UC1)
+    brief_tests_typed<std::uint16_t>(smoothed, centre, offsets, out);
+  else
+    throw std::logic_error("brief: smoothed image must be CV_32FC1 or CV_16UC1");
+}
+
+void brief_tests(const cv::Mat& smoothed, cv::Point centre, const std::vector<PointPair>& pairs, int bits,
+                 std::uint8_t* out) {
+  brief_tests(smoothed, centre, pair_offsets(pairs, bits, smoothed.step1()), out);
 }
 
 }  // namespace firebot::binary

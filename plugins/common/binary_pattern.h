@@ -74,10 +74,21 @@ struct PointPair {
 // std::normal_distribution differs between standard libraries.
 std::vector<PointPair> generate_brief_pattern(int pairs, int patch_size, std::uint32_t seed);
 
-// BRIEF's test tau(p; x, y) = 1 if p(x) < p(y), for pairs[0 .. bits) around
-// `centre` of `smoothed` (CV_32FC1). Bit i goes to bit (i % 8) of byte i / 8
-// (least significant first), as eq. 72's sum of 2^(i-1) tau_i. The caller
-// guarantees every point lies inside the image.
+// The first `bits` pairs (a multiple of 8) as element offsets from the
+// keypoint in an image with `row_elements` elements per row: computed once
+// per image, so each test is two loads.
+struct PairOffsets {
+  std::vector<std::ptrdiff_t> first, second;
+};
+PairOffsets pair_offsets(const std::vector<PointPair>& pairs, int bits, std::size_t row_elements);
+
+// BRIEF's test tau(p; x, y) = 1 if p(x) < p(y), for every pair of `offsets`
+// around `centre` of `smoothed` (CV_32FC1, or CV_16UC1 for box sums of 8-bit
+// images; its row length must be the one the offsets were made for). Bit i
+// goes to bit (i % 8) of byte i / 8 (least significant first), as eq. 72's
+// sum of 2^(i-1) tau_i. The caller guarantees every point lies inside the image.
+void brief_tests(const cv::Mat& smoothed, cv::Point centre, const PairOffsets& offsets, std::uint8_t* out);
+// The same for pairs[0 .. bits) (offsets made on the fly).
 void brief_tests(const cv::Mat& smoothed, cv::Point centre, const std::vector<PointPair>& pairs, int bits,
                  std::uint8_t* out);
 

@@ -20,14 +20,20 @@
 //   dark blobs.
 
 #include <cstdint>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <vector>
 
 namespace firebot::surf {
 
-// Summed-area table of an 8-bit or 16-bit image, (rows+1) x (cols+1) doubles:
-// sums of 16-bit images over a whole frame exceed 32 bits, and double holds
-// every integer sum exactly (< 2^53).
+// Summed-area table of an 8-bit or 16-bit image, (rows+1) x (cols+1).
+// - 8-bit images: 32-bit unsigned integers (wrapping). The difference of four
+//   corners is exact as long as the box's true sum fits in 31 bits, which
+//   holds for every box of an image under 2900 x 2900 pixels, and integer and
+//   float arithmetic is twice as wide in SIMD as double.
+// - 16-bit images (and 8-bit ones of 2900 px or more in either direction, for
+//   the boxes that exceed 31 bits): doubles, which hold every integer sum
+//   exactly (< 2^53); sums of 16-bit images over a frame exceed 32 bits.
 class IntegralImage {
  public:
   // CV_8UC1 or CV_16UC1; anything else (or empty) is a ConfigError.
@@ -37,21 +43,21 @@ class IntegralImage {
   int height() const { return height_; }
   // Factor from raw pixel values to 0..255 units (1 or 255/65535).
   double unit() const { return unit_; }
-  const double* data() const { return sum_.ptr<double>(); }
-  // For 8-bit images also the table in 32-bit unsigned integers (wrapping):
-  // the difference of four corners is exact as long as the box's true sum
-  // fits in 31 bits, and integer/float arithmetic is twice as wide in SIMD
-  // as double. nullptr for 16-bit images.
+  // The double table; nullptr for 8-bit images under 2900 x 2900.
+  const double* data() const { return sum_.empty() ? nullptr : sum_.ptr<double>(); }
+  // The 32-bit table of an 8-bit image (see above); nullptr for 16-bit images.
   const std::uint32_t* data32() const { return data32_; }
   // Elements per row of the table (width + 1).
   int stride() const { return width_ + 1; }
 
   // Sum of the pixels x0 <= x < x1, y0 <= y < y1 in raw units; the box must
-  // lie inside the image (no check, this is the inner loop).
+  // lie inside the image (no check, this is the inner loop). Exact.
   double box_sum(int x0, int y0, int x1, int y1) const {
-    const double* s = data();
     const int w = stride();
-    return s[y1 * w + x1] - s[y0 * w + x1] - s[y1 * w + x0] + s[y0 * w + x0];
+    if (const double* s = data())
+      return s[y1 * w + x1] - s[y0 * w + x1] - s[y1 * w + x0] + s[y0 * w + x0];
+    const std::uint32_t* s = data32_;
+    return static_cast<std::int32_t>(s[y1 * w + x1] - s[y0 * w + x1] - s[y1 * w + x0] + s[y0 * w + x0]);
   }
   // The same for a box that may stick out of the image: the part inside is
   // summed and its area returned in `area` (0 when nothing is inside).
@@ -64,6 +70,24 @@ class IntegralImage {
   int width_ = 0, height_ = 0;
   double unit_ = 1.0;
 };
+
+// The table for the "surf" extractor and descriptor, shared between them:
+// a pipeline describes the frames it has just detected on (detect left,
+// detect right, describe left, describe right), and the descriptor then
+// reuses the detector's table instead of building it again.
+// - integral_for_detection builds the table and keeps it, with a copy of the
+//   image, among the last two kept on this thread (~1.6 MB each at 640x512);
+// - integral_for_description returns a kept table only if the image has the
+//   same size and type and its pixels compare equal to that copy (so a buffer
+//   refilled in place is never mistaken for its old content), else builds a
+//   new table and keeps nothing. The comparison reads the image once; the
+//   copy and the comparison cost a few percent of a build.
+// Detection always builds: a benchmark that detects on the same frame again
+// and again measures what a stream of new frames costs.
+std::shared_ptr<const IntegralImage> integral_for_detection(const cv::Mat& image);
+std::shared_ptr<const IntegralImage> integral_for_description(const cv::Mat& image);
+// Drops this thread's kept tables (tests, benchmarks of description alone).
+void forget_kept_integrals();
 
 // Box-filter approximations of the second derivatives for a filter of side
 // `size` (9, 15, 21, ... or 18, 30, ...) whose top-left pixel is (left, top),

@@ -2,8 +2,8 @@
 // written here (OpenCV 4.6 has it only in xfeatures2d). Thesis setting
 // (sec. 4.4.1): descriptorSize = 64 bytes.
 //
-// - Smoothing: a 9x9 box (the sum over the box, exact in float for 8 and 16
-//   bit input) instead of the paper's 9x9 Gaussian with sigma = 2, as OpenCV's
+// - Smoothing: a 9x9 box (the sum over the box, exact: 16-bit integers for
+//   8-bit input, float for 16-bit input) instead of the paper's 9x9 Gaussian with sigma = 2, as OpenCV's
 //   BriefDescriptorExtractor does: the paper reports both give the same
 //   recognition rates, and the box is cheaper.
 // - Patch S = 48 px (OpenCV's choice); the test pairs follow the paper's G II
@@ -17,6 +17,7 @@
 //   box) leaves the image are dropped.
 // - depth "16" runs the same on raw counts.
 
+#include <algorithm>
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
@@ -59,25 +60,38 @@ class BriefDescriptor final : public Descriptor {
   cv::Mat compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints) const override {
     const cv::Mat& image = input_image(frame, depth_);
     detection_mask(frame);  // validates the mask; description itself ignores it
+    // Box sums, exact in both types: 16-bit integers for 8-bit images (at most
+    // 81 * 255), which halves the memory the tests read; float for 16-bit.
     cv::Mat smoothed;
-    cv::boxFilter(image, smoothed, CV_32F, cv::Size(kBoxSize, kBoxSize), cv::Point(-1, -1), false,
-                  cv::BORDER_REPLICATE);
+    cv::boxFilter(image, smoothed, image.depth() == CV_8U ? CV_16U : CV_32F, cv::Size(kBoxSize, kBoxSize),
+                  cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+    const binary::PairOffsets offsets = binary::pair_offsets(pairs_, bytes_ * 8, smoothed.step1());
 
     // Every test point and its box must lie inside the image.
     const int border = kPatchSize / 2 - 1 + kBoxSize / 2;
     std::vector<cv::KeyPoint> kept;
+    std::vector<cv::Point> centres;
     kept.reserve(keypoints.size());
-    cv::Mat descriptors(static_cast<int>(keypoints.size()), bytes_, CV_8UC1);
     for (const auto& kp : keypoints) {
       const cv::Point centre(cvRound(kp.pt.x), cvRound(kp.pt.y));
       if (centre.x < border || centre.y < border || centre.x >= image.cols - border ||
           centre.y >= image.rows - border)
         continue;
-      binary::brief_tests(smoothed, centre, pairs_, bytes_ * 8, descriptors.ptr<std::uint8_t>(static_cast<int>(kept.size())));
       kept.push_back(kp);
+      centres.push_back(centre);
     }
+    // Described top to bottom, so that neighbouring keypoints find the rows
+    // of the smoothed image in cache; row k stays keypoint k's.
+    std::vector<std::size_t> order(kept.size());
+    for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return centres[a].y != centres[b].y ? centres[a].y < centres[b].y : a < b;
+    });
+    cv::Mat descriptors(static_cast<int>(kept.size()), bytes_, CV_8UC1);
+    for (const std::size_t k : order)
+      binary::brief_tests(smoothed, centres[k], offsets, descriptors.ptr<std::uint8_t>(static_cast<int>(k)));
     keypoints = std::move(kept);
-    return descriptors.rowRange(0, static_cast<int>(keypoints.size())).clone();
+    return descriptors;
   }
   DescriptorNorm norm() const override { return DescriptorNorm::Hamming; }
   InputDepth input_depth() const override { return depth_; }

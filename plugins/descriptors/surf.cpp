@@ -30,7 +30,9 @@ class SurfDescriptor final : public Descriptor {
         depth_(p["depth"].get<std::string>() == "16" ? InputDepth::Bits16 : InputDepth::Bits8) {}
 
   cv::Mat compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints) const override {
-    const surf::IntegralImage integral(input_image(frame, depth_));
+    // The extractor's table when it has just detected on this image, else a new one.
+    const auto table = surf::integral_for_description(input_image(frame, depth_));
+    const surf::IntegralImage& integral = *table;
     std::erase_if(keypoints, [&](const cv::KeyPoint& k) {
       return !(k.size > 0) || !(k.pt.x >= 0 && k.pt.y >= 0 && k.pt.x <= integral.width() - 1 &&
                                 k.pt.y <= integral.height() - 1);

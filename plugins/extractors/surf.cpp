@@ -30,10 +30,11 @@ class SurfExtractor final : public Extractor {
   }
 
   std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
-    const surf::IntegralImage integral(input_image(frame, depth_));
-    std::vector<cv::KeyPoint> keypoints = surf::detect_fast_hessian(integral, params_, detection_mask(frame));
+    // Kept for the "surf" descriptor, which describes this frame next in a pipeline.
+    const auto integral = surf::integral_for_detection(input_image(frame, depth_));
+    std::vector<cv::KeyPoint> keypoints = surf::detect_fast_hessian(*integral, params_, detection_mask(frame));
     for (const std::size_t k : surf::top_to_bottom_order(keypoints))
-      keypoints[k].angle = upright_ ? 0.f : surf::dominant_orientation(integral, keypoints[k]);
+      keypoints[k].angle = upright_ ? 0.f : surf::dominant_orientation(*integral, keypoints[k]);
     return keypoints;
   }
   InputDepth input_depth() const override { return depth_; }

@@ -1,0 +1,62 @@
+// Built once per process (static caches), outside every timed loop.
+
+#include "bench/micro/bench_frames.h"
+
+#include <opencv2/core.hpp>
+
+#include "core/calibration.h"
+#include "core/thermal.h"
+#include "datasets/sim/simulator.h"
+#include "tests/feature_fixtures.h"
+
+namespace firebot::microbench {
+namespace {
+
+BenchPair make_textured_pair() {
+  const cv::Mat left = testing::textured_image(cv::Size(640, 512), 1);
+  const cv::Mat shifted = testing::warp(left, testing::translation(-12.0, 0.0));
+  return {"textured", testing::make_frame(left), testing::make_frame(testing::add_gaussian_noise(shifted, 3.0))};
+}
+
+// The rectified frame as the protocol sees it: rectified raw, 8-bit view and
+// mask; rectified pixels without a source (the border alpha > 0 leaves) are
+// unusable (as bench/keypoint_survey.cpp does for the left frame).
+Frame rectified(Frame frame, const Rectification& rect, bool left) {
+  const cv::Mat usable = frame.mask.empty() ? cv::Mat(frame.raw16.size(), CV_8UC1, cv::Scalar(255)) : frame.mask;
+  auto apply = [&](const cv::Mat& image, bool is_mask) {
+    return left ? rect.rectify_left(image, is_mask) : rect.rectify_right(image, is_mask);
+  };
+  frame.mask = apply(usable, true);
+  frame.raw16 = apply(frame.raw16, false);
+  frame.img8 = apply(frame.img8, false);
+  return frame;
+}
+
+BenchPair make_garage_hot_pair() {
+  const sim::Simulator simulator(sim::resolve_options("garage-hot", Json::object()));
+  const int index = simulator.frame_count() / 2;  // mid-sequence: fire and smoke in view, not the start pose
+  const Rectification rect = build_rectification(simulator.calibration(), 0.2);
+  const ThermalParams thermal;  // defaults (sec. 5.1)
+  Frame frames[2];
+  for (int camera = 0; camera < 2; ++camera) {
+    Frame& frame = frames[camera];
+    frame.t_ns = simulator.frame_stamp_ns(index);
+    frame.raw16 = simulator.render(camera, index);
+    frame.source_bit_depth = 16;
+    FrozenFrameDetector frozen(thermal.frozen_max_mean_abs_diff);  // one frame: never frozen
+    preprocess_frame(frame, thermal, frozen);
+    frame = rectified(frame, rect, camera == 0);
+  }
+  return {"garage_hot", frames[0], frames[1]};
+}
+
+}  // namespace
+
+const BenchPair& bench_pair(BenchImage image) {
+  static const BenchPair textured = make_textured_pair();
+  if (image == BenchImage::Textured) return textured;
+  static const BenchPair garage_hot = make_garage_hot_pair();
+  return garage_hot;
+}
+
+}  // namespace firebot::microbench
