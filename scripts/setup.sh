@@ -10,6 +10,7 @@ PACKAGES=(
   g++ make cmake pkg-config git python3
   libopencv-dev libeigen3-dev libceres-dev libopengv-dev
   nlohmann-json3-dev libcli11-dev catch2 libbenchmark-dev
+  python3-torch python3-onnx python3-numpy
 )
 
 missing=()

@@ -25,3 +25,9 @@ endforeach()
 add_test(NAME "cli: end to end" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:firebot>)
 set_tests_properties("cli: end to end" PROPERTIES TIMEOUT 300)
 
+
+# The CNN descriptor's train -> export -> C++ load path (Debian's python3-torch):
+# one tiny training epoch, then the new ONNX model in test_cnn and `firebot bench`.
+add_test(NAME "cnn: train export load" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cnn_train_test.sh
+         $<TARGET_FILE:firebot> $<TARGET_FILE:test_cnn>)
+set_tests_properties("cnn: train export load" PROPERTIES TIMEOUT 300)

@@ -1,5 +1,5 @@
 // configs/thesis.json: one pipeline per combination of the thesis's tables
-// 10-12 (sec. 5.4; the CNN rows are not classical plugins and are left out),
+// 10-12 (sec. 5.4; the CNN rows with our 32 px models, both descriptor sizes),
 // with the settings of sec. 4.4.1 as parameters. Checked here: the exact row
 // list, unique names, the exact set of plugin types used, the shape of each
 // pipeline, and that every registered plugin accepts its parameters. Types not
@@ -28,14 +28,15 @@ Json thesis_pipelines() {
   return config["pipelines"];
 }
 
-// Rows of tables 10-12 (union over the three datasets, CNN rows excluded).
+// Rows of tables 10-12 (union over the three datasets; the thesis ran CNN (64, 256)).
 // ORB-SURF and Harris-Laplace-BRIEF appear in table 10 only.
 const std::set<std::string> kThesisRows = {
     "SIFT",       "SURF",       "SURF-BRIEF", "SURF-FREAK", "SURF-BRISK",
     "SURF-ORB",   "ORB-SURF",   "ORB-BRIEF",  "ORB-FREAK",  "ORB-BRISK",
     "ORB",        "FAST-BRIEF", "Harris-Laplace-BRIEF",     "GFTT-SURF",
     "GFTT-BRIEF", "GFTT-FREAK", "GFTT-BRISK", "GFTT-ORB",   "Gradient-based (8-bit)",
-    "Gradient-based (16-bit)"};
+    "Gradient-based (16-bit)", "SURF-CNN-128", "SURF-CNN-256", "ORB-CNN-128",
+    "ORB-CNN-256"};
 
 // Checks one component ("extractor", "descriptor", "matcher") against its
 // registry: params must resolve when the type is registered; otherwise a WARN names it.
@@ -86,7 +87,7 @@ TEST_CASE("thesis config uses exactly the agreed plugin type names", "[thesis_co
   }
   CHECK(extractors ==
         std::set<std::string>{"sift", "surf", "orb", "fast", "gftt", "harris_laplace", "gradient8", "gradient16"});
-  CHECK(descriptors == std::set<std::string>{"sift", "surf", "orb", "brief", "brisk", "freak"});
+  CHECK(descriptors == std::set<std::string>{"sift", "surf", "orb", "brief", "brisk", "freak", "cnn"});
   CHECK(matchers == std::set<std::string>{"bruteforce", "ncc"});
 }
 
