@@ -2,9 +2,16 @@
 # Realism check of the simulator against the thesis's real fire data: mean
 # keypoints per left frame of OpenCV SIFT, ORB, FAST and GFTT at the thesis
 # settings (sec. 4.4.1) on AGC'd, masked, rectified 8-bit frames of
-# garage-cold/-warm/-hot, next to tables 10/11/12 (TSC 1/2/3).
-#   FRAMES=300 STRIDE=5 scripts/sim_realism.sh   (defaults)
-# Needs a built tree (scripts/setup.sh). Sequences are cached in data/realism/.
+# garage-cold/-warm/-hot, next to tables 10/11/12 (TSC 1/2/3), with the
+# deviation from them.
+#   FRAMES=300 STRIDE=5 scripts/sim_realism.sh   (defaults: the first 15 s)
+#   FRAMES=0 STRIDE=20 scripts/sim_realism.sh    (the whole drives, as the thesis's tables)
+# The first seconds are the entry, looking down the garage; the whole drives
+# also look at walls, objects and fires from close by, so only they compare
+# with the thesis's averages over whole runs.
+# Needs a built tree (scripts/setup.sh; FIREBOT=path/to/firebot to choose).
+# Sequences are cached in data/realism/ by preset and length: delete them
+# after changing the simulator.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 firebot=${FIREBOT:-build/release/firebot}
@@ -17,6 +24,16 @@ for heat in cold warm hot; do
 done
 "$firebot" keypoints --quiet --stride "$stride" --json out/sim_realism.json \
   --dataset data/realism/garage-cold-$frames --dataset data/realism/garage-warm-$frames \
-  --dataset data/realism/garage-hot-$frames
+  --dataset data/realism/garage-hot-$frames | tee out/sim_realism.txt
 echo
-echo "thesis (tables 10/11/12, mean keypoints per left frame): SIFT 580/521/479, ORB 1795/1700/1682, FAST 1789/923/844, GFTT 1484/1433/1492"
+echo "ours vs thesis (tables 10/11/12 = TSC 1/2/3 = cold/warm/hot), mean keypoints per left frame:"
+awk 'BEGIN {
+       t["sift","cold"] = 580;  t["sift","warm"] = 521;  t["sift","hot"] = 479
+       t["orb","cold"] = 1795;  t["orb","warm"] = 1700;  t["orb","hot"] = 1682
+       t["fast","cold"] = 1789; t["fast","warm"] = 923;  t["fast","hot"] = 844
+       t["gftt","cold"] = 1484; t["gftt","warm"] = 1433; t["gftt","hot"] = 1492
+     }
+     match($1, /(cold|warm|hot)/) && (($2, substr($1, RSTART, RLENGTH)) in t) {
+       heat = substr($1, RSTART, RLENGTH); thesis = t[$2, heat]
+       printf "  %-5s %-4s %7.0f  thesis %5d  %+4.0f %%\n", $2, heat, $4, thesis, 100 * ($4 / thesis - 1)
+     }' out/sim_realism.txt

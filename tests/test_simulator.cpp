@@ -131,6 +131,55 @@ TEST_CASE("simulator geometry: rendered surface points project through the writt
   CHECK(rect.baseline == Approx(0.0813).epsilon(0.01));
 }
 
+TEST_CASE("simulator texture maps interpolate bilinearly and clamp at the border", "[simulator]") {
+  // A linear field is reproduced exactly by bilinear interpolation.
+  TextureMap map(2.0, -1.0, 4.0, 0.5, 0.1);
+  REQUIRE(map.width() == 21);
+  REQUIRE(map.height() == 16);
+  auto field = [](double u, double v) { return 3.0 * u - 2.0 * v + 1.0; };
+  for (int j = 0; j < map.height(); ++j)
+    for (int i = 0; i < map.width(); ++i) map.at(i, j) = static_cast<float>(field(map.u_at(i), map.v_at(j)));
+  double worst = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    const double u = 2.0 + 2.0 * ((k * 37) % 200) / 199.0, v = -1.0 + 1.5 * ((k * 91) % 200) / 199.0;
+    worst = std::max(worst, std::abs(map.sample(u, v) - field(u, v)));
+  }
+  CHECK(worst < 1e-4);
+  // Outside: the nearest border value.
+  CHECK(map.sample(1.0, 0.0) == Approx(field(2.0, 0.0)).margin(1e-4));
+  CHECK(map.sample(3.0, 9.0) == Approx(field(3.0, 0.5)).margin(1e-4));
+}
+
+TEST_CASE("simulator culling: every object a ray hits lies inside its projected bounds", "[simulator]") {
+  // render() only casts a tile's rays against the objects whose projection
+  // overlaps the tile; a hit outside the bounds would be a missing object.
+  const Simulator sim(resolve_options("garage-warm", Json{{"frames", 1}, {"width", 160}, {"height", 128}, {"fx", 102.0},
+                                                          {"fy", 102.5}, {"cx_left", 81.5}, {"cy_left", 64.5},
+                                                          {"cx_right", 78.7}, {"cy_right", 63.2}}));
+  std::vector<Scene::Projection> objects;
+  int hits = 0, outside = 0;
+  for (double t : {2.0, 20.0, 45.0, 70.0, 95.0}) {
+    cv::Matx33d R;
+    cv::Vec3d C;
+    sim.camera_pose(0, t, R, C);
+    sim.scene().project_objects(R, C, objects);
+    for (int y = 0; y < 128; ++y)
+      for (int x = 0; x < 160; ++x) {
+        const cv::Vec2d r = sim.undistort(0, x, y);
+        const Hit h = sim.scene().cast(C, R * cv::Vec3d(r[0], r[1], 1.0));
+        if (h.object == -1) continue;
+        const int id = h.object >= 0 ? h.object : h.object + 1;  // cylinders: -2 - i in a hit, -1 - i in the list
+        ++hits;
+        bool inside = false;
+        for (const Scene::Projection& p : objects)
+          inside = inside || (p.id == id && r[0] >= p.bounds[0] && r[0] <= p.bounds[1] && r[1] >= p.bounds[2] && r[1] <= p.bounds[3]);
+        outside += !inside;
+      }
+  }
+  CHECK(hits > 5000);
+  CHECK(outside == 0);
+}
+
 TEST_CASE("simulator geometry: a pixel on the floor has the depth of the ground plane", "[simulator]") {
   // Hand computation: a ray hitting the floor (z = 0) from height h along
   // world direction d ends at t = -h / d_z.
@@ -243,7 +292,10 @@ TEST_CASE("simulator radiometry: environment, fire and the hot ceiling", "[simul
   const double cold = masked("garage-cold"), warm = masked("garage-warm"), hot = masked("garage-hot");
   CHECK(cold < warm);
   CHECK(warm < hot);
-  CHECK(hot - cold > 0.05);
+  // The masked part is the fires and the ceiling above them, a few percent
+  // of the image as in the thesis's data (sec. 5.1): it grows several-fold.
+  CHECK(hot - cold > 0.02);
+  CHECK(hot > 3.0 * cold);
 }
 
 TEST_CASE("simulator FFC: frozen frames repeat bit for bit and the detector finds them", "[simulator]") {

@@ -64,6 +64,7 @@ const std::map<std::string, Bounds>& option_bounds() {
       {"smoke_haze", {{}, {}, "smoke haze lowers contrast with distance"}},
       {"counts_at_15c", {0.0, 65535.0, "16-bit counts of a 15 degC surface"}},
       {"counts_per_c", {1.0, 2000.0, "16-bit counts per degC"}},
+      {"optics_blur_px", {0.0, 2.0, "sigma of the optics' Gaussian point spread function [px]; 0 = sharp"}},
       {"temporal_noise_counts", {0.0, 5000.0, "temporal noise std [counts]"}},
       {"fpn_row_counts", {0.0, 5000.0, "row fixed-pattern noise std [counts]"}},
       {"fpn_col_counts", {0.0, 5000.0, "column fixed-pattern noise std [counts]"}},
@@ -230,6 +231,7 @@ Json to_json(const SimOptions& o) {
               {"smoke_haze", o.smoke_haze},
               {"counts_at_15c", o.counts_at_15c},
               {"counts_per_c", o.counts_per_c},
+              {"optics_blur_px", o.optics_blur_px},
               {"temporal_noise_counts", o.temporal_noise_counts},
               {"fpn_row_counts", o.fpn_row_counts},
               {"fpn_col_counts", o.fpn_col_counts},
@@ -301,6 +303,7 @@ SimOptions resolve_options(const std::string& preset, const Json& overrides) {
   o.smoke_haze = j["smoke_haze"].get<bool>();
   o.counts_at_15c = j["counts_at_15c"].get<double>();
   o.counts_per_c = j["counts_per_c"].get<double>();
+  o.optics_blur_px = j["optics_blur_px"].get<double>();
   o.temporal_noise_counts = j["temporal_noise_counts"].get<double>();
   o.fpn_row_counts = j["fpn_row_counts"].get<double>();
   o.fpn_col_counts = j["fpn_col_counts"].get<double>();

@@ -53,16 +53,36 @@ struct SimOptions {
   double camera_height_m = 0.5;
   double vibration_deg = 0.15;
 
-  // Thermal scene and radiometry.
+  // Thermal scene and radiometry. What the scene looks like at each heat
+  // level (smoke layer, plume, heated structure, texture) is set in
+  // sim_scene.cpp, with the reasons there.
   HeatLevel heat = HeatLevel::Warm;
   bool smoke_haze = true;
   double counts_at_15c = 22000.0;  // 16-bit counts of a 15 degC surface
   double counts_per_c = 170.0;
 
-  // Sensor effects (16-bit counts).
-  double temporal_noise_counts = 14.0;
-  double fpn_row_counts = 20.0;
-  double fpn_col_counts = 16.0;
+  // Optics and detector, chosen physically and checked against the thesis's
+  // keypoint counts (scripts/sim_realism.sh; tables 10-12):
+  // - Gaussian point spread function of sigma optics_blur_px [px] (0 = none):
+  //   LWIR optics are diffraction limited, the Airy disc of f/1.0 at 10 um
+  //   (24 um) spans about 1.4 pixels of 17 um, plus the pixel's own aperture:
+  //   sigma ~0.5 px. Without it the point-sampled edges alias into extra
+  //   corners.
+  // - Temporal noise 7 counts = 41 mK NETD at counts_per_c (uncooled 640 x
+  //   512 cores: 30-50 mK). After the AGC of a cold scene (about 12000 counts
+  //   to 255 grey levels, gain ~2.5) that is ~0.4 grey levels, so it hardly
+  //   creates features: doubling it added 6 % SIFT keypoints and 5 % FAST
+  //   corners, and 150 counts (tried with an earlier, opaque smoke layer)
+  //   gave 4x the thesis's SIFT count but a fifth of its FAST corners. Noise
+  //   is not what makes the corners of the real data.
+  // - Residual row / column fixed-pattern noise after an FFC of 6 / 5 counts,
+  //   below the temporal noise as the shutter has just re-calibrated the
+  //   offsets; at 20 / 16 counts the stripes showed in the AGC'd close-ups
+  //   and gave SIFT a few hundred extra keypoints per frame.
+  double optics_blur_px = 0.5;
+  double temporal_noise_counts = 7.0;
+  double fpn_row_counts = 6.0;
+  double fpn_col_counts = 5.0;
   double fpn_drift_period_s = 120.0;
   double vignetting_counts = 350.0;
   bool ffc_enabled = true;

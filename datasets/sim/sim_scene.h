@@ -4,7 +4,12 @@
 // temperature per material plus procedural detail at several scales (noise,
 // seams, edges, windows, tyres), heating around the fires, and a hot smoke
 // layer under the ceiling whose depth and temperature grow with the heat level.
+// The smooth, static part of the room faces' temperature is precomputed into
+// texture maps when the scene is built, so that rendering reads it back.
 
+#include <algorithm>
+#include <array>
+#include <cstdint>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -58,22 +63,65 @@ struct Hit {
   cv::Vec3d point;        // world
   Material material = Material::Concrete;
   int object = -1;        // index into boxes (>= 0), cylinders (-2 - index), room (-1)
+  // Texture map of the surface; the room faces are 0 floor, 1 ceiling, 2 / 3
+  // walls x = 0 / L, 4 / 5 walls y = 0 / W. -1: none (flames).
+  int face = -1;
   double u = 0, v = 0;    // surface coordinates [m] for the texture
   double base_c = 15.0;
   double edge_distance = 1.0;  // distance to the nearest face edge [m]
-  // Size of the pixel's footprint on the surface [m]; texture finer than it is
-  // averaged out by the detector instead of aliasing. 0 = unknown: full detail.
-  double footprint_m = 0.0;
 };
 
+// The thermal state of the garage at one heat level (cold / warm / hot = TSC 1-3).
 struct HeatProfile {
   double smoke_bottom_z;     // the layer spans smoke_bottom_z .. ceiling
   double smoke_c;            // smoke temperature [degC]
-  double smoke_absorption;   // per metre inside the layer
+  double smoke_absorption;   // LWIR absorption per metre inside the layer
   double haze_per_m;         // distance haze (0 = off)
   double haze_c;
   double fire_heating;       // scale of the heating around fires
   double ambient_rise_c;     // general warming of the garage
+  double plume_scale;        // strength of the hot plume above the fires
+};
+
+// Selects one field of value_noise(): an offset into its lattice and a
+// scrambling of the lattice index, both derived from a seed.
+struct NoiseKey {
+  std::uint32_t ox = 0, oy = 0, scramble = 0;
+  NoiseKey() = default;
+  explicit NoiseKey(std::uint64_t seed);
+};
+
+// Smooth value noise in [-1, 1] on a unit lattice (deterministic): the lattice
+// is a fixed 256 x 256 table of random values, so the field repeats every 256 units.
+double value_noise(double x, double y, const NoiseKey& key);
+double value_noise(double x, double y, std::uint64_t seed);  // = value_noise(x, y, NoiseKey(seed))
+
+// A scalar field on a rectangle of surface coordinates, sampled every `texel`
+// metres and read back bilinearly (clamped at the border).
+class TextureMap {
+ public:
+  TextureMap() = default;
+  TextureMap(double u0, double v0, double u1, double v1, double texel);
+  int width() const { return width_; }
+  int height() const { return height_; }
+  double u_at(int i) const { return u0_ + i * texel_; }
+  double v_at(int j) const { return v0_ + j * texel_; }
+  float& at(int i, int j) { return values_[static_cast<std::size_t>(j) * width_ + i]; }
+  double sample(double u, double v) const {
+    const double x = std::clamp((u - u0_) * inv_texel_, 0.0, width_ - 1.0);
+    const double y = std::clamp((v - v0_) * inv_texel_, 0.0, height_ - 1.0);
+    const int i = std::min(static_cast<int>(x), width_ - 2), j = std::min(static_cast<int>(y), height_ - 2);
+    const double fx = x - i, fy = y - j;
+    const float* r0 = &values_[static_cast<std::size_t>(j) * width_ + i];
+    const float* r1 = r0 + width_;
+    const double top = r0[0] + (r0[1] - r0[0]) * fx, bottom = r1[0] + (r1[1] - r1[0]) * fx;
+    return top + (bottom - top) * fy;
+  }
+
+ private:
+  double u0_ = 0, v0_ = 0, texel_ = 1, inv_texel_ = 1;
+  int width_ = 0, height_ = 0;
+  std::vector<float> values_;
 };
 
 class Scene {
@@ -86,9 +134,15 @@ class Scene {
   // The same, testing only the listed objects (box i as i, cylinder i as
   // -1 - i) besides the room: for rays known to miss the others.
   Hit cast(const cv::Vec3d& origin, const cv::Vec3d& dir, const std::vector<int>& candidates) const;
-  // Objects whose bounding sphere meets the cone around the unit vector
-  // `axis` from `origin` with half-angle `half_angle` [rad].
-  void objects_in_cone(const cv::Vec3d& origin, const cv::Vec3d& axis, double half_angle, std::vector<int>& out) const;
+  // Where an object can appear in a camera at C with rotation R_wc (camera
+  // -> world): bounds (x min, x max, y min, y max) on the normalised image
+  // plane z = 1; a ray (x, y, 1) outside them cannot hit object `id` (as
+  // cast() takes it). Long objects come in several pieces.
+  struct Projection {
+    cv::Vec4f bounds;
+    int id;
+  };
+  void project_objects(const cv::Matx33d& R_wc, const cv::Vec3d& C, std::vector<Projection>& out) const;
   // Apparent temperature seen along the ray: surface, then smoke and haze.
   double apparent_temperature(const cv::Vec3d& origin, const cv::Vec3d& dir, const Hit& hit, double t_s) const;
   double surface_temperature(const Hit& hit, double t_s) const;
@@ -100,19 +154,38 @@ class Scene {
   Json to_json() const;
 
  private:
+  // Noise fields of one material (each seeded from the scene seed and the material).
+  struct MaterialNoise {
+    std::array<NoiseKey, 4> detail;
+    NoiseKey grain;
+    NoiseKey heat, extra0, extra1;
+    std::uint64_t seed = 0;
+  };
   void add_car(const std::string& name, double x, double y, double yaw, bool burning, double warm_c);
   Hit cast_room(const cv::Vec3d& o, const cv::Vec3d& d) const;
   void cast_box(std::size_t i, const cv::Vec3d& o, const cv::Vec3d& d, Hit& best) const;
   void cast_cylinder(std::size_t i, const cv::Vec3d& o, const cv::Vec3d& d, Hit& best) const;
-  std::vector<cv::Vec4d> spheres_;  // bounding spheres: box i at i, cylinder i at boxes + i
+  // Everything of a surface's temperature that changes smoothly and not with
+  // time: base, multi-scale detail, broad markings, heating by the fires and
+  // the smoke with its texture. Room faces read it from maps.
+  double smooth_temperature(Material m, const cv::Vec3d& p, double u, double v, double base_c) const;
+  // Seams, blocks and edges: sharp detail computed per pixel.
+  double fine_temperature(const Hit& h) const;
+  double fire_heating(const cv::Vec3d& p) const;
+  void build_maps();
   std::vector<Box> boxes_;
   std::vector<Cylinder> cylinders_;
   std::vector<FireSource> fires_;
   HeatProfile heat_{};
   std::uint64_t seed_;
+  std::array<MaterialNoise, 13> noise_;  // by Material
+  NoiseKey swirl_;
+  // smooth_temperature() of every surface but the flames: the room faces
+  // (index = Hit::face), then per box its six faces from box_maps_[i] on and
+  // per cylinder side, top and bottom from cylinder_maps_[i] on (-1: fire).
+  std::vector<TextureMap> maps_;
+  std::vector<int> box_maps_, cylinder_maps_;
+  TextureMap plume_;                     // smoke temperature rise above the fires over the floor plan
 };
-
-// Smooth value noise in [-1, 1] on a unit lattice (hash-based, deterministic).
-double value_noise(double x, double y, std::uint64_t seed);
 
 }  // namespace firebot::sim

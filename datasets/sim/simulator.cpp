@@ -5,6 +5,7 @@
 #include <exception>
 #include <fstream>
 #include <future>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <thread>
 
@@ -116,11 +117,16 @@ Simulator::Simulator(SimOptions options)
       }
   }
   // Undistorted rays of every pixel, and the vignetting (cos^4-like falloff).
+  const int tiles_x = (o.width + kTile - 1) / kTile, tiles_y = (o.height + kTile - 1) / kTile;
   for (int cam = 0; cam < 2; ++cam) {
     const CameraModel& c = cam == 0 ? calibration_.left : calibration_.right;
     rays_[cam].resize(static_cast<std::size_t>(o.width) * o.height * 2);
     vignetting_[cam].resize(static_cast<std::size_t>(o.width) * o.height);
     const double corner = std::hypot(std::max(c.K(0, 2), o.width - c.K(0, 2)), std::max(c.K(1, 2), o.height - c.K(1, 2)));
+    // Per culling tile: the bounds of its rays on the normalised image plane.
+    tile_bounds_[cam].assign(static_cast<std::size_t>(tiles_x * tiles_y),
+                             cv::Vec4f(std::numeric_limits<float>::max(), std::numeric_limits<float>::lowest(),
+                                       std::numeric_limits<float>::max(), std::numeric_limits<float>::lowest()));
     for (int y = 0; y < o.height; ++y)
       for (int x = 0; x < o.width; ++x) {
         const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
@@ -129,7 +135,25 @@ Simulator::Simulator(SimOptions options)
         rays_[cam][2 * i + 1] = r[1];
         const double rr = std::hypot(x - c.K(0, 2), y - c.K(1, 2)) / corner;
         vignetting_[cam][i] = static_cast<float>(o.vignetting_counts * rr * rr);
+        cv::Vec4f& b = tile_bounds_[cam][static_cast<std::size_t>((y / kTile) * tiles_x + x / kTile)];
+        // Rounded outwards so that float bounds still contain every ray.
+        b[0] = std::min(b[0], std::nextafter(static_cast<float>(r[0]), std::numeric_limits<float>::lowest()));
+        b[1] = std::max(b[1], std::nextafter(static_cast<float>(r[0]), std::numeric_limits<float>::max()));
+        b[2] = std::min(b[2], std::nextafter(static_cast<float>(r[1]), std::numeric_limits<float>::lowest()));
+        b[3] = std::max(b[3], std::nextafter(static_cast<float>(r[1]), std::numeric_limits<float>::max()));
       }
+  }
+  // The optics' point spread function: a normalised Gaussian of sigma
+  // optics_blur_px, applied separably (2 sigma, at most 7 px each side:
+  // beyond, the weights are below 2 % of the centre's).
+  const int radius = o.optics_blur_px > 0 ? std::min(7, static_cast<int>(std::ceil(2.0 * o.optics_blur_px))) : 0;
+  psf_.assign(static_cast<std::size_t>(2 * radius + 1), 1.0f);
+  if (radius > 0) {
+    double sum = 0.0;
+    std::vector<double> w(psf_.size());
+    for (int k = -radius; k <= radius; ++k)
+      sum += w[static_cast<std::size_t>(k + radius)] = std::exp(-0.5 * k * k / (o.optics_blur_px * o.optics_blur_px));
+    for (std::size_t k = 0; k < w.size(); ++k) psf_[k] = static_cast<float>(w[k] / sum);
   }
 }
 
@@ -208,83 +232,131 @@ bool Simulator::frozen(int camera, int frame) const {
   return false;
 }
 
-void Simulator::render_rows(int camera, int frame, cv::Mat& out, int row_begin, int row_step) const {  // row_* count bands
+Simulator::SensorState Simulator::sensor_state(int camera, int frame) const {
   const SimOptions& o = options_;
   const double t = frame_time_s(frame);
-  cv::Matx33d R;
-  cv::Vec3d C;
-  camera_pose(camera, t, R, C);
   // Offsets after the FFCs so far; fixed-pattern noise is redrawn at each FFC
   // and then drifts slowly.
-  double offset = 0.0, epoch_start = 0.0;
+  SensorState s;
+  double epoch_start = 0.0;
   std::uint64_t epoch = 0;
   for (const FfcEvent& e : ffc_)
     if (e.camera == camera && e.t_start_s + e.duration_s <= t) {
-      offset += e.offset_jump_counts;
+      s.offset += e.offset_jump_counts;
       epoch_start = e.t_start_s + e.duration_s;
       ++epoch;
     }
   const double drift = std::sin(2 * M_PI * (t - epoch_start) / o.fpn_drift_period_s);
   const std::uint64_t key = hash_key(o.seed, static_cast<std::uint64_t>(camera), epoch, 0xf9a);
-  std::vector<float> column(static_cast<std::size_t>(o.width));
+  s.column.resize(static_cast<std::size_t>(o.width));
   for (int x = 0; x < o.width; ++x) {
     const double a = normal_from_hash(hash_key(key, 1, static_cast<std::uint64_t>(x)));
     const double b = normal_from_hash(hash_key(key, 2, static_cast<std::uint64_t>(x)));
-    column[static_cast<std::size_t>(x)] = static_cast<float>(o.fpn_col_counts * (0.8 * a + 0.6 * b * drift));
+    s.column[static_cast<std::size_t>(x)] = static_cast<float>(o.fpn_col_counts * (0.8 * a + 0.6 * b * drift));
   }
-  const std::uint64_t noise_key = hash_key(o.seed, static_cast<std::uint64_t>(frame), static_cast<std::uint64_t>(camera), 0x7e);
-  std::vector<double> row(static_cast<std::size_t>(o.height));
+  s.row.resize(static_cast<std::size_t>(o.height));
   for (int y = 0; y < o.height; ++y)
-    row[static_cast<std::size_t>(y)] =
-        o.fpn_row_counts * (0.8 * normal_from_hash(hash_key(key, 3, static_cast<std::uint64_t>(y))) +
-                            0.6 * drift * normal_from_hash(hash_key(key, 4, static_cast<std::uint64_t>(y))));
+    s.row[static_cast<std::size_t>(y)] =
+        static_cast<float>(o.fpn_row_counts * (0.8 * normal_from_hash(hash_key(key, 3, static_cast<std::uint64_t>(y))) +
+                                               0.6 * drift * normal_from_hash(hash_key(key, 4, static_cast<std::uint64_t>(y)))));
+  s.noise_key = hash_key(o.seed, static_cast<std::uint64_t>(frame), static_cast<std::uint64_t>(camera), 0x7e);
+  return s;
+}
+
+void Simulator::render_scene_rows(int camera, int frame, cv::Mat& counts, int band_begin, int band_step) const {
+  const SimOptions& o = options_;
+  const double t = frame_time_s(frame);
+  cv::Matx33d R;
+  cv::Vec3d C;
+  camera_pose(camera, t, R, C);
+  std::vector<Scene::Projection> objects;
+  scene_.project_objects(R, C, objects);
   const std::vector<double>& rays = rays_[camera];
-  auto ray = [&](int x, int y) {
-    const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
-    return cv::Vec3d(rays[2 * i], rays[2 * i + 1], 1.0);
-  };
   std::vector<int> candidates;
   const int bands = (o.height + kTile - 1) / kTile;
-  for (int band = row_begin; band < bands; band += row_step) {
-    const int y0 = band * kTile, y1 = std::min(o.height, y0 + kTile) - 1;
-    for (int x0 = 0; x0 < o.width; x0 += kTile) {
-      const int x1 = std::min(o.width, x0 + kTile) - 1;
-      // Only objects inside the cone of this tile's rays can be hit: the cone
-      // around the mean ray through the tile's corners and edge midpoints,
-      // widened by a quarter because the rays bend slightly between them.
-      const int xm = (x0 + x1) / 2, ym = (y0 + y1) / 2;
-      const cv::Vec3d samples[9] = {ray(x0, y0), ray(x1, y0), ray(x0, y1), ray(x1, y1), ray(xm, y0),
-                                    ray(xm, y1), ray(x0, ym), ray(x1, ym), ray(xm, ym)};
-      cv::Vec3d axis = cv::normalize(samples[8]);
-      double half = 0.0;
-      for (const cv::Vec3d& r : samples) half = std::max(half, std::acos(std::clamp(axis.dot(cv::normalize(r)), -1.0, 1.0)));
-      scene_.objects_in_cone(C, R * axis, 1.25 * half + 1e-3, candidates);
-      for (int y = y0; y <= y1; ++y) {
-        auto* dst = out.ptr<std::uint16_t>(y);
-        for (int x = x0; x <= x1; ++x) {
+  const int tiles_x = (o.width + kTile - 1) / kTile;
+  for (int band = band_begin; band < bands; band += band_step) {
+    const int y0 = band * kTile, y1 = std::min(o.height, y0 + kTile);
+    for (int tx = 0; tx < tiles_x; ++tx) {
+      const int x0 = tx * kTile, x1 = std::min(o.width, x0 + kTile);
+      // Only objects whose projection overlaps the rays of this tile can be hit.
+      const cv::Vec4f& tile = tile_bounds_[camera][static_cast<std::size_t>(band * tiles_x + tx)];
+      candidates.clear();
+      for (const Scene::Projection& p : objects) {
+        const cv::Vec4f& b = p.bounds;
+        if (b[0] <= tile[1] && tile[0] <= b[1] && b[2] <= tile[3] && tile[2] <= b[3] &&
+            std::find(candidates.begin(), candidates.end(), p.id) == candidates.end())
+          candidates.push_back(p.id);
+      }
+      for (int y = y0; y < y1; ++y) {
+        auto* dst = counts.ptr<float>(y);
+        for (int x = x0; x < x1; ++x) {
           const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
-          const cv::Vec3d dir = R * ray(x, y);
-          Hit h = scene_.cast(C, dir, candidates);
-          // Footprint across the ray: distance over focal length (at grazing
-          // incidence it stretches along one direction only, so that is ignored).
-          h.footprint_m = h.depth * cv::norm(dir) / o.fx;
+          const cv::Vec3d dir = R * cv::Vec3d(rays[2 * i], rays[2 * i + 1], 1.0);
+          const Hit h = scene_.cast(C, dir, candidates);
           const double T = h.valid ? scene_.apparent_temperature(C, dir, h, t) : 15.0;
-          double counts = o.counts_at_15c + o.counts_per_c * (T - 15.0) + offset + row[static_cast<std::size_t>(y)] +
-                          column[static_cast<std::size_t>(x)] - vignetting_[camera][i];
-          counts += o.temporal_noise_counts * fast_normal_from_hash(hash_key(noise_key, i));
-          // 14-bit data shifted to 16 bits (sec. 4.1).
-          const double c14 = std::clamp(std::round(counts / 4.0), 0.0, 16383.0);
-          dst[x] = static_cast<std::uint16_t>(c14 * 4.0);
+          dst[x] = static_cast<float>(o.counts_at_15c + o.counts_per_c * (T - 15.0));
         }
       }
     }
   }
 }
 
+void Simulator::blur_rows(const cv::Mat& in, cv::Mat& out, int band_begin, int band_step) const {
+  const int radius = static_cast<int>(psf_.size() / 2);
+  const int w = in.cols;
+  const int bands = (in.rows + kTile - 1) / kTile;
+  for (int band = band_begin; band < bands; band += band_step)
+    for (int y = band * kTile; y < std::min(in.rows, (band + 1) * kTile); ++y) {
+      const float* src = in.ptr<float>(y);
+      float* dst = out.ptr<float>(y);
+      for (int x = 0; x < w; ++x) {
+        float sum = 0.0f;
+        for (int k = -radius; k <= radius; ++k) sum += psf_[static_cast<std::size_t>(k + radius)] * src[std::clamp(x + k, 0, w - 1)];
+        dst[x] = sum;
+      }
+    }
+}
+
+void Simulator::sensor_rows(int camera, const SensorState& s, const cv::Mat& counts, cv::Mat& out, int band_begin,
+                            int band_step) const {
+  const SimOptions& o = options_;
+  const int radius = static_cast<int>(psf_.size() / 2);
+  const int bands = (o.height + kTile - 1) / kTile;
+  for (int band = band_begin; band < bands; band += band_step)
+    for (int y = band * kTile; y < std::min(o.height, (band + 1) * kTile); ++y) {
+      // The vertical half of the optics' blur, then the detector.
+      const float* src[16];
+      for (int k = -radius; k <= radius; ++k) src[k + radius] = counts.ptr<float>(std::clamp(y + k, 0, o.height - 1));
+      auto* dst = out.ptr<std::uint16_t>(y);
+      const float row = s.row[static_cast<std::size_t>(y)] + static_cast<float>(s.offset);
+      const float noise = static_cast<float>(o.temporal_noise_counts);
+      for (int x = 0; x < o.width; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
+        float value = 0.0f;
+        for (int k = 0; k <= 2 * radius; ++k) value += psf_[static_cast<std::size_t>(k)] * src[k][x];
+        value += row + s.column[static_cast<std::size_t>(x)] - vignetting_[camera][i];
+        value += noise * fast_normal_from_hash(mix64(s.noise_key + i));  // SplitMix64 of a counter
+        // 14-bit data shifted to 16 bits (sec. 4.1).
+        const auto c14 = static_cast<int>(std::clamp(value * 0.25f + 0.5f, 0.0f, 16383.5f));  // rounded, >= 0
+        dst[x] = static_cast<std::uint16_t>(c14 * 4);
+      }
+    }
+}
+
 cv::Mat Simulator::render(int camera, int frame) const {
-  cv::Mat out(options_.height, options_.width, CV_16UC1);
-  const int bands = (options_.height + kTile - 1) / kTile;
-  parallel_for(bands, options_.threads, [&](int begin, int step) { render_rows(camera, frame, out, begin, step); });
+  const SimOptions& o = options_;
+  const int bands = (o.height + kTile - 1) / kTile;
+  // Scene radiance in counts, the optics' blur (rows here, columns in the
+  // sensor pass), then the detector: three passes over bands of rows.
+  cv::Mat counts(o.height, o.width, CV_32FC1), blurred(o.height, o.width, CV_32FC1);
+  parallel_for(bands, o.threads, [&](int begin, int step) {
+    render_scene_rows(camera, frame, counts, begin, step);
+    blur_rows(counts, blurred, begin, step);
+  });
+  const SensorState sensor = sensor_state(camera, frame);
+  cv::Mat out(o.height, o.width, CV_16UC1);
+  parallel_for(bands, o.threads, [&](int begin, int step) { sensor_rows(camera, sensor, blurred, out, begin, step); });
   return out;
 }
 

@@ -87,9 +87,21 @@ class Simulator {
   void write(const std::filesystem::path& root, const std::function<void(int, int)>& progress = {}) const;
 
  private:
-  // Renders bands of 16 rows: band_begin, band_begin + band_step, ...
-  void render_rows(int camera, int frame, cv::Mat& out, int band_begin, int band_step) const;
+  // What the detector adds to one image: FFC offset, fixed-pattern noise, the temporal noise's key.
+  struct SensorState {
+    double offset = 0.0;
+    std::vector<float> row, column;
+    std::uint64_t noise_key = 0;
+  };
+  SensorState sensor_state(int camera, int frame) const;
+  // The passes of render(), each over bands of 16 rows: band_begin, band_begin + band_step, ...
+  void render_scene_rows(int camera, int frame, cv::Mat& counts, int band_begin, int band_step) const;
+  void blur_rows(const cv::Mat& in, cv::Mat& out, int band_begin, int band_step) const;
+  void sensor_rows(int camera, const SensorState& sensor, const cv::Mat& counts, cv::Mat& out, int band_begin,
+                   int band_step) const;
   std::vector<double> rays_[2];   // per pixel x, y of the undistorted ray
+  std::vector<cv::Vec4f> tile_bounds_[2];  // per 16 x 16 tile: x min, x max, y min, y max of its rays
+  std::vector<float> psf_;        // the optics' blur kernel (applied to rows, then columns)
   SimOptions options_;
   Scene scene_;
   Trajectory trajectory_;
