@@ -31,3 +31,13 @@ set_tests_properties("cli: end to end" PROPERTIES TIMEOUT 300)
 add_test(NAME "cnn: train export load" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cnn_train_test.sh
          $<TARGET_FILE:firebot> $<TARGET_FILE:test_cnn>)
 set_tests_properties("cnn: train export load" PROPERTIES TIMEOUT 300)
+
+# The benchmark on the tiny sequence against the stored baseline (issue 5).
+set(FIREBOT_BENCH_SANITIZED 0)
+if(FIREBOT_SANITIZE)
+  set(FIREBOT_BENCH_SANITIZED 1)
+endif()
+add_test(NAME "bench: thesis config on tiny vs baseline"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_baseline_test.sh $<TARGET_FILE:firebot> ${PROJECT_SOURCE_DIR}
+                 ${FIREBOT_BENCH_SANITIZED})
+set_tests_properties("bench: thesis config on tiny vs baseline" PROPERTIES TIMEOUT 900)
