@@ -89,12 +89,12 @@ class PatchSet:
             if len(rows) < 2:
                 continue
             for _ in range(4):  # a few reshuffles for the rows still without a partner
-                todo = rows[partner[rows] < 0]
-                if len(todo) == 0:
+                unpaired = rows[partner[rows] < 0]
+                if len(unpaired) == 0:
                     break
-                candidates = rng.choice(rows, len(todo))
-                far = np.hypot(*(self.position[todo] - self.position[candidates]).T) >= min_distance
-                partner[todo[far]] = candidates[far]
+                candidates = rng.choice(rows, len(unpaired))
+                far = np.hypot(*(self.position[unpaired] - self.position[candidates]).T) >= min_distance
+                partner[unpaired[far]] = candidates[far]
         return partner
 
 
