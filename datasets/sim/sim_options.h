@@ -79,6 +79,13 @@ struct SimOptions {
   //   below the temporal noise as the shutter has just re-calibrated the
   //   offsets; at 20 / 16 counts the stripes showed in the AGC'd close-ups
   //   and gave SIFT a few hundred extra keypoints per frame.
+  // Measured with all of sim_scene.cpp's values (FRAMES=0 STRIDE=20
+  // scripts/sim_realism.sh: the whole drives, every 20th left frame), mean
+  // keypoints cold / warm / hot against the thesis's TSC 1 / 2 / 3:
+  //   SIFT  782 /  686 /  528   thesis  580 /  521 /  479   (+35 / +32 / +10 %)
+  //   ORB  1545 / 1557 / 1602   thesis 1795 / 1700 / 1682   (-14 /  -8 /  -5 %)
+  //   FAST 1314 /  972 /  604   thesis 1789 /  923 /  844   (-27 /  +5 / -28 %)
+  //   GFTT 1500 / 1500 / 1499   thesis 1484 / 1433 / 1492   ( +1 /  +5 /  +0 %)
   double optics_blur_px = 0.5;
   double temporal_noise_counts = 7.0;
   double fpn_row_counts = 6.0;

@@ -34,7 +34,9 @@ constexpr double kEps = 1e-9;
 
 // A seam of width w: 1 on the line, 0 away from it (soft edges, no aliasing
 // beyond a pixel or two at typical distances).
-[[gnu::always_inline]] inline double seam(double x, double period, double width) { return 1.0 - smoothstep(0.5 * width, width, seam_distance(x, period)); }
+[[gnu::always_inline]] inline double seam(double x, double period, double width) {
+  return 1.0 - smoothstep(0.5 * width, width, seam_distance(x, period));
+}
 
 // ---- Realism: the values below set what the thermal images look like. ----
 // They were tuned with scripts/sim_realism.sh until OpenCV's SIFT, ORB, FAST
@@ -98,20 +100,37 @@ constexpr double kSwirl = 1.0;  // smoke temperature swirl [degC]
 // so that their textures differ.
 void room_face_coordinates(int face, const cv::Vec3d& p, double& u, double& v) {
   switch (face) {
-    case 0: case 1: u = p[0]; v = p[1]; break;
-    case 2: case 3: u = p[1] + 40.0 * (face - 2); v = p[2]; break;
-    default: u = p[0] + 40.0 * (face - 4); v = p[2]; break;
+    case 0:
+    case 1:
+      u = p[0];
+      v = p[1];
+      break;
+    case 2:
+    case 3:
+      u = p[1] + 40.0 * (face - 2);
+      v = p[2];
+      break;
+    default:
+      u = p[0] + 40.0 * (face - 4);
+      v = p[2];
+      break;
   }
 }
 
 cv::Vec3d room_face_point(int face, double u, double v) {
   switch (face) {
-    case 0: return {u, v, 0.0};
-    case 1: return {u, v, Scene::kHeight};
-    case 2: return {0.0, u, v};
-    case 3: return {Scene::kLength, u - 40.0, v};
-    case 4: return {u, 0.0, v};
-    default: return {u - 40.0, Scene::kWidth, v};
+    case 0:
+      return {u, v, 0.0};
+    case 1:
+      return {u, v, Scene::kHeight};
+    case 2:
+      return {0.0, u, v};
+    case 3:
+      return {Scene::kLength, u - 40.0, v};
+    case 4:
+      return {u, 0.0, v};
+    default:
+      return {u - 40.0, Scene::kWidth, v};
   }
 }
 
@@ -126,7 +145,8 @@ constexpr std::uint32_t kLatticeMask = (1u << kLatticeBits) - 1;
 const float* lattice() {
   static const std::vector<float> values = [] {
     std::vector<float> v(std::size_t{1} << (2 * kLatticeBits));
-    for (std::size_t i = 0; i < v.size(); ++i) v[i] = static_cast<float>(2.0 * unit_from_hash(hash_key(0x1a77, i)) - 1.0);
+    for (std::size_t i = 0; i < v.size(); ++i)
+      v[i] = static_cast<float>(2.0 * unit_from_hash(hash_key(0x1a77, i)) - 1.0);
     return v;
   }();
   return values.data();
@@ -167,7 +187,10 @@ double value_noise(double x, double y, const NoiseKey& key) { return noise(x, y,
 double value_noise(double x, double y, std::uint64_t seed) { return value_noise(x, y, NoiseKey(seed)); }
 
 TextureMap::TextureMap(double u0, double v0, double u1, double v1, double texel)
-    : u0_(u0), v0_(v0), texel_(texel), inv_texel_(1.0 / texel),
+    : u0_(u0),
+      v0_(v0),
+      texel_(texel),
+      inv_texel_(1.0 / texel),
       width_(std::max(2, static_cast<int>(std::ceil((u1 - u0) / texel)) + 1)),
       height_(std::max(2, static_cast<int>(std::ceil((v1 - v0) / texel)) + 1)),
       values_(static_cast<std::size_t>(width_) * height_, 0.0f) {}
@@ -193,7 +216,7 @@ double detail(double u, double v, const std::array<NoiseKey, 4>& keys, double am
 double grain(double u, double v, const NoiseKey& key) { return kWallGrain * noise(u / 0.09, v / 0.09, key); }
 
 constexpr double kMapTexel = 0.025;  // texture maps [m]
-constexpr double kPlumeTexel = 0.1;   // the plume map [m]
+constexpr double kPlumeTexel = 0.1;  // the plume map [m]
 
 }  // namespace
 
@@ -243,7 +266,9 @@ Scene::Scene(const SimOptions& options) : heat_(heat_profile(options)), seed_(op
 
 void Scene::add_car(const std::string& name, double x, double y, double yaw, bool burning, double warm_c) {
   const double c = std::cos(yaw), s = std::sin(yaw);
-  auto at = [&](double along, double across) { return cv::Vec2d(x + c * along - s * across, y + s * along + c * across); };
+  auto at = [&](double along, double across) {
+    return cv::Vec2d(x + c * along - s * across, y + s * along + c * across);
+  };
   // The burning car burns inside: flames fill the cabin, the body and tyres
   // are steel and rubber heated by them (the thesis's "colder hood").
   const Material glass = burning ? Material::Fire : Material::CarWindow;
@@ -255,7 +280,11 @@ void Scene::add_car(const std::string& name, double x, double y, double yaw, boo
   for (double along : {-1.35, 1.35})
     for (double across : {-0.84, 0.84}) {
       const cv::Vec2d w = at(along, across);
-      boxes_.push_back({name + "_tyre", Material::Tyre, {w[0], w[1], 0.32}, {0.32, 0.11, 0.32}, yaw,
+      boxes_.push_back({name + "_tyre",
+                        Material::Tyre,
+                        {w[0], w[1], 0.32},
+                        {0.32, 0.11, 0.32},
+                        yaw,
                         burning ? 45.0 : 17.0 + 0.5 * warm_c});
     }
 }
@@ -285,7 +314,8 @@ Hit Scene::cast_room(const cv::Vec3d& o, const cv::Vec3d& d) const {
       room_face_coordinates(best.face, p, best.u, best.v);
       best.material = best.face == 0 ? Material::Concrete : best.face == 1 ? Material::Ceiling : Material::Wall;
       best.base_c = room_face_base_c(best.face);
-      best.edge_distance = std::min({p[2], kHeight - p[2], std::min(p[0], kLength - p[0]) + std::min(p[1], kWidth - p[1])});
+      best.edge_distance =
+          std::min({p[2], kHeight - p[2], std::min(p[0], kLength - p[0]) + std::min(p[1], kWidth - p[1])});
     }
   }
   if (!best.valid) best.depth = std::numeric_limits<double>::infinity();  // outside the room: objects only
@@ -293,89 +323,89 @@ Hit Scene::cast_room(const cv::Vec3d& o, const cv::Vec3d& d) const {
 }
 
 void Scene::cast_box(std::size_t i, const cv::Vec3d& o, const cv::Vec3d& d, Hit& best) const {
-    const Box& b = boxes_[i];
-    const double c = b.cos_yaw, s = b.sin_yaw;
-    const cv::Vec3d rel = o - b.center;
-    // Into the box frame (rotate by -yaw).
-    const cv::Vec3d lo(c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]);
-    const cv::Vec3d ld(c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]);
-    double t_near = -std::numeric_limits<double>::infinity(), t_far = std::numeric_limits<double>::infinity();
-    int near_axis = -1;
-    bool miss = false;
-    for (int a = 0; a < 3 && !miss; ++a) {
-      if (std::abs(ld[a]) < kEps) {
-        if (std::abs(lo[a]) > b.half[a]) miss = true;
-        continue;
-      }
-      double t1 = (-b.half[a] - lo[a]) / ld[a], t2 = (b.half[a] - lo[a]) / ld[a];
-      if (t1 > t2) std::swap(t1, t2);
-      if (t1 > t_near) {
-        t_near = t1;
-        near_axis = a;
-      }
-      t_far = std::min(t_far, t2);
-      if (t_near > t_far) miss = true;
+  const Box& b = boxes_[i];
+  const double c = b.cos_yaw, s = b.sin_yaw;
+  const cv::Vec3d rel = o - b.center;
+  // Into the box frame (rotate by -yaw).
+  const cv::Vec3d lo(c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]);
+  const cv::Vec3d ld(c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]);
+  double t_near = -std::numeric_limits<double>::infinity(), t_far = std::numeric_limits<double>::infinity();
+  int near_axis = -1;
+  bool miss = false;
+  for (int a = 0; a < 3 && !miss; ++a) {
+    if (std::abs(ld[a]) < kEps) {
+      if (std::abs(lo[a]) > b.half[a]) miss = true;
+      continue;
     }
-    if (miss || near_axis < 0 || t_near <= kEps || t_near >= best.depth) return;
-    best.valid = true;
-    best.depth = t_near;
-    best.point = o + t_near * d;
-    best.material = b.material;
-    best.base_c = b.base_c;
-    best.object = static_cast<int>(i);
-    const cv::Vec3d lp = lo + t_near * ld;
-    best.face = box_maps_[i] < 0 ? -1 : box_maps_[i] + 2 * near_axis + (lp[near_axis] > 0 ? 0 : 1);
-    // Surface coordinates: the two in-face axes; shifted so faces differ.
-    const int ua = near_axis == 0 ? 1 : 0, va = near_axis == 2 ? 1 : 2;
-    best.u = lp[ua] + 3.1 * near_axis + 17.0 * static_cast<double>(i);
-    best.v = lp[va] + (lp[near_axis] > 0 ? 0.0 : 5.3);
-    best.edge_distance = std::min(b.half[ua] - std::abs(lp[ua]), b.half[va] - std::abs(lp[va]));
+    double t1 = (-b.half[a] - lo[a]) / ld[a], t2 = (b.half[a] - lo[a]) / ld[a];
+    if (t1 > t2) std::swap(t1, t2);
+    if (t1 > t_near) {
+      t_near = t1;
+      near_axis = a;
+    }
+    t_far = std::min(t_far, t2);
+    if (t_near > t_far) miss = true;
+  }
+  if (miss || near_axis < 0 || t_near <= kEps || t_near >= best.depth) return;
+  best.valid = true;
+  best.depth = t_near;
+  best.point = o + t_near * d;
+  best.material = b.material;
+  best.base_c = b.base_c;
+  best.object = static_cast<int>(i);
+  const cv::Vec3d lp = lo + t_near * ld;
+  best.face = box_maps_[i] < 0 ? -1 : box_maps_[i] + 2 * near_axis + (lp[near_axis] > 0 ? 0 : 1);
+  // Surface coordinates: the two in-face axes; shifted so faces differ.
+  const int ua = near_axis == 0 ? 1 : 0, va = near_axis == 2 ? 1 : 2;
+  best.u = lp[ua] + 3.1 * near_axis + 17.0 * static_cast<double>(i);
+  best.v = lp[va] + (lp[near_axis] > 0 ? 0.0 : 5.3);
+  best.edge_distance = std::min(b.half[ua] - std::abs(lp[ua]), b.half[va] - std::abs(lp[va]));
 }
 
 void Scene::cast_cylinder(std::size_t i, const cv::Vec3d& o, const cv::Vec3d& d, Hit& best) const {
-    const Cylinder& cy = cylinders_[i];
-    const double ox = o[0] - cy.cx, oy = o[1] - cy.cy;
-    const double a = d[0] * d[0] + d[1] * d[1];
-    double t_hit = std::numeric_limits<double>::infinity();
-    int part = 0;  // 0 side, 1 top cap, 2 bottom cap
-    if (a > kEps) {
-      const double bq = ox * d[0] + oy * d[1];
-      const double cq = ox * ox + oy * oy - cy.radius * cy.radius;
-      const double disc = bq * bq - a * cq;
-      if (disc >= 0) {
-        const double t = (-bq - std::sqrt(disc)) / a;
-        const double z = o[2] + t * d[2];
-        if (t > kEps && z >= cy.z0 && z <= cy.z1) t_hit = t;
+  const Cylinder& cy = cylinders_[i];
+  const double ox = o[0] - cy.cx, oy = o[1] - cy.cy;
+  const double a = d[0] * d[0] + d[1] * d[1];
+  double t_hit = std::numeric_limits<double>::infinity();
+  int part = 0;  // 0 side, 1 top cap, 2 bottom cap
+  if (a > kEps) {
+    const double bq = ox * d[0] + oy * d[1];
+    const double cq = ox * ox + oy * oy - cy.radius * cy.radius;
+    const double disc = bq * bq - a * cq;
+    if (disc >= 0) {
+      const double t = (-bq - std::sqrt(disc)) / a;
+      const double z = o[2] + t * d[2];
+      if (t > kEps && z >= cy.z0 && z <= cy.z1) t_hit = t;
+    }
+  }
+  if (std::abs(d[2]) > kEps) {  // top cap (seen from above) and bottom cap (from below)
+    for (double zc : {cy.z1, cy.z0}) {
+      const double t = (zc - o[2]) / d[2];
+      const double px = ox + t * d[0], py = oy + t * d[1];
+      if (t > kEps && t < t_hit && px * px + py * py <= cy.radius * cy.radius) {
+        t_hit = t;
+        part = zc == cy.z1 ? 1 : 2;
       }
     }
-    if (std::abs(d[2]) > kEps) {  // top cap (seen from above) and bottom cap (from below)
-      for (double zc : {cy.z1, cy.z0}) {
-        const double t = (zc - o[2]) / d[2];
-        const double px = ox + t * d[0], py = oy + t * d[1];
-        if (t > kEps && t < t_hit && px * px + py * py <= cy.radius * cy.radius) {
-          t_hit = t;
-          part = zc == cy.z1 ? 1 : 2;
-        }
-      }
-    }
-    if (t_hit >= best.depth) return;
-    best.valid = true;
-    best.depth = t_hit;
-    best.point = o + t_hit * d;
-    best.material = cy.material;
-    best.base_c = cy.base_c;
-    best.object = -2 - static_cast<int>(i);
-    best.face = cylinder_maps_[i] < 0 ? -1 : cylinder_maps_[i] + part;
-    const double px = best.point[0] - cy.cx, py = best.point[1] - cy.cy;
-    if (part != 0) {
-      best.u = px + 40.0 * static_cast<double>(i);
-      best.v = py;
-      best.edge_distance = cy.radius - std::hypot(px, py);
-    } else {
-      best.u = std::atan2(py, px) * cy.radius + 40.0 * static_cast<double>(i);
-      best.v = best.point[2];
-      best.edge_distance = std::min(best.point[2] - cy.z0, cy.z1 - best.point[2]);
-    }
+  }
+  if (t_hit >= best.depth) return;
+  best.valid = true;
+  best.depth = t_hit;
+  best.point = o + t_hit * d;
+  best.material = cy.material;
+  best.base_c = cy.base_c;
+  best.object = -2 - static_cast<int>(i);
+  best.face = cylinder_maps_[i] < 0 ? -1 : cylinder_maps_[i] + part;
+  const double px = best.point[0] - cy.cx, py = best.point[1] - cy.cy;
+  if (part != 0) {
+    best.u = px + 40.0 * static_cast<double>(i);
+    best.v = py;
+    best.edge_distance = cy.radius - std::hypot(px, py);
+  } else {
+    best.u = std::atan2(py, px) * cy.radius + 40.0 * static_cast<double>(i);
+    best.v = best.point[2];
+    best.edge_distance = std::min(best.point[2] - cy.z0, cy.z1 - best.point[2]);
+  }
 }
 
 Hit Scene::cast(const cv::Vec3d& o, const cv::Vec3d& d) const {
@@ -456,7 +486,8 @@ void Scene::project_objects(const cv::Matx33d& R_wc, const cv::Vec3d& C, std::ve
   for (std::size_t i = 0; i < cylinders_.size(); ++i) {
     const Cylinder& c = cylinders_[i];
     for (int k = 0; k < 8; ++k)
-      corners[static_cast<std::size_t>(k)] = {c.cx + (k & 1 ? 1 : -1) * c.radius, c.cy + (k & 2 ? 1 : -1) * c.radius, k & 4 ? c.z1 : c.z0};
+      corners[static_cast<std::size_t>(k)] = {c.cx + (k & 1 ? 1 : -1) * c.radius, c.cy + (k & 2 ? 1 : -1) * c.radius,
+                                              k & 4 ? c.z1 : c.z0};
     add(-1 - static_cast<int>(i), corners);
   }
 }
@@ -490,13 +521,15 @@ void Scene::build_maps() {
       for (int side : {1, -1}) {
         const int ua = a == 0 ? 1 : 0, va = a == 2 ? 1 : 2;
         const double du = 3.1 * a + 17.0 * static_cast<double>(i), dv = side > 0 ? 0.0 : 5.3;
-        add_map(b.material, b.base_c, du - b.half[ua], dv - b.half[va], du + b.half[ua], dv + b.half[va], [&](double u, double v) {
-          cv::Vec3d lp;
-          lp[a] = side * b.half[a];
-          lp[ua] = u - du;
-          lp[va] = v - dv;
-          return b.center + cv::Vec3d(b.cos_yaw * lp[0] - b.sin_yaw * lp[1], b.sin_yaw * lp[0] + b.cos_yaw * lp[1], lp[2]);
-        });
+        add_map(b.material, b.base_c, du - b.half[ua], dv - b.half[va], du + b.half[ua], dv + b.half[va],
+                [&](double u, double v) {
+                  cv::Vec3d lp;
+                  lp[a] = side * b.half[a];
+                  lp[ua] = u - du;
+                  lp[va] = v - dv;
+                  return b.center +
+                         cv::Vec3d(b.cos_yaw * lp[0] - b.sin_yaw * lp[1], b.sin_yaw * lp[0] + b.cos_yaw * lp[1], lp[2]);
+                });
       }
   }
   // Cylinders: side, top cap, bottom cap (cast_cylinder()).
@@ -538,31 +571,49 @@ double Scene::smooth_temperature(Material m, const cv::Vec3d& p, double u, doubl
   const MaterialNoise& n = noise_[static_cast<std::size_t>(m)];
   double T = base_c + heat_.ambient_rise_c;
   switch (m) {
-    case Material::Fire: break;  // see surface_temperature()
+    case Material::Fire:
+      break;  // see surface_temperature()
     case Material::Concrete:
       T += detail(u, v, n.detail, 0.55);
       // Painted bay lines (lower emissivity).
       T -= 0.9 * (seam(v - 0.4, 2.8, 0.10) + seam(u, 5.0, 0.10) * (v < 3.2 || v > 11.8 ? 1.0 : 0.0));
       break;
-    case Material::Wall: T += detail(u, v, n.detail, 0.45) + grain(u, v, n.grain); break;
-    case Material::Ceiling:
-      T += detail(u, v, n.detail, 0.5) + grain(u, v, n.grain) + 0.9 * (1.0 - smoothstep(0.15, 0.3, seam_distance(u, 2.5)));
+    case Material::Wall:
+      T += detail(u, v, n.detail, 0.45) + grain(u, v, n.grain);
       break;
-    case Material::Pillar: T += detail(u, v, n.detail, 0.4) + grain(u, v, n.grain); break;
-    case Material::CarBody: T += detail(u, v, n.detail, 0.5); break;
+    case Material::Ceiling:
+      T += detail(u, v, n.detail, 0.5) + grain(u, v, n.grain) +
+           0.9 * (1.0 - smoothstep(0.15, 0.3, seam_distance(u, 2.5)));
+      break;
+    case Material::Pillar:
+      T += detail(u, v, n.detail, 0.4) + grain(u, v, n.grain);
+      break;
+    case Material::CarBody:
+      T += detail(u, v, n.detail, 0.5);
+      break;
     case Material::CarWindow:
       // Glass reflects the (cold) ceiling: smooth reflections.
       T += 1.2 * noise(u * 0.8, v * 2.0, n.extra0);
       break;
-    case Material::Tyre: T += detail(u, v, n.detail, 0.4); break;
+    case Material::Tyre:
+      T += detail(u, v, n.detail, 0.4);
+      break;
     case Material::Container:
       // Corrugated steel: ribs every 0.3 m.
       T += detail(u, v, n.detail, 0.5) + 0.7 * std::sin(2 * M_PI * u / 0.3);
       break;
-    case Material::Pallet: T += detail(u, v, n.detail, 0.5); break;
-    case Material::Scooter: T += detail(u, v, n.detail, 0.7); break;
-    case Material::Door: T += detail(u, v, n.detail, 0.4); break;
-    case Material::Pipe: T += detail(u, v, n.detail, 1.5); break;
+    case Material::Pallet:
+      T += detail(u, v, n.detail, 0.5);
+      break;
+    case Material::Scooter:
+      T += detail(u, v, n.detail, 0.7);
+      break;
+    case Material::Door:
+      T += detail(u, v, n.detail, 0.4);
+      break;
+    case Material::Pipe:
+      T += detail(u, v, n.detail, 1.5);
+      break;
   }
   // Heating by the fires and by the smoke above, with the texture of heated structure.
   const double smoke_heat =
@@ -576,7 +627,8 @@ double Scene::fine_temperature(const Hit& h) const {
   const double u = h.u, v = h.v;
   double T = 0.0;
   switch (h.material) {
-    case Material::Fire: return 0.0;
+    case Material::Fire:
+      return 0.0;
     case Material::Concrete:
       T -= 0.5 * (seam(u, 6.0, 0.02) + seam(v, 6.0, 0.02));  // expansion joints
       break;
@@ -590,16 +642,35 @@ double Scene::fine_temperature(const Hit& h) const {
       T += 0.25 * (2.0 * unit_from_hash(mix64(n.seed ^ (column << 20) ^ static_cast<std::uint64_t>(row + 1000))) - 1.0);
       break;
     }
-    case Material::Ceiling: break;
-    case Material::Pillar: T -= 0.6 * seam(v, 1.0, 0.03); break;
-    case Material::CarBody: T += -0.8 * seam(u, 1.1, 0.02) + 0.6 * seam(v, 0.45, 0.03); break;
-    case Material::CarWindow: T += h.edge_distance < 0.06 ? 4.0 : 0.0; break;  // warmer frames
-    case Material::Tyre: T += 1.2 * seam(std::hypot(u - std::floor(u / 0.64) * 0.64 - 0.32, v - 0.32), 0.18, 0.03); break;
-    case Material::Container: T += 0.8 * seam(u, 2.0, 0.03); break;
-    case Material::Pallet: T -= 1.5 * seam(u, 0.15, 0.04); break;
-    case Material::Scooter: T += 1.5 * seam(u, 0.5, 0.04); break;
-    case Material::Door: T += -1.2 * seam(v, 0.55, 0.03) - 0.4 * seam(u, 0.6, 0.015); break;
-    case Material::Pipe: T -= 6.0 * seam(u, 1.5, 0.05); break;  // brackets and insulation joints
+    case Material::Ceiling:
+      break;
+    case Material::Pillar:
+      T -= 0.6 * seam(v, 1.0, 0.03);
+      break;
+    case Material::CarBody:
+      T += -0.8 * seam(u, 1.1, 0.02) + 0.6 * seam(v, 0.45, 0.03);
+      break;
+    case Material::CarWindow:
+      T += h.edge_distance < 0.06 ? 4.0 : 0.0;
+      break;  // warmer frames
+    case Material::Tyre:
+      T += 1.2 * seam(std::hypot(u - std::floor(u / 0.64) * 0.64 - 0.32, v - 0.32), 0.18, 0.03);
+      break;
+    case Material::Container:
+      T += 0.8 * seam(u, 2.0, 0.03);
+      break;
+    case Material::Pallet:
+      T -= 1.5 * seam(u, 0.15, 0.04);
+      break;
+    case Material::Scooter:
+      T += 1.5 * seam(u, 0.5, 0.04);
+      break;
+    case Material::Door:
+      T += -1.2 * seam(v, 0.55, 0.03) - 0.4 * seam(u, 0.6, 0.015);
+      break;
+    case Material::Pipe:
+      T -= 6.0 * seam(u, 1.5, 0.05);
+      break;  // brackets and insulation joints
   }
   // Edges of structures: a thin warmer rim (corners exchange heat differently).
   if (h.edge_distance < 0.025) T += 0.6;
@@ -644,17 +715,27 @@ double Scene::apparent_temperature(const cv::Vec3d& o, const cv::Vec3d& d, const
 Json Scene::to_json() const {
   Json objects = Json::array();
   for (const Box& b : boxes_)
-    objects.push_back({{"name", b.name}, {"shape", "box"}, {"center", {b.center[0], b.center[1], b.center[2]}},
-                       {"half_extents", {b.half[0], b.half[1], b.half[2]}}, {"yaw_rad", b.yaw},
-                       {"base_temperature_c", b.base_c}, {"fire", b.material == Material::Fire}});
+    objects.push_back({{"name", b.name},
+                       {"shape", "box"},
+                       {"center", {b.center[0], b.center[1], b.center[2]}},
+                       {"half_extents", {b.half[0], b.half[1], b.half[2]}},
+                       {"yaw_rad", b.yaw},
+                       {"base_temperature_c", b.base_c},
+                       {"fire", b.material == Material::Fire}});
   for (const Cylinder& c : cylinders_)
-    objects.push_back({{"name", c.name}, {"shape", "vertical_cylinder"}, {"center_xy", {c.cx, c.cy}},
-                       {"radius", c.radius}, {"z_range", {c.z0, c.z1}}, {"base_temperature_c", c.base_c},
+    objects.push_back({{"name", c.name},
+                       {"shape", "vertical_cylinder"},
+                       {"center_xy", {c.cx, c.cy}},
+                       {"radius", c.radius},
+                       {"z_range", {c.z0, c.z1}},
+                       {"base_temperature_c", c.base_c},
                        {"fire", c.material == Material::Fire}});
   return Json{{"room", {{"length_x_m", kLength}, {"width_y_m", kWidth}, {"height_z_m", kHeight}}},
               {"objects", objects},
-              {"smoke_layer", {{"bottom_z_m", heat_.smoke_bottom_z}, {"temperature_c", heat_.smoke_c},
-                               {"absorption_per_m", heat_.smoke_absorption}}},
+              {"smoke_layer",
+               {{"bottom_z_m", heat_.smoke_bottom_z},
+                {"temperature_c", heat_.smoke_c},
+                {"absorption_per_m", heat_.smoke_absorption}}},
               {"haze_per_m", heat_.haze_per_m}};
 }
 

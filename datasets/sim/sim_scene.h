@@ -20,28 +20,28 @@
 namespace firebot::sim {
 
 enum class Material {
-  Concrete,      // floor
-  Wall,          // block walls with mortar seams
-  Ceiling,       // concrete slab with beams
+  Concrete,  // floor
+  Wall,      // block walls with mortar seams
+  Ceiling,   // concrete slab with beams
   Pillar,
   CarBody,
-  CarWindow,     // glass: low emissivity, shows the cold reflected ceiling
+  CarWindow,  // glass: low emissivity, shows the cold reflected ceiling
   Tyre,
-  Container,     // corrugated steel
-  Pallet,        // wooden slats
+  Container,  // corrugated steel
+  Pallet,     // wooden slats
   Scooter,
-  Door,          // sectional garage door
-  Pipe,          // warm pipes under the ceiling
-  Fire,          // burning barrel or car
+  Door,  // sectional garage door
+  Pipe,  // warm pipes under the ceiling
+  Fire,  // burning barrel or car
 };
 
 struct Box {
   std::string name;
   Material material;
-  cv::Vec3d center;        // world
-  cv::Vec3d half;          // half extents in its own frame
-  double yaw = 0.0;        // rotation about z
-  double base_c = 15.0;    // base temperature [degC]
+  cv::Vec3d center;                     // world
+  cv::Vec3d half;                       // half extents in its own frame
+  double yaw = 0.0;                     // rotation about z
+  double base_c = 15.0;                 // base temperature [degC]
   double cos_yaw = 1.0, sin_yaw = 0.0;  // cached by the scene
 };
 
@@ -59,28 +59,28 @@ struct FireSource {
 
 struct Hit {
   bool valid = false;
-  double depth = 0;       // ray parameter = camera z for rays (x, y, 1)
-  cv::Vec3d point;        // world
+  double depth = 0;  // ray parameter = camera z for rays (x, y, 1)
+  cv::Vec3d point;   // world
   Material material = Material::Concrete;
-  int object = -1;        // index into boxes (>= 0), cylinders (-2 - index), room (-1)
+  int object = -1;  // index into boxes (>= 0), cylinders (-2 - index), room (-1)
   // Texture map of the surface; the room faces are 0 floor, 1 ceiling, 2 / 3
   // walls x = 0 / L, 4 / 5 walls y = 0 / W. -1: none (flames).
   int face = -1;
-  double u = 0, v = 0;    // surface coordinates [m] for the texture
+  double u = 0, v = 0;  // surface coordinates [m] for the texture
   double base_c = 15.0;
   double edge_distance = 1.0;  // distance to the nearest face edge [m]
 };
 
 // The thermal state of the garage at one heat level (cold / warm / hot = TSC 1-3).
 struct HeatProfile {
-  double smoke_bottom_z;     // the layer spans smoke_bottom_z .. ceiling
-  double smoke_c;            // smoke temperature [degC]
-  double smoke_absorption;   // LWIR absorption per metre inside the layer
-  double haze_per_m;         // distance haze (0 = off)
+  double smoke_bottom_z;    // the layer spans smoke_bottom_z .. ceiling
+  double smoke_c;           // smoke temperature [degC]
+  double smoke_absorption;  // LWIR absorption per metre inside the layer
+  double haze_per_m;        // distance haze (0 = off)
   double haze_c;
-  double fire_heating;       // scale of the heating around fires
-  double ambient_rise_c;     // general warming of the garage
-  double plume_scale;        // strength of the hot plume above the fires
+  double fire_heating;    // scale of the heating around fires
+  double ambient_rise_c;  // general warming of the garage
+  double plume_scale;     // strength of the hot plume above the fires
 };
 
 // Selects one field of value_noise(): an offset into its lattice and a
@@ -185,7 +185,7 @@ class Scene {
   // per cylinder side, top and bottom from cylinder_maps_[i] on (-1: fire).
   std::vector<TextureMap> maps_;
   std::vector<int> box_maps_, cylinder_maps_;
-  TextureMap plume_;                     // smoke temperature rise above the fires over the floor plan
+  TextureMap plume_;  // smoke temperature rise above the fires over the floor plan
 };
 
 }  // namespace firebot::sim

@@ -29,7 +29,8 @@ cv::Matx33d orthonormalise(const cv::Matx33d& M) {
 
 cv::Vec3d cross(const cv::Vec3d& a, const cv::Vec3d& b) { return a.cross(b); }
 
-CameraModel camera_model(const SimOptions& o, double fx, double fy, double cx, double cy, const std::array<double, 5>& d) {
+CameraModel camera_model(const SimOptions& o, double fx, double fy, double cx, double cy,
+                         const std::array<double, 5>& d) {
   CameraModel c;
   c.resolution = cv::Size(o.width, o.height);
   c.K = cv::Matx33d(fx, 0, cx, 0, fy, cy, 0, 0, 1);
@@ -72,7 +73,8 @@ std::vector<FfcEvent> ffc_schedule(const SimOptions& o, double end_s) {
 cv::Vec2d distort(const std::vector<double>& d, double x, double y) {
   const double r2 = x * x + y * y;
   const double radial = 1 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
-  return {x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x), y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y};
+  return {x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x),
+          y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y};
 }
 
 }  // namespace
@@ -100,7 +102,9 @@ void parallel_for(int n, int threads, const std::function<void(int, int)>& body)
 }
 
 Simulator::Simulator(SimOptions options)
-    : options_(std::move(options)), scene_(options_), trajectory_(make_drive(options_)),
+    : options_(std::move(options)),
+      scene_(options_),
+      trajectory_(make_drive(options_)),
       calibration_(make_calibration(options_)) {
   const SimOptions& o = options_;
   // Eqs. 52-53: IMU axes in the camera frame and the IMU origin in the camera frame.
@@ -122,7 +126,8 @@ Simulator::Simulator(SimOptions options)
     const CameraModel& c = cam == 0 ? calibration_.left : calibration_.right;
     rays_[cam].resize(static_cast<std::size_t>(o.width) * o.height * 2);
     vignetting_[cam].resize(static_cast<std::size_t>(o.width) * o.height);
-    const double corner = std::hypot(std::max(c.K(0, 2), o.width - c.K(0, 2)), std::max(c.K(1, 2), o.height - c.K(1, 2)));
+    const double corner =
+        std::hypot(std::max(c.K(0, 2), o.width - c.K(0, 2)), std::max(c.K(1, 2), o.height - c.K(1, 2)));
     // Per culling tile: the bounds of its rays on the normalised image plane.
     tile_bounds_[cam].assign(static_cast<std::size_t>(tiles_x * tiles_y),
                              cv::Vec4f(std::numeric_limits<float>::max(), std::numeric_limits<float>::lowest(),
@@ -174,7 +179,8 @@ ImuModel Simulator::imu_model() const {
 
 double Simulator::frame_time_s(int frame) const {
   const double jitter =
-      (2.0 * unit_from_hash(hash_key(options_.seed, 0x717, static_cast<std::uint64_t>(frame))) - 1.0) * options_.timestamp_jitter_ms * 1e-3;
+      (2.0 * unit_from_hash(hash_key(options_.seed, 0x717, static_cast<std::uint64_t>(frame))) - 1.0) *
+      options_.timestamp_jitter_ms * 1e-3;
   return 0.05 + frame / options_.fps + jitter;  // 50 ms in, so jitter never goes below zero
 }
 
@@ -256,9 +262,9 @@ Simulator::SensorState Simulator::sensor_state(int camera, int frame) const {
   }
   s.row.resize(static_cast<std::size_t>(o.height));
   for (int y = 0; y < o.height; ++y)
-    s.row[static_cast<std::size_t>(y)] =
-        static_cast<float>(o.fpn_row_counts * (0.8 * normal_from_hash(hash_key(key, 3, static_cast<std::uint64_t>(y))) +
-                                               0.6 * drift * normal_from_hash(hash_key(key, 4, static_cast<std::uint64_t>(y)))));
+    s.row[static_cast<std::size_t>(y)] = static_cast<float>(
+        o.fpn_row_counts * (0.8 * normal_from_hash(hash_key(key, 3, static_cast<std::uint64_t>(y))) +
+                            0.6 * drift * normal_from_hash(hash_key(key, 4, static_cast<std::uint64_t>(y)))));
   s.noise_key = hash_key(o.seed, static_cast<std::uint64_t>(frame), static_cast<std::uint64_t>(camera), 0x7e);
   return s;
 }
@@ -312,7 +318,8 @@ void Simulator::blur_rows(const cv::Mat& in, cv::Mat& out, int band_begin, int b
       float* dst = out.ptr<float>(y);
       for (int x = 0; x < w; ++x) {
         float sum = 0.0f;
-        for (int k = -radius; k <= radius; ++k) sum += psf_[static_cast<std::size_t>(k + radius)] * src[std::clamp(x + k, 0, w - 1)];
+        for (int k = -radius; k <= radius; ++k)
+          sum += psf_[static_cast<std::size_t>(k + radius)] * src[std::clamp(x + k, 0, w - 1)];
         dst[x] = sum;
       }
     }
@@ -397,7 +404,8 @@ std::vector<ImuSample> Simulator::imu_samples(bool noisy) const {
     bg[k] = o.gyro_bias_init * rng.normal();
     ba[k] = o.accel_bias_init * rng.normal();
   }
-  const double sg = o.gyro_noise_density * std::sqrt(o.imu_rate_hz), sa = o.accel_noise_density * std::sqrt(o.imu_rate_hz);
+  const double sg = o.gyro_noise_density * std::sqrt(o.imu_rate_hz),
+               sa = o.accel_noise_density * std::sqrt(o.imu_rate_hz);
   const double wg = o.gyro_random_walk * std::sqrt(dt), wa = o.accel_random_walk * std::sqrt(dt);
   std::vector<ImuSample> samples;
   const auto first = static_cast<long long>(std::ceil(t0 * o.imu_rate_hz));
@@ -456,9 +464,12 @@ std::vector<std::pair<int, int>> Simulator::loop_closures() const {
 Json Simulator::scene_json() const {
   Json ffc = Json::array();
   for (const FfcEvent& e : ffc_)
-    ffc.push_back({{"camera", e.camera}, {"t_start_ns", kStartNs + static_cast<TimestampNs>(std::llround(e.t_start_s * 1e9))},
-                   {"duration_s", e.duration_s}, {"offset_jump_counts", e.offset_jump_counts},
-                   {"first_frozen_pair", e.first_frame}, {"frozen_pairs", e.frame_count}});
+    ffc.push_back({{"camera", e.camera},
+                   {"t_start_ns", kStartNs + static_cast<TimestampNs>(std::llround(e.t_start_s * 1e9))},
+                   {"duration_s", e.duration_s},
+                   {"offset_jump_counts", e.offset_jump_counts},
+                   {"first_frozen_pair", e.first_frame},
+                   {"frozen_pairs", e.frame_count}});
   Json loops = Json::array();
   for (auto [i, j] : loop_closures()) loops.push_back({i, j});
   Json j = scene_.to_json();

@@ -30,16 +30,16 @@ namespace firebot::sim {
 
 struct FfcEvent {
   int camera = 0;
-  double t_start_s = 0;     // from the start of the drive
-  double duration_s = 0;    // the stream repeats the last image this long
+  double t_start_s = 0;   // from the start of the drive
+  double duration_s = 0;  // the stream repeats the last image this long
   double offset_jump_counts = 0;
-  int first_frame = -1;     // first frozen pair index (-1: between frames / after the end)
-  int frame_count = 0;      // number of frozen pairs
+  int first_frame = -1;  // first frozen pair index (-1: between frames / after the end)
+  int frame_count = 0;   // number of frozen pairs
 };
 
 // Kinematic truth of the IMU at a true instant.
 struct ImuTruth {
-  cv::Matx33d R_wi;   // IMU -> world
+  cv::Matx33d R_wi;  // IMU -> world
   cv::Vec3d position, velocity;
   cv::Vec3d gyro, accel;  // what a perfect IMU measures (IMU frame, with gravity)
 };
@@ -55,7 +55,7 @@ class Simulator {
   ImuModel imu_model() const;
   int frame_count() const { return frames_; }
 
-  double frame_time_s(int frame) const;        // seconds since the drive's start
+  double frame_time_s(int frame) const;  // seconds since the drive's start
   TimestampNs frame_stamp_ns(int frame) const;
   static constexpr TimestampNs kStartNs = 1'000'000'000;
 
@@ -99,9 +99,9 @@ class Simulator {
   void blur_rows(const cv::Mat& in, cv::Mat& out, int band_begin, int band_step) const;
   void sensor_rows(int camera, const SensorState& sensor, const cv::Mat& counts, cv::Mat& out, int band_begin,
                    int band_step) const;
-  std::vector<double> rays_[2];   // per pixel x, y of the undistorted ray
+  std::vector<double> rays_[2];            // per pixel x, y of the undistorted ray
   std::vector<cv::Vec4f> tile_bounds_[2];  // per 16 x 16 tile: x min, x max, y min, y max of its rays
-  std::vector<float> psf_;        // the optics' blur kernel (applied to rows, then columns)
+  std::vector<float> psf_;                 // the optics' blur kernel (applied to rows, then columns)
   SimOptions options_;
   Scene scene_;
   Trajectory trajectory_;
