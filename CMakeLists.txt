@@ -34,6 +34,7 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # datasets/png_writer.cpp (zlib1g-dev, pulled in by libopencv-dev)
 
 # ---- firebot_core: frames, AGC, masks, calibration, dataset I/O, registry ---
 # Sources are globbed per folder so that adding a file (a plugin, a module)
@@ -43,7 +44,7 @@ add_library(firebot_core STATIC ${FIREBOT_CORE_SOURCES})
 target_include_directories(firebot_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(firebot_core
   PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE firebot_warnings)
+  PRIVATE ZLIB::ZLIB firebot_warnings)
 target_compile_definitions(firebot_core PUBLIC FIREBOT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 # ---- firebot_plugins: extractors, descriptors, matchers ---------------------

@@ -12,6 +12,7 @@
 #include <system_error>
 
 #include "core/error.h"
+#include "datasets/png_writer.h"
 
 namespace firebot {
 namespace fs = std::filesystem;
@@ -658,13 +659,7 @@ void AslWriter::add_image(int camera, TimestampNs t_ns, const cv::Mat& image) {
   check_increasing(impl_->last_image_t[camera], t_ns, impl_->camera_csv[camera]);
   const std::string name = std::to_string(t_ns) + ".png";
   const fs::path file = impl_->camera_csv[camera].parent_path() / "data" / name;
-  bool written = false;
-  try {
-    written = cv::imwrite(file.string(), image);
-  } catch (const cv::Exception& e) {
-    throw DataError(file, std::string("cannot write image: ") + e.what());
-  }
-  if (!written) throw DataError(file, "cannot write image");
+  write_png(file, image);  // ~10x faster than cv::imwrite for sensor images (png_writer.h)
   impl_->camera_out[camera] << t_ns << ',' << name << '\n';
   check_stream(impl_->camera_out[camera], impl_->camera_csv[camera]);
 }

@@ -1,13 +1,15 @@
 // Simulator throughput: one stereo pair (left + right) at 640x512 of the
 // garage-warm preset, rendered on all cores (the simulator's own threads) and
 // on one thread, and the 16-bit PNG encoding of one image that `firebot
-// simulate` pays per image on top (cv::imwrite's defaults, as AslWriter).
+// simulate` pays per image on top: our encoder (datasets/png_writer.h, what
+// AslWriter uses) against cv::imencode's defaults in the same run.
 // Compare with BM_Reference_OrbDetectAndCompute.
 
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "datasets/png_writer.h"
 #include "datasets/sim/simulator.h"
 
 namespace {
@@ -32,20 +34,37 @@ void render_pairs(benchmark::State& state, int threads) {
 void BM_Simulator_RenderPair640_AllCores(benchmark::State& state) { render_pairs(state, 0); }
 void BM_Simulator_RenderPair640_OneThread(benchmark::State& state) { render_pairs(state, 1); }
 
-void BM_Simulator_EncodePng16_640(benchmark::State& state) {
-  cv::setNumThreads(1);
+cv::Mat warm_image() {
   const firebot::sim::Simulator sim(warm_options(1));
-  const cv::Mat image = sim.render(0, 200);
+  return sim.render(0, 200);
+}
+
+void BM_Simulator_EncodePng16_640_OpenCv(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const cv::Mat image = warm_image();
   std::vector<uchar> png;
   for (auto _ : state) {
     cv::imencode(".png", image, png);
     benchmark::DoNotOptimize(png.data());
   }
   state.SetItemsProcessed(state.iterations());  // images
+  state.counters["bytes"] = static_cast<double>(png.size());
+}
+
+void BM_Simulator_EncodePng16_640_Ours(benchmark::State& state) {
+  const cv::Mat image = warm_image();
+  std::vector<std::uint8_t> png;
+  for (auto _ : state) {
+    png = firebot::encode_png(image);
+    benchmark::DoNotOptimize(png.data());
+  }
+  state.SetItemsProcessed(state.iterations());  // images
+  state.counters["bytes"] = static_cast<double>(png.size());
 }
 
 }  // namespace
 
 BENCHMARK(BM_Simulator_RenderPair640_AllCores)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Simulator_RenderPair640_OneThread)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Simulator_EncodePng16_640)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Simulator_EncodePng16_640_OpenCv)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Simulator_EncodePng16_640_Ours)->Unit(benchmark::kMillisecond);

@@ -6,10 +6,10 @@
 #include <fstream>
 #include <future>
 #include <limits>
-#include <opencv2/imgcodecs.hpp>
 #include <thread>
 
 #include "core/error.h"
+#include "datasets/png_writer.h"
 #include "datasets/sim/sim_random.h"
 
 namespace firebot::sim {
@@ -521,7 +521,7 @@ void Simulator::write(const fs::path& root, const std::function<void(int, int)>&
         cv::Mat mm;
         depth.convertTo(mm, CV_16UC1, 1000.0);
         const fs::path file = depth_dir / (std::to_string(t) + ".png");
-        if (!cv::imwrite(file.string(), mm)) throw DataError(file, "cannot write depth image");
+        write_png(file, mm);
       }
     });
     last[0] = images[0];
