@@ -316,12 +316,24 @@ void Simulator::blur_rows(const cv::Mat& in, cv::Mat& out, int band_begin, int b
     for (int y = band * kTile; y < std::min(in.rows, (band + 1) * kTile); ++y) {
       const float* src = in.ptr<float>(y);
       float* dst = out.ptr<float>(y);
-      for (int x = 0; x < w; ++x) {
+      auto blurred_at = [&](int x) {  // border pixels repeat the edge
         float sum = 0.0f;
         for (int k = -radius; k <= radius; ++k)
           sum += psf_[static_cast<std::size_t>(k + radius)] * src[std::clamp(x + k, 0, w - 1)];
-        dst[x] = sum;
+        return sum;
+      };
+      const int inner_end = std::max(radius, w - radius);
+      for (int x = 0; x < std::min(radius, w); ++x) dst[x] = blurred_at(x);
+      // The interior without clamping, tap by tap across the row: the same
+      // order of additions per pixel (so the same bits), and loops over x
+      // that the compiler vectorises.
+      for (int x = radius; x < inner_end; ++x) dst[x] = 0.0f;
+      for (int k = 0; k <= 2 * radius; ++k) {
+        const float weight = psf_[static_cast<std::size_t>(k)];
+        const float* shifted = src + k - radius;
+        for (int x = radius; x < inner_end; ++x) dst[x] += weight * shifted[x];
       }
+      for (int x = std::max(radius, inner_end); x < w; ++x) dst[x] = blurred_at(x);
     }
 }
 
@@ -330,6 +342,7 @@ void Simulator::sensor_rows(int camera, const SensorState& s, const cv::Mat& cou
   const SimOptions& o = options_;
   const int radius = static_cast<int>(psf_.size() / 2);
   const int bands = (o.height + kTile - 1) / kTile;
+  std::vector<float> line(static_cast<std::size_t>(o.width));
   for (int band = band_begin; band < bands; band += band_step)
     for (int y = band * kTile; y < std::min(o.height, (band + 1) * kTile); ++y) {
       // The vertical half of the optics' blur, then the detector.
@@ -338,10 +351,16 @@ void Simulator::sensor_rows(int camera, const SensorState& s, const cv::Mat& cou
       auto* dst = out.ptr<std::uint16_t>(y);
       const float row = s.row[static_cast<std::size_t>(y)] + static_cast<float>(s.offset);
       const float noise = static_cast<float>(o.temporal_noise_counts);
+      // Tap by tap across the row (vectorised; per pixel the same order of additions).
+      std::fill(line.begin(), line.end(), 0.0f);
+      for (int k = 0; k <= 2 * radius; ++k) {
+        const float weight = psf_[static_cast<std::size_t>(k)];
+        const float* tap = src[k];
+        for (int x = 0; x < o.width; ++x) line[static_cast<std::size_t>(x)] += weight * tap[x];
+      }
       for (int x = 0; x < o.width; ++x) {
         const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
-        float value = 0.0f;
-        for (int k = 0; k <= 2 * radius; ++k) value += psf_[static_cast<std::size_t>(k)] * src[k][x];
+        float value = line[static_cast<std::size_t>(x)];
         value += row + s.column[static_cast<std::size_t>(x)] - vignetting_[camera][i];
         value += noise * fast_normal_from_hash(mix64(s.noise_key + i));  // SplitMix64 of a counter
         // 14-bit data shifted to 16 bits (sec. 4.1).
