@@ -12,7 +12,7 @@ Speed (issue 6): the plain thesis branch costs ~290 M multiply-accumulates
 with 2400 patches each allows on two CPU cores. The first convolution of each
 pair therefore has stride 2 (`strided=True`), which shrinks the map 32 -> 16 ->
 8 -> 4 (the last kernel is then 4x4 for 32x32 input, 8x8 for 64x64 input,
-the thesis's size), and the widths are a parameter (shipped: 16, 32, 64).
+the thesis's size), and the widths are a parameter (shipped: 8, 16, 32).
 `macs()` counts the cost of a configuration.
 
 The descriptor is the dense layer's output, L2-normalised *outside* the ONNX
@@ -35,7 +35,7 @@ def conv_bn_relu(cin, cout, kernel, stride, padding):
 
 
 class DescriptorNet(nn.Module):
-    def __init__(self, input_size=32, descriptor_size=128, widths=(16, 32, 64), strided=True,
+    def __init__(self, input_size=32, descriptor_size=128, widths=(8, 16, 32), strided=True,
                  final_filters=128, dropout=0.3):
         super().__init__()
         if input_size not in (32, 64):

@@ -174,8 +174,9 @@ def train(args):
     data = PatchSet(args.train, args.max_pairs, args.seed)
     if data.size != args.input_size:
         raise SystemExit(f"error: training patches are {data.size} px, --input-size is {args.input_size}")
-    val = PatchSet(args.val) if args.val else None
-    unseen = PatchSet(args.unseen) if args.unseen else None
+    # A cap on the evaluation sets keeps the slow plain network's evaluation affordable.
+    val = PatchSet(args.val, args.max_val_pairs, args.seed + 2) if args.val else None
+    unseen = PatchSet(args.unseen, args.max_val_pairs, args.seed + 3) if args.unseen else None
     net = DescriptorNet(args.input_size, args.descriptor_size, args.widths, strided=not args.plain)
     optimiser = torch.optim.Adam(net.parameters(), lr=args.lr, eps=args.adam_eps, betas=(0.9, 0.999))
     history = []
@@ -267,7 +268,7 @@ def parse_args(argv=None):
     p.add_argument("--out", required=True, help="ONNX file to write (also <name>.json, <name>.check.json)")
     p.add_argument("--input-size", type=int, default=32, choices=(32, 64))
     p.add_argument("--descriptor-size", type=int, default=128)
-    p.add_argument("--widths", type=lambda s: tuple(int(x) for x in s.split(",")), default=(16, 32, 64),
+    p.add_argument("--widths", type=lambda s: tuple(int(x) for x in s.split(",")), default=(8, 16, 32),
                    help="filters of the three pairs of 3x3 convolutions (thesis: 32,64,128)")
     p.add_argument("--plain", action="store_true", help="no striding: the thesis's unstrided network (slow)")
     p.add_argument("--loss", choices=("contrastive", "triplet"), default="contrastive")
@@ -278,6 +279,8 @@ def parse_args(argv=None):
     p.add_argument("--batch", type=int, default=128)
     p.add_argument("--epochs", type=int, default=10)
     p.add_argument("--max-pairs", type=int, default=0, help="use at most this many training pairs (0 = all)")
+    p.add_argument("--max-val-pairs", type=int, default=0,
+                   help="evaluate on at most this many validation / unseen pairs each (0 = all)")
     p.add_argument("--min-distance", type=float, default=4.0, help="px between a non-match and the true match")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--threads", type=int, default=2, help="torch threads (at most 2 on a shared machine)")

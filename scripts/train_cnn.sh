@@ -16,7 +16,7 @@
 #   FIREBOT      the executable (build/release/firebot)
 #   WORK         simulated data and patches (data/cnn-train; patch folders are reused)
 #   FRAMES FPS DEPTH_EVERY   pairs per sequence, camera rate, depth every N-th pair (100, 5, 2)
-#   EPOCHS LOSS WIDTHS       3, triplet (or contrastive), 16,32,64 (8,16,32: 2.5x faster,
+#   EPOCHS LOSS WIDTHS       3, triplet (or contrastive), 8,16,32 (16,32,64: 2.5x slower per patch,
 #                            see cnn/models/README.md)
 #   SIZES THREADS PARALLEL   descriptor sizes ("128 256"), torch threads per model (1),
 #                            1 = train the sizes at once (logs in $WORK/train_d<size>.log)
@@ -35,7 +35,7 @@ PARALLEL=${PARALLEL:-1}
 SIZES=${SIZES:-128 256}
 OUT=${OUT:-cnn/models}
 LOSS=${LOSS:-triplet}
-WIDTHS=${WIDTHS:-16,32,64}
+WIDTHS=${WIDTHS:-8,16,32}
 NICE=${NICE:-10}
 STAGE=${STAGE:-all}  # data | train | all
 PY=/usr/bin/python3  # Debian's interpreter: the one that sees python3-torch

@@ -3,7 +3,7 @@
 // - BM_Cnn_Describe/<d>/<threads>: compute() of exactly 1200 SURF keypoints
 //   (the load: ~1200 per image; the frame's SURF keypoints, repeated
 //   if fewer), counter s_per_patch;
-// - BM_Cnn_SurfCnnPair/<d>/<threads>: the whole SURF-CNN stereo pair as the
+// - BM_Cnn_SurfCnnPair/<d>/<threads>/<keypoints>: the whole SURF-CNN stereo pair as the
 //   benchmark times it: SURF on both images, CNN on both, cross-checked L2
 //   brute force; counters pairs_per_s (= 1 / time) and keypoints.
 // <threads> is the plugin's `threads` parameter (its own inference threads).
@@ -54,16 +54,30 @@ void BM_Cnn_Describe(benchmark::State& state) {
       static_cast<double>(kKeypoints), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 
+// The frame's SURF keypoints, repeated half a pixel to the right until there
+// are `count` (0: as detected): the load of ~1200 keypoints per image
+// on a frame where SURF finds fewer.
+std::vector<cv::KeyPoint> padded(std::vector<cv::KeyPoint> keypoints, std::size_t count) {
+  const std::size_t found = keypoints.size();
+  for (std::size_t k = 0; found > 0 && keypoints.size() < count; ++k) {
+    cv::KeyPoint copy = keypoints[k % found];
+    copy.pt.x += 0.5f * static_cast<float>(1 + k / found);
+    keypoints.push_back(copy);
+  }
+  return keypoints;
+}
+
 void BM_Cnn_SurfCnnPair(benchmark::State& state) {
   cv::setNumThreads(1);
   const auto& pair = bench_pair(BenchImage::GarageHot);
   const auto surf = firebot::Registry<firebot::Extractor>::instance().create("surf");
   const auto descriptor = cnn(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   const auto matcher = firebot::Registry<firebot::Matcher>::instance().create("bruteforce");
+  const auto count = static_cast<std::size_t>(state.range(2));
   std::size_t keypoints = 0, matches = 0;
   for (auto _ : state) {
-    firebot::FeatureSet left{&pair.left, surf->detect(pair.left), {}, firebot::DescriptorNorm::L2};
-    firebot::FeatureSet right{&pair.right, surf->detect(pair.right), {}, firebot::DescriptorNorm::L2};
+    firebot::FeatureSet left{&pair.left, padded(surf->detect(pair.left), count), {}, firebot::DescriptorNorm::L2};
+    firebot::FeatureSet right{&pair.right, padded(surf->detect(pair.right), count), {}, firebot::DescriptorNorm::L2};
     left.descriptors = descriptor->compute(pair.left, left.keypoints);
     right.descriptors = descriptor->compute(pair.right, right.keypoints);
     const auto found = matcher->match(left, right);
@@ -78,7 +92,8 @@ void BM_Cnn_SurfCnnPair(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_Cnn_Describe)->ArgNames({"d", "threads"})->Args({128, 1})->Args({128, 2})->Args({256, 2})
+BENCHMARK(BM_Cnn_Describe)->ArgNames({"d", "threads"})->Args({128, 1})->Args({128, 2})->Args({256, 1})->Args({256, 2})
     ->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Cnn_SurfCnnPair)->ArgNames({"d", "threads"})->Args({128, 1})->Args({128, 2})->Args({256, 2})
+BENCHMARK(BM_Cnn_SurfCnnPair)->ArgNames({"d", "threads", "keypoints"})
+    ->Args({128, 1, 0})->Args({128, 1, 1200})->Args({128, 2, 1200})->Args({256, 1, 1200})->Args({256, 2, 1200})
     ->UseRealTime()->Unit(benchmark::kMillisecond);
