@@ -8,6 +8,7 @@
 #include "core/features.h"
 #include "core/registry.h"
 #include "plugins/common/hamming.h"
+#include "plugins/common/l2_match.h"
 
 namespace firebot {
 namespace {
@@ -25,6 +26,9 @@ class BruteForceMatcher final : public Matcher {
     // cv::BFMatcher(NORM_HAMMING) but about 10x faster (bench_binary).
     if (left.norm == DescriptorNorm::Hamming)
       return binary::match_hamming(left.descriptors, right.descriptors, cross_check_);
+    // Float descriptors: our blocked L2 matcher, same matches as
+    // cv::BFMatcher(NORM_L2) but several times faster (bench_plugins).
+    if (left.descriptors.type() == CV_32FC1) return l2::match_l2(left.descriptors, right.descriptors, cross_check_);
     cv::BFMatcher matcher(cv::NORM_L2, cross_check_);
     std::vector<cv::DMatch> matches;
     matcher.match(left.descriptors, right.descriptors, matches);
