@@ -391,12 +391,15 @@ cv::Mat Simulator::render_depth(int camera, int frame) const {
   cv::Matx33d R;
   cv::Vec3d C;
   camera_pose(camera, frame_time_s(frame), R, C);
-  for (int y = 0; y < options_.height; ++y)
-    for (int x = 0; x < options_.width; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * options_.width + x;
-      const Hit h = scene_.cast(C, R * cv::Vec3d(rays_[camera][2 * i], rays_[camera][2 * i + 1], 1.0));
-      if (h.valid) depth.at<float>(y, x) = static_cast<float>(h.depth);
-    }
+  // Rows interleaved over the render threads (each pixel is independent).
+  parallel_for(options_.height, options_.threads, [&](int begin, int step) {
+    for (int y = begin; y < options_.height; y += step)
+      for (int x = 0; x < options_.width; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * options_.width + x;
+        const Hit h = scene_.cast(C, R * cv::Vec3d(rays_[camera][2 * i], rays_[camera][2 * i + 1], 1.0));
+        if (h.valid) depth.at<float>(y, x) = static_cast<float>(h.depth);
+      }
+  });
   return depth;
 }
 
