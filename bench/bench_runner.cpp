@@ -69,18 +69,6 @@ struct PreparedPair {
   cv::Mat depth_m;  // ground-truth depth of the left camera, empty when none
 };
 
-// Rectifies a preprocessed frame; pixels of the rectified image with no
-// source (the border a free scaling alpha > 0 leaves) become unusable.
-void rectify(Frame& frame, const Rectification& rect, bool left) {
-  const cv::Mat usable = frame.mask.empty() ? cv::Mat(frame.raw16.size(), CV_8UC1, cv::Scalar(255)) : frame.mask;
-  auto apply = [&](const cv::Mat& m, bool is_mask) {
-    return left ? rect.rectify_left(m, is_mask) : rect.rectify_right(m, is_mask);
-  };
-  frame.mask = apply(usable, true);
-  frame.raw16 = apply(frame.raw16, false);
-  frame.img8 = apply(frame.img8, false);
-}
-
 // ---- per-frame measurements of one pipeline --------------------------------
 
 struct FrameRecord {
@@ -251,8 +239,8 @@ std::vector<PreparedPair> prepare_chunk(const AslDataset& dataset, const std::ve
       ++frozen_skipped;
       continue;
     }
-    rectify(p.frames.left, rect, true);
-    rectify(p.frames.right, rect, false);
+    rectify_frame(p.frames.left, rect, true);
+    rectify_frame(p.frames.right, rect, false);
     p.depth_m = truth.depth_for(p.frames.t_ns);
     chunk.push_back(std::move(p));
   }

@@ -28,16 +28,6 @@ struct RunningStats {
   }
 };
 
-// The left frame as the protocol sees it: rectified images and mask. Pixels
-// of the rectified image that have no source (the border a free scaling
-// alpha > 0 leaves) become unusable.
-void rectify_left(Frame& frame, const Rectification& rect) {
-  const cv::Mat usable = frame.mask.empty() ? cv::Mat(frame.raw16.size(), CV_8UC1, cv::Scalar(255)) : frame.mask;
-  frame.mask = rect.rectify_left(usable, true);
-  frame.raw16 = rect.rectify_left(frame.raw16);
-  frame.img8 = rect.rectify_left(frame.img8);
-}
-
 std::vector<KeypointSurveyRow> survey_one(const std::filesystem::path& path, const KeypointSurveyOptions& options,
                                           const std::vector<std::unique_ptr<Extractor>>& extractors) {
   const AslDataset dataset(path);
@@ -53,7 +43,7 @@ std::vector<KeypointSurveyRow> survey_one(const std::filesystem::path& path, con
     progress.advance();
     preprocess_frame(pair->left, options.thermal, frozen);
     if (pair->left.frozen && options.skip_frozen) continue;
-    if (rect) rectify_left(pair->left, *rect);
+    if (rect) rectify_frame(pair->left, *rect, true);  // the left frame as the protocol sees it
     for (std::size_t e = 0; e < extractors.size(); ++e)
       stats[e].add(static_cast<double>(extractors[e]->detect(pair->left).size()));
   }

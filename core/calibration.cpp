@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/frame.h"
 
 namespace firebot {
 
@@ -607,6 +608,16 @@ void write_opencv_stereo(const std::filesystem::path& file, const StereoCalibrat
 // ---------------------------------------------------------------------------
 // Rectification
 // ---------------------------------------------------------------------------
+
+void rectify_frame(Frame& frame, const Rectification& rect, bool left) {
+  const cv::Mat usable = frame.mask.empty() ? cv::Mat(frame.raw16.size(), CV_8UC1, cv::Scalar(255)) : frame.mask;
+  auto apply = [&](const cv::Mat& m, bool is_mask) {
+    return left ? rect.rectify_left(m, is_mask) : rect.rectify_right(m, is_mask);
+  };
+  frame.mask = apply(usable, true);
+  frame.raw16 = apply(frame.raw16, false);
+  frame.img8 = apply(frame.img8, false);
+}
 
 Rectification build_rectification(const StereoCalibration& stereo, double alpha) {
   validate(stereo, "stereo calibration");

@@ -86,6 +86,12 @@ struct Rectification {
 
 Rectification build_rectification(const StereoCalibration& stereo, double alpha = 0.2);
 
+struct Frame;
+// Rectifies a preprocessed frame of the left (`left`) or right camera in
+// place: raw16, img8 and the detection mask. Pixels of the rectified image
+// with no source (the border a free scaling alpha > 0 leaves) become unusable.
+void rectify_frame(Frame& frame, const Rectification& rect, bool left);
+
 // Writes the rectified calibration (size, alpha, R1 R2 P1 P2 Q, baseline) as
 // OpenCV FileStorage so any OpenCV user can load it.
 void write_rectification(const std::filesystem::path& file, const Rectification& rect);
