@@ -3,11 +3,11 @@
 // the dataset writer's output path.
 //
 // Why not cv::imwrite: on a 640 x 512 16-bit thermal image it spends about
-// 12 ms in zlib's LZ77 search (its fastest setting), a quarter of what the
-// simulator spends per image. Sensor noise leaves LZ77 little to find: after
-// PNG's "Sub" filter the bytes compress as well with Huffman coding alone
-// (measured: 336 KB vs cv::imwrite's 338 KB on a garage-hot image), and a
-// single-pass Huffman coder is ~10x faster. So this writes one PNG with one
+// 11 ms, mostly in zlib's LZ77 search (already its fastest setting), a
+// quarter of what the simulator spent per image. Sensor noise leaves LZ77
+// little to find: after PNG's "Sub" filter, Huffman coding alone gets within
+// 6 % of its size (BM_Simulator_EncodePng16_640_*: 353 vs 332 KB on a
+// garage-warm image, 3.3 vs 11.3 ms). So this writes one PNG with one
 // IDAT chunk holding a zlib stream of one dynamic-Huffman deflate block of
 // literals only (RFC 1950/1951), falling back to stored blocks where Huffman
 // coding would not shrink the data. Any PNG reader opens the result.
