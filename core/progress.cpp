@@ -6,10 +6,26 @@
 
 namespace firebot {
 
-Progress::Progress(std::string label, std::size_t total, int enabled)
+namespace {
+int auto_mode() { return ::isatty(STDERR_FILENO) == 1 ? 1 : 2; }
+}  // namespace
+
+Progress::Progress(std::string label, std::size_t total, int enabled, std::FILE* out,
+                   std::chrono::milliseconds log_interval)
     : label_(std::move(label)),
       total_(total),
-      enabled_(enabled < 0 ? ::isatty(STDERR_FILENO) == 1 : enabled == 1),
+      mode_([&] {
+        switch (enabled < 0 ? auto_mode() : enabled) {
+          case 1:
+            return Mode::Redraw;
+          case 2:
+            return Mode::Log;
+          default:
+            return Mode::Off;
+        }
+      }()),
+      out_(out),
+      log_interval_(log_interval),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_) {}
 
@@ -33,21 +49,30 @@ void Progress::advance(std::size_t steps) {
 }
 
 void Progress::draw(bool force) {
-  if (!enabled_) return;
+  if (mode_ == Mode::Off) return;
   const auto now = std::chrono::steady_clock::now();
+  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  if (mode_ == Mode::Log) {
+    // A line per interval; at the end only if the log already has one.
+    if (force ? !drawn_ : now - last_draw_ < log_interval_) return;
+    last_draw_ = now;
+    std::fprintf(out_, "%s  %s\n", label_.c_str(), format(done_, total_, elapsed).c_str());
+    std::fflush(out_);
+    drawn_ = !force;
+    return;
+  }
   // Redraw at most 10 times a second: a terminal write per frame costs time.
   if (!force && now - last_draw_ < std::chrono::milliseconds(100)) return;
   last_draw_ = now;
-  const double elapsed = std::chrono::duration<double>(now - start_).count();
-  std::fprintf(stderr, "\r%s  %s\033[K", label_.c_str(), format(done_, total_, elapsed).c_str());
-  std::fflush(stderr);
+  std::fprintf(out_, "\r%s  %s\033[K", label_.c_str(), format(done_, total_, elapsed).c_str());
+  std::fflush(out_);
   drawn_ = true;
 }
 
 void Progress::finish() {
-  if (!enabled_ || !drawn_) return;
+  if (mode_ == Mode::Off || !drawn_) return;
   draw(true);
-  std::fputc('\n', stderr);
+  if (mode_ == Mode::Redraw) std::fputc('\n', out_);
   drawn_ = false;
 }
 

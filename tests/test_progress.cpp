@@ -1,5 +1,10 @@
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <string>
+
 #include "core/progress.h"
 
 using firebot::Progress;
@@ -15,4 +20,44 @@ TEST_CASE("progress is silent when disabled") {
   CHECK_FALSE(progress.enabled());
   progress.advance(3);
   progress.finish();
+}
+
+namespace {
+std::string read_all(std::FILE* file) {
+  std::rewind(file);
+  std::string text;
+  for (int c = std::fgetc(file); c != EOF; c = std::fgetc(file)) text += static_cast<char>(c);
+  return text;
+}
+}  // namespace
+
+TEST_CASE("progress log lines (stderr not a terminal): one per interval, plain lines, a last one at the end") {
+  std::FILE* file = std::tmpfile();
+  REQUIRE(file != nullptr);
+  {
+    Progress progress("bench x", 3, 2, file, std::chrono::milliseconds(0));  // a line per step
+    CHECK(progress.enabled());
+    progress.advance();
+    progress.advance();
+    progress.advance();
+  }
+  const std::string text = read_all(file);
+  CHECK(text.find('\r') == std::string::npos);  // no terminal redraws in a log
+  CHECK(text.find("bench x  1/3") == 0);
+  CHECK(text.find("bench x  2/3") != std::string::npos);
+  CHECK(text.find("bench x  3/3") != std::string::npos);
+  CHECK(std::count(text.begin(), text.end(), '\n') == 3);
+  std::fclose(file);
+}
+
+TEST_CASE("progress log lines: work shorter than the interval writes nothing") {
+  std::FILE* file = std::tmpfile();
+  REQUIRE(file != nullptr);
+  {
+    Progress progress("quick", 5, 2, file, std::chrono::hours(1));
+    for (int i = 0; i < 5; ++i) progress.advance();
+    progress.finish();
+  }
+  CHECK(read_all(file).empty());
+  std::fclose(file);
 }
