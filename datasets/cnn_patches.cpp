@@ -111,18 +111,6 @@ void write_npy(const fs::path& file, const std::vector<std::int32_t>& data, cons
 
 namespace {
 
-// The benchmark's view of a frame: rectified image and mask; pixels with no
-// source (the border that alpha > 0 leaves) become unusable.
-void rectify(Frame& frame, const Rectification& rect, bool left) {
-  const cv::Mat usable = frame.mask.empty() ? cv::Mat(frame.raw16.size(), CV_8UC1, cv::Scalar(255)) : frame.mask;
-  auto apply = [&](const cv::Mat& m, bool is_mask) {
-    return left ? rect.rectify_left(m, is_mask) : rect.rectify_right(m, is_mask);
-  };
-  frame.mask = apply(usable, true);
-  frame.img8 = apply(frame.img8, false);
-  frame.raw16 = apply(frame.raw16, false);
-}
-
 bool usable_at(const cv::Mat& mask, const cv::Point2f& p) {
   const int x = cvRound(p.x), y = cvRound(p.y);
   if (x < 0 || y < 0 || x >= mask.cols || y >= mask.rows) return false;
@@ -164,8 +152,8 @@ void collect_dataset(const fs::path& root, const PatchExportOptions& options,
     preprocess_frame(pair.left, options.thermal, frozen_left);
     preprocess_frame(pair.right, options.thermal, frozen_right);
     if (pair.left.frozen || pair.right.frozen) continue;  // a repeated image, not a new view
-    rectify(pair.left, rect, true);
-    rectify(pair.right, rect, false);
+    rectify_frame(pair.left, rect, true);  // the benchmark's view of the pair
+    rectify_frame(pair.right, rect, false);
     const cv::Mat depth = truth.depth_for(pair.t_ns);
     const auto group = static_cast<std::int32_t>(c.counts.pairs_used);
     const std::size_t before = c.counts.patches;

@@ -18,20 +18,6 @@ BenchPair make_textured_pair() {
   return {"textured", testing::make_frame(left), testing::make_frame(testing::add_gaussian_noise(shifted, 3.0))};
 }
 
-// The rectified frame as the protocol sees it: rectified raw, 8-bit view and
-// mask; rectified pixels without a source (the border alpha > 0 leaves) are
-// unusable (as bench/keypoint_survey.cpp does for the left frame).
-Frame rectified(Frame frame, const Rectification& rect, bool left) {
-  const cv::Mat usable = frame.mask.empty() ? cv::Mat(frame.raw16.size(), CV_8UC1, cv::Scalar(255)) : frame.mask;
-  auto apply = [&](const cv::Mat& image, bool is_mask) {
-    return left ? rect.rectify_left(image, is_mask) : rect.rectify_right(image, is_mask);
-  };
-  frame.mask = apply(usable, true);
-  frame.raw16 = apply(frame.raw16, false);
-  frame.img8 = apply(frame.img8, false);
-  return frame;
-}
-
 BenchPair make_garage_hot_pair() {
   const sim::Simulator simulator(sim::resolve_options("garage-hot", Json::object()));
   const int index = simulator.frame_count() / 2;  // mid-sequence: fire and smoke in view, not the start pose
@@ -45,7 +31,7 @@ BenchPair make_garage_hot_pair() {
     frame.source_bit_depth = 16;
     FrozenFrameDetector frozen(thermal.frozen_max_mean_abs_diff);  // one frame: never frozen
     preprocess_frame(frame, thermal, frozen);
-    frame = rectified(frame, rect, camera == 0);
+    rectify_frame(frame, rect, camera == 0);  // as the protocol sees it
   }
   return {"garage_hot", frames[0], frames[1]};
 }
