@@ -9,6 +9,8 @@
 //   AGC with the ThermalParams defaults, hot-region mask, rectification
 //   (alpha 0.2) of image and mask, the rectified border masked out.
 
+#include <benchmark/benchmark.h>
+#include <cstddef>
 #include <string>
 
 #include "core/frame.h"
@@ -24,5 +26,13 @@ enum class BenchImage { Textured, GarageHot };
 
 const BenchPair& bench_pair(BenchImage image);
 inline const Frame& bench_frame(BenchImage image) { return bench_pair(image).left; }
+
+// Counters of a benchmark over `keypoints` keypoints: the count and the time
+// per 1000 keypoints (s_per_1000kp), shared by the extractor benchmarks.
+inline void set_keypoint_counters(benchmark::State& state, std::size_t keypoints) {
+  state.counters["keypoints"] = static_cast<double>(keypoints);
+  state.counters["s_per_1000kp"] = benchmark::Counter(
+      static_cast<double>(keypoints) / 1000.0, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
 
 }  // namespace firebot::microbench

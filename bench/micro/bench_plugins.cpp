@@ -25,13 +25,7 @@ namespace {
 
 using firebot::microbench::bench_frame;
 using firebot::microbench::BenchImage;
-
-void set_keypoint_counters(benchmark::State& state, std::size_t keypoints) {
-  state.counters["keypoints"] = static_cast<double>(keypoints);
-  state.counters["s_per_1000kp"] = benchmark::Counter(static_cast<double>(keypoints) / 1000.0,
-                                                      benchmark::Counter::kIsIterationInvariantRate |
-                                                          benchmark::Counter::kInvert);
-}
+using firebot::microbench::set_keypoint_counters;
 
 void extract(benchmark::State& state, const char* name, BenchImage image) {
   cv::setNumThreads(1);

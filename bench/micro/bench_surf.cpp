@@ -16,16 +16,10 @@ namespace {
 
 using firebot::microbench::bench_frame;
 using firebot::microbench::BenchImage;
+using firebot::microbench::set_keypoint_counters;
 
 std::unique_ptr<firebot::Extractor> surf_extractor() {
   return firebot::Registry<firebot::Extractor>::instance().create("surf");
-}
-
-void set_keypoint_counters(benchmark::State& state, std::size_t keypoints) {
-  state.counters["keypoints"] = static_cast<double>(keypoints);
-  state.counters["s_per_1000kp"] = benchmark::Counter(static_cast<double>(keypoints) / 1000.0,
-                                                      benchmark::Counter::kIsIterationInvariantRate |
-                                                          benchmark::Counter::kInvert);
 }
 
 void BM_SurfDetect(benchmark::State& state, BenchImage image) {
