@@ -7,36 +7,22 @@
 #include <vector>
 
 #include "datasets/sim/sim_random.h"
+#include "datasets/sim/sim_scene_internal.h"
 
 namespace firebot::sim {
+using namespace internal;
+
+const float* internal::noise_lattice() {
+  static const std::vector<float> values = [] {
+    std::vector<float> v(std::size_t{1} << (2 * kLatticeBits));
+    for (std::size_t i = 0; i < v.size(); ++i)
+      v[i] = static_cast<float>(2.0 * unit_from_hash(hash_key(0x1a77, i)) - 1.0);
+    return v;
+  }();
+  return values.data();
+}
+
 namespace {
-
-constexpr double kEps = 1e-9;
-
-// The small helpers below are always inlined: with constant arguments their
-// divisions fold into multiplications.
-[[gnu::always_inline]] inline double smoothstep(double e0, double e1, double x) {
-  const double t = std::clamp((x - e0) * (1.0 / (e1 - e0)), 0.0, 1.0);
-  return t * t * (3 - 2 * t);
-}
-
-// floor() as an integer without a libm call (the build targets plain x86-64).
-[[gnu::always_inline]] inline std::int64_t floor_int(double x) {
-  const auto i = static_cast<std::int64_t>(x);
-  return i - static_cast<std::int64_t>(x < static_cast<double>(i));
-}
-
-// Distance of `x` to the nearest multiple of `period` (for seams).
-[[gnu::always_inline]] inline double seam_distance(double x, double period) {
-  const double r = x - period * static_cast<double>(floor_int(x * (1.0 / period)));
-  return std::min(r, period - r);
-}
-
-// A seam of width w: 1 on the line, 0 away from it (soft edges, no aliasing
-// beyond a pixel or two at typical distances).
-[[gnu::always_inline]] inline double seam(double x, double period, double width) {
-  return 1.0 - smoothstep(0.5 * width, width, seam_distance(x, period));
-}
 
 // ---- Realism: the values below set what the thermal images look like. ----
 // They were tuned with scripts/sim_realism.sh until OpenCV's SIFT, ORB, FAST
@@ -94,7 +80,6 @@ constexpr double kHeatTextureDepth = 1.0, kHeatTextureScale = 0.25;
 // Stronger fine texture gave two to four times the thesis's SIFT counts.
 constexpr double kDetailContrast = 0.3;
 constexpr double kWallGrain = 0.36;
-constexpr double kSwirl = 1.0;  // smoke temperature swirl [degC]
 
 // Surface coordinates of a point on a room face; opposite walls are offset
 // so that their textures differ.
@@ -136,22 +121,6 @@ cv::Vec3d room_face_point(int face, double u, double v) {
 
 double room_face_base_c(int face) { return face == 0 ? 13.0 : face == 1 ? 16.0 : 15.0; }
 
-// The lattice of value_noise(): 256 x 256 uniform values in [-1, 1] from a
-// fixed hash, built once. Reading four corners from it is several times
-// cheaper than hashing them.
-constexpr int kLatticeBits = 8;
-constexpr std::uint32_t kLatticeMask = (1u << kLatticeBits) - 1;
-
-const float* lattice() {
-  static const std::vector<float> values = [] {
-    std::vector<float> v(std::size_t{1} << (2 * kLatticeBits));
-    for (std::size_t i = 0; i < v.size(); ++i)
-      v[i] = static_cast<float>(2.0 * unit_from_hash(hash_key(0x1a77, i)) - 1.0);
-    return v;
-  }();
-  return values.data();
-}
-
 }  // namespace
 
 NoiseKey::NoiseKey(std::uint64_t seed) {
@@ -160,27 +129,6 @@ NoiseKey::NoiseKey(std::uint64_t seed) {
   oy = static_cast<std::uint32_t>(h >> 8) & kLatticeMask;
   scramble = static_cast<std::uint32_t>(h >> 16) & ((1u << (2 * kLatticeBits)) - 1);
 }
-
-namespace {
-
-// value_noise(), inlined into the texture functions of this file.
-[[gnu::always_inline]] inline double noise(double x, double y, const NoiseKey& key) {
-  const std::int64_t ix = floor_int(x), iy = floor_int(y);
-  double tx = x - static_cast<double>(ix), ty = y - static_cast<double>(iy);
-  tx = tx * tx * (3 - 2 * tx);
-  ty = ty * ty * (3 - 2 * ty);
-  const float* v = lattice();
-  const std::uint32_t x0 = (static_cast<std::uint32_t>(ix) + key.ox) & kLatticeMask;
-  const std::uint32_t y0 = (static_cast<std::uint32_t>(iy) + key.oy) & kLatticeMask;
-  const std::uint32_t x1 = (x0 + 1) & kLatticeMask, y1 = (y0 + 1) & kLatticeMask;
-  const std::uint32_t r0 = y0 << kLatticeBits, r1 = y1 << kLatticeBits;
-  const double a = v[(r0 | x0) ^ key.scramble], b = v[(r0 | x1) ^ key.scramble];
-  const double c = v[(r1 | x0) ^ key.scramble], d = v[(r1 | x1) ^ key.scramble];
-  const double top = a + (b - a) * tx, bottom = c + (d - c) * tx;
-  return top + (bottom - top) * ty;
-}
-
-}  // namespace
 
 double value_noise(double x, double y, const NoiseKey& key) { return noise(x, y, key); }
 
@@ -630,16 +578,15 @@ double Scene::fine_temperature(const Hit& h) const {
     case Material::Fire:
       return 0.0;
     case Material::Concrete:
-      T -= 0.5 * (seam(u, 6.0, 0.02) + seam(v, 6.0, 0.02));  // expansion joints
+      T -= kFloorJointDepth * (seam(u, kFloorJointPeriod, kFloorJointWidth) + seam(v, kFloorJointPeriod, kFloorJointWidth));
       break;
     case Material::Wall: {
       // Concrete blocks 0.4 x 0.2 m with mortar seams, staggered rows; each
       // block differs a little (moisture, cure).
-      const std::int64_t row = floor_int(v / 0.2);
-      const double shifted = u + (row % 2 == 0 ? 0.0 : 0.2);
-      T -= 0.35 * std::max(seam(v, 0.2, 0.012), seam(shifted, 0.4, 0.012));
-      const auto column = static_cast<std::uint64_t>(floor_int(shifted / 0.4) + 1000);
-      T += 0.25 * (2.0 * unit_from_hash(mix64(n.seed ^ (column << 20) ^ static_cast<std::uint64_t>(row + 1000))) - 1.0);
+      const std::int64_t row = floor_int(v / kBlockHeight);
+      const double shifted = u + (row % 2 == 0 ? 0.0 : 0.5 * kBlockLength);
+      T -= kMortarDepth * std::max(seam(v, kBlockHeight, kMortarWidth), seam(shifted, kBlockLength, kMortarWidth));
+      T += block_offset(n.seed, floor_int(shifted / kBlockLength), row);
       break;
     }
     case Material::Ceiling:
@@ -673,7 +620,7 @@ double Scene::fine_temperature(const Hit& h) const {
       break;  // brackets and insulation joints
   }
   // Edges of structures: a thin warmer rim (corners exchange heat differently).
-  if (h.edge_distance < 0.025) T += 0.6;
+  if (h.edge_distance < kRimWidth) T += kRimRise;
   return T;
 }
 

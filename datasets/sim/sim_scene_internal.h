@@ -1,0 +1,84 @@
+#pragma once
+// Internals of the scene's thermal textures shared by the per-pixel code
+// (sim_scene.cpp) and the four-ray packets (sim_scene_packets.cpp), so that
+// both read one definition of every constant. Not part of the API.
+
+#include <algorithm>
+#include <cstdint>
+
+#include "datasets/sim/sim_random.h"
+#include "datasets/sim/sim_scene.h"
+
+namespace firebot::sim::internal {
+
+constexpr double kEps = 1e-9;
+
+// The small helpers below are always inlined: with constant arguments their
+// divisions fold into multiplications.
+[[gnu::always_inline]] inline double smoothstep(double e0, double e1, double x) {
+  const double t = std::clamp((x - e0) * (1.0 / (e1 - e0)), 0.0, 1.0);
+  return t * t * (3 - 2 * t);
+}
+
+// floor() as an integer without a libm call (the build targets plain x86-64).
+[[gnu::always_inline]] inline std::int64_t floor_int(double x) {
+  const auto i = static_cast<std::int64_t>(x);
+  return i - static_cast<std::int64_t>(x < static_cast<double>(i));
+}
+
+// Distance of `x` to the nearest multiple of `period` (for seams).
+[[gnu::always_inline]] inline double seam_distance(double x, double period) {
+  const double r = x - period * static_cast<double>(floor_int(x * (1.0 / period)));
+  return std::min(r, period - r);
+}
+
+// A seam of width w: 1 on the line, 0 away from it (soft edges, no aliasing
+// beyond a pixel or two at typical distances).
+[[gnu::always_inline]] inline double seam(double x, double period, double width) {
+  return 1.0 - smoothstep(0.5 * width, width, seam_distance(x, period));
+}
+
+constexpr double kSwirl = 1.0;  // smoke temperature swirl [degC]
+
+// Fine detail of the room faces [degC] (Scene::fine_temperature()): expansion
+// joints of the floor, concrete blocks of the walls (rows staggered by half a
+// block) with mortar seams, and a warmer rim along the edges of every structure.
+constexpr double kFloorJointPeriod = 6.0, kFloorJointWidth = 0.02, kFloorJointDepth = 0.5;
+constexpr double kBlockHeight = 0.2, kBlockLength = 0.4, kMortarWidth = 0.012, kMortarDepth = 0.35;
+constexpr double kBlockSpread = 0.25;  // per-block offsets are uniform in +-kBlockSpread
+constexpr double kRimWidth = 0.025, kRimRise = 0.6;
+
+// Offset of concrete block (column, row) of a wall (each block differs a
+// little: moisture, cure).
+inline double block_offset(std::uint64_t material_seed, std::int64_t column, std::int64_t row) {
+  const auto c = static_cast<std::uint64_t>(column + 1000);
+  const std::uint64_t h = mix64(material_seed ^ (c << 20) ^ static_cast<std::uint64_t>(row + 1000));
+  return kBlockSpread * (2.0 * unit_from_hash(h) - 1.0);
+}
+
+// The lattice of value_noise(): 256 x 256 uniform values in [-1, 1] from a
+// fixed hash, built once. Reading four corners from it is several times
+// cheaper than hashing them.
+constexpr int kLatticeBits = 8;
+constexpr std::uint32_t kLatticeMask = (1u << kLatticeBits) - 1;
+const float* noise_lattice();
+
+// value_noise(), inlined into the texture functions.
+[[gnu::always_inline]] inline double noise(double x, double y, const NoiseKey& key) {
+  const std::int64_t ix = floor_int(x), iy = floor_int(y);
+  double tx = x - static_cast<double>(ix), ty = y - static_cast<double>(iy);
+  tx = tx * tx * (3 - 2 * tx);
+  ty = ty * ty * (3 - 2 * ty);
+  const float* v = noise_lattice();
+  const std::uint32_t x0 = (static_cast<std::uint32_t>(ix) + key.ox) & kLatticeMask;
+  const std::uint32_t y0 = (static_cast<std::uint32_t>(iy) + key.oy) & kLatticeMask;
+  const std::uint32_t x1 = (x0 + 1) & kLatticeMask, y1 = (y0 + 1) & kLatticeMask;
+  const std::uint32_t r0 = y0 << kLatticeBits, r1 = y1 << kLatticeBits;
+  const double a = v[(r0 | x0) ^ key.scramble], b = v[(r0 | x1) ^ key.scramble];
+  const double c = v[(r1 | x0) ^ key.scramble], d = v[(r1 | x1) ^ key.scramble];
+  const double top = a + (b - a) * tx, bottom = c + (d - c) * tx;
+  return top + (bottom - top) * ty;
+}
+
+
+}  // namespace firebot::sim::internal
