@@ -399,3 +399,84 @@ TEST_CASE("simulator bad options give clear errors", "[simulator]") {
   // 95 deg as a pinhole FOV needs more than this lens's distortion can give.
   CHECK_THROWS_WITH(resolve_options("garage-hot", Json{{"hfov_deg", 95.0}}), Catch::Contains("impossible field of view"));
 }
+
+TEST_CASE("simulator packets: four-ray room shading equals the per-pixel reference", "[simulator]") {
+  // Scene level: rays from a camera in the garage towards everything.
+  const Simulator sim(resolve_options("garage-hot", Json{{"frames", 0}}));
+  const Scene& scene = sim.scene();
+  Rng rng(17);
+  int room_packets = 0, checked_objects = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const int frame = static_cast<int>(rng.uniform(0, sim.frame_count() - 1));
+    const double t_s = sim.frame_time_s(frame);
+    cv::Matx33d R;
+    cv::Vec3d C;
+    sim.camera_pose(0, t_s, R, C);
+    // Four neighbouring pixels of a random place in the image.
+    const double u = rng.uniform(0, 630), v = rng.uniform(0, 510);
+    cv::Vec3d dirs[4];
+    RayPacket packet;
+    for (int k = 0; k < 4; ++k) {
+      const cv::Vec2d r = sim.undistort(0, u + k, v);
+      dirs[k] = R * cv::Vec3d(r[0], r[1], 1.0);
+      packet.x[k] = static_cast<float>(dirs[k][0]);
+      packet.y[k] = static_cast<float>(dirs[k][1]);
+      packet.z[k] = static_cast<float>(dirs[k][2]);
+      packet.length[k] = static_cast<float>(cv::norm(dirs[k]));
+    }
+    simd::F4 t;
+    int face = -1;
+    const bool on_one_face = scene.room_packet_exit(cv::Vec3f(C), packet, t, face);
+    const std::vector<int> none;
+    Hit room[4];
+    for (int k = 0; k < 4; ++k) room[k] = scene.cast(C, dirs[k], none);
+    if (on_one_face) {
+      ++room_packets;
+      const simd::F4 T = scene.room_packet_temperature(cv::Vec3f(C), packet, t, face, t_s);
+      for (int k = 0; k < 4; ++k) {
+        REQUIRE(room[k].face == face);
+        CHECK(std::abs(t[k] - room[k].depth) <= 1e-5 * room[k].depth);
+        // Float against double: well below the 0.04 degC temporal noise,
+        // except where a pixel lies right on the soft edge of a seam or rim.
+        const double reference = scene.apparent_temperature(C, dirs[k], room[k], t_s);
+        CHECK(std::abs(T[k] - reference) < 0.02);
+      }
+    } else {
+      CHECK((room[0].face != room[1].face || room[0].face != room[2].face || room[0].face != room[3].face));
+    }
+    // Conservative object test: a ray that hits an object in front of the
+    // room is always reported.
+    const simd::F4 t_room{static_cast<float>(room[0].depth), static_cast<float>(room[1].depth),
+                          static_cast<float>(room[2].depth), static_cast<float>(room[3].depth)};
+    const int objects = static_cast<int>(scene.boxes().size() + scene.cylinders().size());
+    for (int id = 0; id < objects; ++id) {
+      const int candidate = id < static_cast<int>(scene.boxes().size())
+                                ? id
+                                : -1 - (id - static_cast<int>(scene.boxes().size()));
+      bool hit = false;
+      for (int k = 0; k < 4; ++k) hit = hit || scene.cast(C, dirs[k], {candidate}).object != -1;
+      if (hit) {
+        ++checked_objects;
+        CHECK(scene.packet_may_hit(candidate, cv::Vec3f(C), packet, t_room));
+      }
+    }
+  }
+  CHECK(room_packets > 2000);  // most of the image is floor, walls and ceiling
+  CHECK(checked_objects > 300);
+
+  // Image level: the whole renderer, both ways, on each heat level.
+  for (const std::string preset : {"garage-cold", "garage-warm", "garage-hot"}) {
+    const Simulator s(resolve_options(preset, Json{{"frames", 0}, {"seed", 5}}));
+    for (int k = 0; k < 3; ++k) {
+      const int frame = (2 * k + 1) * s.frame_count() / 6;
+      const cv::Mat fast = s.render(0, frame), reference = s.render(0, frame, Simulator::Shading::PerPixel);
+      cv::Mat diff;
+      cv::absdiff(fast, reference, diff);
+      const int different = cv::countNonZero(diff);
+      const int far_off = cv::countNonZero(diff > 8);  // more than two 14-bit steps
+      INFO(preset << " frame " << frame << ": " << different << " pixels differ, " << far_off << " by more than 8");
+      CHECK(different < 0.01 * diff.total());
+      CHECK(far_off < 0.001 * diff.total());
+    }
+  }
+}

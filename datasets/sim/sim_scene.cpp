@@ -210,6 +210,7 @@ Scene::Scene(const SimOptions& options) : heat_(heat_profile(options)), seed_(op
   }
   swirl_ = NoiseKey(hash_key(seed_, 0x5a1));
   build_maps();
+  build_packet_boxes();
 }
 
 void Scene::add_car(const std::string& name, double x, double y, double yaw, bool burning, double warm_c) {

@@ -16,6 +16,7 @@
 
 #include "core/params.h"
 #include "datasets/sim/sim_options.h"
+#include "datasets/sim/simd4.h"
 
 namespace firebot::sim {
 
@@ -55,6 +56,13 @@ struct Cylinder {  // vertical axis, with a top cap
 struct FireSource {
   cv::Vec3d position;
   double power = 1.0;  // relative
+};
+
+// Four rays from one origin (a camera centre), for rendering four pixels at
+// once: directions (x, y, z) with camera depth 1, so that the ray parameter
+// is the camera depth as in Hit::depth, and their lengths.
+struct RayPacket {
+  simd::F4 x, y, z, length;
 };
 
 struct Hit {
@@ -117,6 +125,8 @@ class TextureMap {
     const double top = r0[0] + (r0[1] - r0[0]) * fx, bottom = r1[0] + (r1[1] - r1[0]) * fx;
     return top + (bottom - top) * fy;
   }
+  // sample() at four points, in float.
+  simd::F4 sample4(simd::F4 u, simd::F4 v) const;
 
  private:
   double u0_ = 0, v0_ = 0, texel_ = 1, inv_texel_ = 1;
@@ -143,6 +153,17 @@ class Scene {
     int id;
   };
   void project_objects(const cv::Matx33d& R_wc, const cv::Vec3d& C, std::vector<Projection>& out) const;
+  // The same for four rays at once, in float, for the renderer: where the
+  // rays leave the room (ray parameters t and the face as in Hit::face);
+  // false when they do not all end on one face.
+  bool room_packet_exit(const cv::Vec3f& origin, const RayPacket& rays, simd::F4& t, int& face) const;
+  // Whether a ray of the packet may hit object `id` (as in cast(candidates))
+  // nearer than t: never false when one does (tested against a slightly
+  // larger box), sometimes true when none does.
+  bool packet_may_hit(int id, const cv::Vec3f& origin, const RayPacket& rays, simd::F4 t) const;
+  // apparent_temperature() of four rays that end on room face `face` at t.
+  simd::F4 room_packet_temperature(const cv::Vec3f& origin, const RayPacket& rays, simd::F4 t, int face,
+                                   double t_s) const;
   // Apparent temperature seen along the ray: surface, then smoke and haze.
   double apparent_temperature(const cv::Vec3d& origin, const cv::Vec3d& dir, const Hit& hit, double t_s) const;
   double surface_temperature(const Hit& hit, double t_s) const;
@@ -186,6 +207,13 @@ class Scene {
   std::vector<TextureMap> maps_;
   std::vector<int> box_maps_, cylinder_maps_;
   TextureMap plume_;  // smoke temperature rise above the fires over the floor plan
+  // packet_may_hit()'s boxes: boxes_ grown a little, then cylinders_' bounding boxes.
+  struct PacketBox {
+    cv::Vec3f center, half;
+    float cos_yaw, sin_yaw;
+  };
+  std::vector<PacketBox> packet_boxes_;
+  void build_packet_boxes();
 };
 
 }  // namespace firebot::sim

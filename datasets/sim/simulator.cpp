@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <exception>
 #include <fstream>
 #include <future>
@@ -126,6 +127,8 @@ Simulator::Simulator(SimOptions options)
     const CameraModel& c = cam == 0 ? calibration_.left : calibration_.right;
     rays_[cam].resize(static_cast<std::size_t>(o.width) * o.height * 2);
     vignetting_[cam].resize(static_cast<std::size_t>(o.width) * o.height);
+    for (auto* v : {&float_rays_[cam].x, &float_rays_[cam].y, &float_rays_[cam].length})
+      v->resize(static_cast<std::size_t>(o.width) * o.height);
     const double corner =
         std::hypot(std::max(c.K(0, 2), o.width - c.K(0, 2)), std::max(c.K(1, 2), o.height - c.K(1, 2)));
     // Per culling tile: the bounds of its rays on the normalised image plane.
@@ -138,6 +141,9 @@ Simulator::Simulator(SimOptions options)
         const cv::Vec2d r = undistort(cam, x, y);
         rays_[cam][2 * i] = r[0];
         rays_[cam][2 * i + 1] = r[1];
+        float_rays_[cam].x[i] = static_cast<float>(r[0]);
+        float_rays_[cam].y[i] = static_cast<float>(r[1]);
+        float_rays_[cam].length[i] = static_cast<float>(std::sqrt(r[0] * r[0] + r[1] * r[1] + 1.0));
         const double rr = std::hypot(x - c.K(0, 2), y - c.K(1, 2)) / corner;
         vignetting_[cam][i] = static_cast<float>(o.vignetting_counts * rr * rr);
         cv::Vec4f& b = tile_bounds_[cam][static_cast<std::size_t>((y / kTile) * tiles_x + x / kTile)];
@@ -269,7 +275,8 @@ Simulator::SensorState Simulator::sensor_state(int camera, int frame) const {
   return s;
 }
 
-void Simulator::render_scene_rows(int camera, int frame, cv::Mat& counts, int band_begin, int band_step) const {
+void Simulator::render_scene_rows(int camera, int frame, Shading shading, cv::Mat& counts, int band_begin,
+                                  int band_step) const {
   const SimOptions& o = options_;
   const double t = frame_time_s(frame);
   cv::Matx33d R;
@@ -277,6 +284,8 @@ void Simulator::render_scene_rows(int camera, int frame, cv::Mat& counts, int ba
   camera_pose(camera, t, R, C);
   std::vector<Scene::Projection> objects;
   scene_.project_objects(R, C, objects);
+  const cv::Matx33f R_f(R);
+  const cv::Vec3f C_f(C);
   const std::vector<double>& rays = rays_[camera];
   std::vector<int> candidates;
   const int bands = (o.height + kTile - 1) / kTile;
@@ -296,16 +305,44 @@ void Simulator::render_scene_rows(int camera, int frame, cv::Mat& counts, int ba
       }
       for (int y = y0; y < y1; ++y) {
         auto* dst = counts.ptr<float>(y);
-        for (int x = x0; x < x1; ++x) {
+        auto per_pixel = [&](int x) {
           const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
           const cv::Vec3d dir = R * cv::Vec3d(rays[2 * i], rays[2 * i + 1], 1.0);
           const Hit h = scene_.cast(C, dir, candidates);
           const double T = h.valid ? scene_.apparent_temperature(C, dir, h, t) : 15.0;
           dst[x] = static_cast<float>(o.counts_at_15c + o.counts_per_c * (T - 15.0));
-        }
+        };
+        int x = x0;
+        if (shading == Shading::Packets)
+          for (; x + 4 <= x1; x += 4)
+            if (!render_room_packet(camera, R_f, C_f, t, candidates, static_cast<std::size_t>(y) * o.width + x, dst + x))
+              for (int k = 0; k < 4; ++k) per_pixel(x + k);
+        for (; x < x1; ++x) per_pixel(x);
       }
     }
   }
+}
+
+bool Simulator::render_room_packet(int camera, const cv::Matx33f& R, const cv::Vec3f& C, double t_s,
+                                   const std::vector<int>& candidates, std::size_t pixel, float* out) const {
+  using namespace simd;
+  const SimOptions& o = options_;
+  const FloatRays& rays = float_rays_[camera];
+  F4 x, y, length;
+  std::memcpy(&x, &rays.x[pixel], sizeof x);
+  std::memcpy(&y, &rays.y[pixel], sizeof y);
+  std::memcpy(&length, &rays.length[pixel], sizeof length);
+  const RayPacket packet{R(0, 0) * x + R(0, 1) * y + R(0, 2), R(1, 0) * x + R(1, 1) * y + R(1, 2),
+                         R(2, 0) * x + R(2, 1) * y + R(2, 2), length};
+  F4 t;
+  int face = -1;
+  if (!scene_.room_packet_exit(C, packet, t, face)) return false;
+  for (int c : candidates)
+    if (scene_.packet_may_hit(c, C, packet, t)) return false;
+  const F4 T = scene_.room_packet_temperature(C, packet, t, face, t_s);
+  const F4 counts = static_cast<float>(o.counts_at_15c) + static_cast<float>(o.counts_per_c) * (T - 15.0f);
+  std::memcpy(out, &counts, sizeof counts);
+  return true;
 }
 
 void Simulator::blur_rows(const cv::Mat& in, cv::Mat& out, int band_begin, int band_step) const {
@@ -370,14 +407,14 @@ void Simulator::sensor_rows(int camera, const SensorState& s, const cv::Mat& cou
     }
 }
 
-cv::Mat Simulator::render(int camera, int frame) const {
+cv::Mat Simulator::render(int camera, int frame, Shading shading) const {
   const SimOptions& o = options_;
   const int bands = (o.height + kTile - 1) / kTile;
   // Scene radiance in counts, the optics' blur (rows here, columns in the
   // sensor pass), then the detector: three passes over bands of rows.
   cv::Mat counts(o.height, o.width, CV_32FC1), blurred(o.height, o.width, CV_32FC1);
   parallel_for(bands, o.threads, [&](int begin, int step) {
-    render_scene_rows(camera, frame, counts, begin, step);
+    render_scene_rows(camera, frame, shading, counts, begin, step);
     blur_rows(counts, blurred, begin, step);
   });
   const SensorState sensor = sensor_state(camera, frame);

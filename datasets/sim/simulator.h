@@ -67,8 +67,12 @@ class Simulator {
   // The surface seen through pixel (u, v) at a frame; depth = camera z [m].
   Hit hit(int camera, int frame, double u, double v) const;
 
+  // How render() computes the scene: four pixels at once in float where
+  // their rays end on one room face (the default), or every pixel on its
+  // own in double (the reference, for tests). The images agree to rounding.
+  enum class Shading { Packets, PerPixel };
   // Raw 16-bit image with all sensor effects except the FFC freeze.
-  cv::Mat render(int camera, int frame) const;
+  cv::Mat render(int camera, int frame, Shading shading = Shading::Packets) const;
   // Depth [m] (CV_32F) of every pixel; 0 where nothing is hit.
   cv::Mat render_depth(int camera, int frame) const;
   bool frozen(int camera, int frame) const;
@@ -95,11 +99,21 @@ class Simulator {
   };
   SensorState sensor_state(int camera, int frame) const;
   // The passes of render(), each over bands of 16 rows: band_begin, band_begin + band_step, ...
-  void render_scene_rows(int camera, int frame, cv::Mat& counts, int band_begin, int band_step) const;
+  void render_scene_rows(int camera, int frame, Shading shading, cv::Mat& counts, int band_begin,
+                         int band_step) const;
+  // Counts of four pixels (from `pixel` on in one row) whose rays all end on
+  // one room face, none of `candidates` in the way; false: render them one
+  // by one.
+  bool render_room_packet(int camera, const cv::Matx33f& R, const cv::Vec3f& C, double t_s,
+                          const std::vector<int>& candidates, std::size_t pixel, float* out) const;
   void blur_rows(const cv::Mat& in, cv::Mat& out, int band_begin, int band_step) const;
   void sensor_rows(int camera, const SensorState& sensor, const cv::Mat& counts, cv::Mat& out, int band_begin,
                    int band_step) const;
   std::vector<double> rays_[2];            // per pixel x, y of the undistorted ray
+  struct FloatRays {                       // the same in float, and the length of (x, y, 1)
+    std::vector<float> x, y, length;
+  };
+  FloatRays float_rays_[2];
   std::vector<cv::Vec4f> tile_bounds_[2];  // per 16 x 16 tile: x min, x max, y min, y max of its rays
   std::vector<float> psf_;                 // the optics' blur kernel (applied to rows, then columns)
   SimOptions options_;
