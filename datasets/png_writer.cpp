@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -91,26 +92,34 @@ std::vector<std::uint32_t> canonical_codes(const std::vector<int>& lengths) {
   return codes;
 }
 
-// LSB-first bit packing into a buffer sized in advance.
+// LSB-first bit packing into a buffer sized in advance (with 8 bytes to
+// spare). add() only collects bits; flush() stores the whole 64-bit buffer
+// and keeps the bits of the last, incomplete byte, so that the hot loop has
+// no branch: up to 3 literal codes (15 bits each) go between two flushes.
 class BitWriter {
  public:
   explicit BitWriter(std::uint8_t* out) : out_(out) {}
-  void put(std::uint32_t bits, int count) {
+  void add(std::uint32_t bits, int count) {
     buffer_ |= static_cast<std::uint64_t>(bits) << count_;
     count_ += count;
-    if (count_ >= 32) {
-      const auto word = static_cast<std::uint32_t>(buffer_);
-      for (int k = 0; k < 4; ++k) *out_++ = static_cast<std::uint8_t>(word >> (8 * k));
-      buffer_ >>= 32;
-      count_ -= 32;
-    }
+  }
+  void flush() {
+    if constexpr (std::endian::native == std::endian::little)
+      std::memcpy(out_, &buffer_, sizeof buffer_);
+    else
+      for (int k = 0; k < 8; ++k) out_[k] = static_cast<std::uint8_t>(buffer_ >> (8 * k));
+    const int bytes = count_ >> 3;  // at most 6 (count_ <= 52)
+    out_ += bytes;
+    buffer_ >>= 8 * bytes;
+    count_ &= 7;
+  }
+  void put(std::uint32_t bits, int count) {
+    add(bits, count);
+    flush();
   }
   std::uint8_t* finish() {  // pads the last byte with zeros
-    while (count_ > 0) {
-      *out_++ = static_cast<std::uint8_t>(buffer_);
-      buffer_ >>= 8;
-      count_ -= 8;
-    }
+    flush();
+    if (count_ > 0) *out_++ = static_cast<std::uint8_t>(buffer_);
     return out_;
   }
 
@@ -153,8 +162,17 @@ std::vector<std::uint8_t> filtered_scanlines(const cv::Mat& image) {
 // A deflate stream of `data`: one dynamic-Huffman block of literals, or stored
 // blocks where that would be larger.
 std::vector<std::uint8_t> deflate_literals(const std::vector<std::uint8_t>& data) {
+  // Four histograms, summed: runs of one byte value would otherwise wait
+  // on their own previous increment.
+  std::array<std::array<std::uint32_t, 256>, 4> counts{};
+  const std::size_t n = data.size();
+  std::size_t k = 0;
+  for (; k + 4 <= n; k += 4)
+    for (std::size_t lane = 0; lane < 4; ++lane) ++counts[lane][data[k + lane]];
+  for (; k < n; ++k) ++counts[0][data[k]];
   std::vector<std::uint64_t> freq(kLiterals, 0);
-  for (std::uint8_t b : data) ++freq[b];
+  for (std::size_t b = 0; b < 256; ++b)
+    freq[b] = std::uint64_t{counts[0][b]} + counts[1][b] + counts[2][b] + counts[3][b];
   freq[kEndOfBlock] = 1;
   const std::vector<int> lit_len = huffman_lengths(freq, kMaxCodeBits);
   const std::vector<int> dist_len = {1, 1};  // unused, but a complete code is the safest choice for readers
@@ -186,7 +204,7 @@ std::vector<std::uint8_t> deflate_literals(const std::vector<std::uint8_t>& data
     }
     return out;
   }
-  out.resize((bits + 7) / 8 + 8);  // + 8: the writer stores whole 32-bit words
+  out.resize((bits + 7) / 8 + 8);  // + 8: the writer stores whole 64-bit words
   BitWriter w(out.data());
   w.put(1, 1);                    // BFINAL
   w.put(2, 2);                    // BTYPE 10: dynamic Huffman codes
@@ -204,7 +222,18 @@ std::vector<std::uint8_t> deflate_literals(const std::vector<std::uint8_t>& data
   for (int s = 0; s < kLiterals; ++s)
     table[static_cast<std::size_t>(s)] = lit_code[static_cast<std::size_t>(s)] |
                                          static_cast<std::uint32_t>(lit_len[static_cast<std::size_t>(s)]) << 24;
-  for (std::uint8_t b : data) w.put(table[b] & 0xffffff, static_cast<int>(table[b] >> 24));
+  auto add_literal = [&](std::uint8_t b) { w.add(table[b] & 0xffffff, static_cast<int>(table[b] >> 24)); };
+  std::size_t i = 0;
+  for (; i + 3 <= n; i += 3) {
+    add_literal(data[i]);
+    add_literal(data[i + 1]);
+    add_literal(data[i + 2]);
+    w.flush();
+  }
+  for (; i < n; ++i) {
+    add_literal(data[i]);
+    w.flush();
+  }
   w.put(table[kEndOfBlock] & 0xffffff, static_cast<int>(table[kEndOfBlock] >> 24));
   out.resize(static_cast<std::size_t>(w.finish() - out.data()));
   return out;

@@ -7,7 +7,7 @@
 // quarter of what the simulator spent per image. Sensor noise leaves LZ77
 // little to find: after PNG's "Sub" filter, Huffman coding alone gets within
 // 6 % of its size (BM_Simulator_EncodePng16_640_*: 353 vs 332 KB on a
-// garage-warm image, 3.3 vs 11.3 ms). So this writes one PNG with one
+// garage-warm image, 2.0 vs 11.2 ms). So this writes one PNG with one
 // IDAT chunk holding a zlib stream of one dynamic-Huffman deflate block of
 // literals only (RFC 1950/1951), falling back to stored blocks where Huffman
 // coding would not shrink the data. Any PNG reader opens the result.
