@@ -18,7 +18,7 @@ namespace {
 
 constexpr int kLiterals = 257;  // bytes 0-255 and end-of-block (256)
 constexpr int kEndOfBlock = 256;
-constexpr int kMaxCodeBits = 15;      // deflate's limit for literal codes
+constexpr int kMaxCodeBits = 15;       // deflate's limit for literal codes
 constexpr int kMaxLengthCodeBits = 7;  // ... and for the code-length alphabet
 constexpr std::size_t kStoredBlock = 65535;
 
@@ -206,22 +206,21 @@ std::vector<std::uint8_t> deflate_literals(const std::vector<std::uint8_t>& data
   }
   out.resize((bits + 7) / 8 + 8);  // + 8: the writer stores whole 64-bit words
   BitWriter w(out.data());
-  w.put(1, 1);                    // BFINAL
-  w.put(2, 2);                    // BTYPE 10: dynamic Huffman codes
-  w.put(kLiterals - 257, 5);      // HLIT
+  w.put(1, 1);                                                // BFINAL
+  w.put(2, 2);                                                // BTYPE 10: dynamic Huffman codes
+  w.put(kLiterals - 257, 5);                                  // HLIT
   w.put(static_cast<std::uint32_t>(dist_len.size() - 1), 5);  // HDIST
-  w.put(19 - 4, 4);               // HCLEN: all 19 code-length codes follow
+  w.put(19 - 4, 4);                                           // HCLEN: all 19 code-length codes follow
   static constexpr int kOrder[19] = {16, 17, 18, 0, 8, 7, 9, 6, 10, 5, 11, 4, 12, 3, 13, 2, 14, 1, 15};
   for (int s : kOrder) w.put(static_cast<std::uint32_t>(clen_len[static_cast<std::size_t>(s)]), 3);
   const std::vector<std::uint32_t> clen_code = canonical_codes(clen_len);
-  for (int l : all_len)
-    w.put(clen_code[static_cast<std::size_t>(l)], clen_len[static_cast<std::size_t>(l)]);
+  for (int l : all_len) w.put(clen_code[static_cast<std::size_t>(l)], clen_len[static_cast<std::size_t>(l)]);
   const std::vector<std::uint32_t> lit_code = canonical_codes(lit_len);
   // One table lookup per byte: code in the low bits, length in the top byte.
   std::array<std::uint32_t, kLiterals> table{};
   for (int s = 0; s < kLiterals; ++s)
-    table[static_cast<std::size_t>(s)] = lit_code[static_cast<std::size_t>(s)] |
-                                         static_cast<std::uint32_t>(lit_len[static_cast<std::size_t>(s)]) << 24;
+    table[static_cast<std::size_t>(s)] =
+        lit_code[static_cast<std::size_t>(s)] | static_cast<std::uint32_t>(lit_len[static_cast<std::size_t>(s)]) << 24;
   auto add_literal = [&](std::uint8_t b) { w.add(table[b] & 0xffffff, static_cast<int>(table[b] >> 24)); };
   std::size_t i = 0;
   for (; i + 3 <= n; i += 3) {
@@ -269,7 +268,7 @@ std::vector<std::uint8_t> encode_png(const cv::Mat& image) {
   put_be32(header, static_cast<std::uint32_t>(image.cols));
   put_be32(header, static_cast<std::uint32_t>(image.rows));
   header.push_back(image.depth() == CV_16U ? 16 : 8);  // bit depth
-  header.insert(header.end(), {0, 0, 0, 0});            // greyscale, deflate, adaptive filtering, no interlace
+  header.insert(header.end(), {0, 0, 0, 0});           // greyscale, deflate, adaptive filtering, no interlace
   put_chunk(png, "IHDR", header);
   put_chunk(png, "IDAT", zlib);
   put_chunk(png, "IEND", {});

@@ -6,6 +6,7 @@
 #include <limits>
 #include <vector>
 
+#include "datasets/sim/sim_parallel.h"
 #include "datasets/sim/sim_random.h"
 #include "datasets/sim/sim_scene_internal.h"
 
@@ -168,7 +169,7 @@ constexpr double kPlumeTexel = 0.1;  // the plume map [m]
 
 }  // namespace
 
-Scene::Scene(const SimOptions& options) : heat_(heat_profile(options)), seed_(options.seed) {
+Scene::Scene(const SimOptions& options) : heat_(heat_profile(options)), seed_(options.seed), threads_(options.threads) {
   // Pillars at the corners of the central bay.
   for (auto [x, y] : {std::pair{6.5, 2.3}, {13.5, 2.3}, {6.5, 13.0}, {13.5, 12.8}})
     cylinders_.push_back({"pillar", Material::Pillar, x, y, 0.25, 0.0, kHeight, 15.5});
@@ -446,11 +447,14 @@ void Scene::build_maps() {
   // temperature of the surface point `point(u, v)`.
   auto add_map = [&](Material m, double base_c, double u0, double v0, double u1, double v1, const auto& point) {
     TextureMap map(u0, v0, u1, v1, kMapTexel);
-    for (int j = 0; j < map.height(); ++j)
-      for (int i = 0; i < map.width(); ++i) {
-        const double u = map.u_at(i), v = map.v_at(j);
-        map.at(i, j) = static_cast<float>(smooth_temperature(m, point(u, v), u, v, base_c));
-      }
+    // Rows on all threads for the large maps (the room faces take most of the set-up time).
+    parallel_for(map.height(), map.height() >= 64 ? threads_ : 1, [&](int begin, int step) {
+      for (int j = begin; j < map.height(); j += step)
+        for (int i = 0; i < map.width(); ++i) {
+          const double u = map.u_at(i), v = map.v_at(j);
+          map.at(i, j) = static_cast<float>(smooth_temperature(m, point(u, v), u, v, base_c));
+        }
+    });
     maps_.push_back(std::move(map));
   };
   // The room faces first: map index = face (room_face_coordinates()).
@@ -579,7 +583,8 @@ double Scene::fine_temperature(const Hit& h) const {
     case Material::Fire:
       return 0.0;
     case Material::Concrete:
-      T -= kFloorJointDepth * (seam(u, kFloorJointPeriod, kFloorJointWidth) + seam(v, kFloorJointPeriod, kFloorJointWidth));
+      T -= kFloorJointDepth *
+           (seam(u, kFloorJointPeriod, kFloorJointWidth) + seam(v, kFloorJointPeriod, kFloorJointWidth));
       break;
     case Material::Wall: {
       // Concrete blocks 0.4 x 0.2 m with mortar seams, staggered rows; each

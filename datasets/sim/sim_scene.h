@@ -199,6 +199,7 @@ class Scene {
   std::vector<FireSource> fires_;
   HeatProfile heat_{};
   std::uint64_t seed_;
+  int threads_;  // for building the maps (0 = hardware)
   std::array<MaterialNoise, 13> noise_;  // by Material
   NoiseKey swirl_;
   // smooth_temperature() of every surface but the flames: the room faces

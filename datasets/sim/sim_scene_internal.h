@@ -80,5 +80,4 @@ const float* noise_lattice();
   return top + (bottom - top) * ty;
 }
 
-
 }  // namespace firebot::sim::internal

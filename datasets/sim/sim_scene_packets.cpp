@@ -31,9 +31,7 @@ F4 seam_distance4(F4 x, float period) {
   return min(r, period - r);
 }
 
-F4 seam4(F4 x, float period, float width) {
-  return 1.0f - smoothstep4(0.5f * width, width, seam_distance4(x, period));
-}
+F4 seam4(F4 x, float period, float width) { return 1.0f - smoothstep4(0.5f * width, width, seam_distance4(x, period)); }
 
 F4 noise4(F4 x, F4 y, const NoiseKey& key) {
   using internal::kLatticeBits;
@@ -167,7 +165,8 @@ F4 Scene::room_packet_temperature(const cv::Vec3f& o, const RayPacket& rays, F4 
     const F4 length = (t - t_enter) * rays.length;
     const I4 inside = rising & (length > 0.0f);
     if (any(inside)) {
-      const F4 swirl = static_cast<float>(kSwirl) * noise4(px * 0.7f + static_cast<float>(0.3 * t_s), py * 0.7f, swirl_);
+      const F4 swirl =
+          static_cast<float>(kSwirl) * noise4(px * 0.7f + static_cast<float>(0.3 * t_s), py * 0.7f, swirl_);
       const F4 smoke_T = static_cast<float>(heat_.smoke_c) + plume_.sample4(px, py) + swirl;
       const F4 opacity = 1.0f - exp_nonpositive(-static_cast<float>(heat_.smoke_absorption) * length);
       T = inside ? T + (smoke_T - T) * opacity : T;

@@ -80,28 +80,6 @@ cv::Vec2d distort(const std::vector<double>& d, double x, double y) {
 
 }  // namespace
 
-void parallel_for(int n, int threads, const std::function<void(int, int)>& body) {
-  int count = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  count = std::max(1, std::min(count, n));
-  if (count == 1) {
-    body(0, 1);
-    return;
-  }
-  std::vector<std::thread> pool;
-  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(count));
-  for (int k = 0; k < count; ++k)
-    pool.emplace_back([&, k] {
-      try {
-        body(k, count);
-      } catch (...) {
-        errors[static_cast<std::size_t>(k)] = std::current_exception();
-      }
-    });
-  for (auto& t : pool) t.join();
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
-}
-
 Simulator::Simulator(SimOptions options)
     : options_(std::move(options)),
       scene_(options_),
@@ -123,37 +101,39 @@ Simulator::Simulator(SimOptions options)
   }
   // Undistorted rays of every pixel, and the vignetting (cos^4-like falloff).
   const int tiles_x = (o.width + kTile - 1) / kTile, tiles_y = (o.height + kTile - 1) / kTile;
-  for (int cam = 0; cam < 2; ++cam) {
-    const CameraModel& c = cam == 0 ? calibration_.left : calibration_.right;
-    rays_[cam].resize(static_cast<std::size_t>(o.width) * o.height * 2);
-    vignetting_[cam].resize(static_cast<std::size_t>(o.width) * o.height);
-    for (auto* v : {&float_rays_[cam].x, &float_rays_[cam].y, &float_rays_[cam].length})
-      v->resize(static_cast<std::size_t>(o.width) * o.height);
-    const double corner =
-        std::hypot(std::max(c.K(0, 2), o.width - c.K(0, 2)), std::max(c.K(1, 2), o.height - c.K(1, 2)));
-    // Per culling tile: the bounds of its rays on the normalised image plane.
-    tile_bounds_[cam].assign(static_cast<std::size_t>(tiles_x * tiles_y),
-                             cv::Vec4f(std::numeric_limits<float>::max(), std::numeric_limits<float>::lowest(),
-                                       std::numeric_limits<float>::max(), std::numeric_limits<float>::lowest()));
-    for (int y = 0; y < o.height; ++y)
-      for (int x = 0; x < o.width; ++x) {
-        const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
-        const cv::Vec2d r = undistort(cam, x, y);
-        rays_[cam][2 * i] = r[0];
-        rays_[cam][2 * i + 1] = r[1];
-        float_rays_[cam].x[i] = static_cast<float>(r[0]);
-        float_rays_[cam].y[i] = static_cast<float>(r[1]);
-        float_rays_[cam].length[i] = static_cast<float>(std::sqrt(r[0] * r[0] + r[1] * r[1] + 1.0));
-        const double rr = std::hypot(x - c.K(0, 2), y - c.K(1, 2)) / corner;
-        vignetting_[cam][i] = static_cast<float>(o.vignetting_counts * rr * rr);
-        cv::Vec4f& b = tile_bounds_[cam][static_cast<std::size_t>((y / kTile) * tiles_x + x / kTile)];
-        // Rounded outwards so that float bounds still contain every ray.
-        b[0] = std::min(b[0], std::nextafter(static_cast<float>(r[0]), std::numeric_limits<float>::lowest()));
-        b[1] = std::max(b[1], std::nextafter(static_cast<float>(r[0]), std::numeric_limits<float>::max()));
-        b[2] = std::min(b[2], std::nextafter(static_cast<float>(r[1]), std::numeric_limits<float>::lowest()));
-        b[3] = std::max(b[3], std::nextafter(static_cast<float>(r[1]), std::numeric_limits<float>::max()));
-      }
-  }
+  parallel_for(2, o.threads, [&](int first_camera, int step) {
+    for (int cam = first_camera; cam < 2; cam += step) {
+      const CameraModel& c = cam == 0 ? calibration_.left : calibration_.right;
+      rays_[cam].resize(static_cast<std::size_t>(o.width) * o.height * 2);
+      vignetting_[cam].resize(static_cast<std::size_t>(o.width) * o.height);
+      for (auto* v : {&float_rays_[cam].x, &float_rays_[cam].y, &float_rays_[cam].length})
+        v->resize(static_cast<std::size_t>(o.width) * o.height);
+      const double corner =
+          std::hypot(std::max(c.K(0, 2), o.width - c.K(0, 2)), std::max(c.K(1, 2), o.height - c.K(1, 2)));
+      // Per culling tile: the bounds of its rays on the normalised image plane.
+      tile_bounds_[cam].assign(static_cast<std::size_t>(tiles_x * tiles_y),
+                               cv::Vec4f(std::numeric_limits<float>::max(), std::numeric_limits<float>::lowest(),
+                                         std::numeric_limits<float>::max(), std::numeric_limits<float>::lowest()));
+      for (int y = 0; y < o.height; ++y)
+        for (int x = 0; x < o.width; ++x) {
+          const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
+          const cv::Vec2d r = undistort(cam, x, y);
+          rays_[cam][2 * i] = r[0];
+          rays_[cam][2 * i + 1] = r[1];
+          float_rays_[cam].x[i] = static_cast<float>(r[0]);
+          float_rays_[cam].y[i] = static_cast<float>(r[1]);
+          float_rays_[cam].length[i] = static_cast<float>(std::sqrt(r[0] * r[0] + r[1] * r[1] + 1.0));
+          const double rr = std::hypot(x - c.K(0, 2), y - c.K(1, 2)) / corner;
+          vignetting_[cam][i] = static_cast<float>(o.vignetting_counts * rr * rr);
+          cv::Vec4f& b = tile_bounds_[cam][static_cast<std::size_t>((y / kTile) * tiles_x + x / kTile)];
+          // Rounded outwards so that float bounds still contain every ray.
+          b[0] = std::min(b[0], std::nextafter(static_cast<float>(r[0]), std::numeric_limits<float>::lowest()));
+          b[1] = std::max(b[1], std::nextafter(static_cast<float>(r[0]), std::numeric_limits<float>::max()));
+          b[2] = std::min(b[2], std::nextafter(static_cast<float>(r[1]), std::numeric_limits<float>::lowest()));
+          b[3] = std::max(b[3], std::nextafter(static_cast<float>(r[1]), std::numeric_limits<float>::max()));
+        }
+    }
+  });
   // The optics' point spread function: a normalised Gaussian of sigma
   // optics_blur_px, applied separably (2 sigma, at most 7 px each side:
   // beyond, the weights are below 2 % of the centre's).
@@ -315,7 +295,8 @@ void Simulator::render_scene_rows(int camera, int frame, Shading shading, cv::Ma
         int x = x0;
         if (shading == Shading::Packets)
           for (; x + 4 <= x1; x += 4)
-            if (!render_room_packet(camera, R_f, C_f, t, candidates, static_cast<std::size_t>(y) * o.width + x, dst + x))
+            if (!render_room_packet(camera, R_f, C_f, t, candidates, static_cast<std::size_t>(y) * o.width + x,
+                                    dst + x))
               for (int k = 0; k < 4; ++k) per_pixel(x + k);
         for (; x < x1; ++x) per_pixel(x);
       }

@@ -23,6 +23,7 @@
 #include "core/frame.h"
 #include "datasets/asl_dataset.h"
 #include "datasets/sim/sim_options.h"
+#include "datasets/sim/sim_parallel.h"
 #include "datasets/sim/sim_scene.h"
 #include "datasets/sim/sim_trajectory.h"
 
@@ -126,9 +127,5 @@ class Simulator {
   std::vector<FfcEvent> ffc_;
   std::vector<float> vignetting_[2];
 };
-
-// Runs a function over [0, n) on `threads` threads (0 = hardware), each
-// taking every threads-th index. Exceptions are rethrown on the caller.
-void parallel_for(int n, int threads, const std::function<void(int begin, int step)>& body);
 
 }  // namespace firebot::sim
