@@ -1,6 +1,7 @@
 #include "datasets/sim/simulator.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <exception>
@@ -255,8 +256,8 @@ Simulator::SensorState Simulator::sensor_state(int camera, int frame) const {
   return s;
 }
 
-void Simulator::render_scene_rows(int camera, int frame, Shading shading, cv::Mat& counts, int band_begin,
-                                  int band_step) const {
+void Simulator::render_scene_rows(int camera, int frame, Shading shading, cv::Mat& counts, cv::Mat& blurred,
+                                  std::atomic<int>& next_band) const {
   const SimOptions& o = options_;
   const double t = frame_time_s(frame);
   cv::Matx33d R;
@@ -270,7 +271,9 @@ void Simulator::render_scene_rows(int camera, int frame, Shading shading, cv::Ma
   std::vector<int> candidates;
   const int bands = (o.height + kTile - 1) / kTile;
   const int tiles_x = (o.width + kTile - 1) / kTile;
-  for (int band = band_begin; band < bands; band += band_step) {
+  // Bands in turn to whichever thread is free: the writer's thread takes a
+  // core now and then, and the bands differ in cost.
+  for (int band; (band = next_band.fetch_add(1)) < bands;) {
     const int y0 = band * kTile, y1 = std::min(o.height, y0 + kTile);
     for (int tx = 0; tx < tiles_x; ++tx) {
       const int x0 = tx * kTile, x1 = std::min(o.width, x0 + kTile);
@@ -301,6 +304,7 @@ void Simulator::render_scene_rows(int camera, int frame, Shading shading, cv::Ma
         for (; x < x1; ++x) per_pixel(x);
       }
     }
+    blur_band(counts, blurred, band);
   }
 }
 
@@ -326,42 +330,40 @@ bool Simulator::render_room_packet(int camera, const cv::Matx33f& R, const cv::V
   return true;
 }
 
-void Simulator::blur_rows(const cv::Mat& in, cv::Mat& out, int band_begin, int band_step) const {
+void Simulator::blur_band(const cv::Mat& in, cv::Mat& out, int band) const {
   const int radius = static_cast<int>(psf_.size() / 2);
   const int w = in.cols;
-  const int bands = (in.rows + kTile - 1) / kTile;
-  for (int band = band_begin; band < bands; band += band_step)
-    for (int y = band * kTile; y < std::min(in.rows, (band + 1) * kTile); ++y) {
-      const float* src = in.ptr<float>(y);
-      float* dst = out.ptr<float>(y);
-      auto blurred_at = [&](int x) {  // border pixels repeat the edge
-        float sum = 0.0f;
-        for (int k = -radius; k <= radius; ++k)
-          sum += psf_[static_cast<std::size_t>(k + radius)] * src[std::clamp(x + k, 0, w - 1)];
-        return sum;
-      };
-      const int inner_end = std::max(radius, w - radius);
-      for (int x = 0; x < std::min(radius, w); ++x) dst[x] = blurred_at(x);
-      // The interior without clamping, tap by tap across the row: the same
-      // order of additions per pixel (so the same bits), and loops over x
-      // that the compiler vectorises.
-      for (int x = radius; x < inner_end; ++x) dst[x] = 0.0f;
-      for (int k = 0; k <= 2 * radius; ++k) {
-        const float weight = psf_[static_cast<std::size_t>(k)];
-        const float* shifted = src + k - radius;
-        for (int x = radius; x < inner_end; ++x) dst[x] += weight * shifted[x];
-      }
-      for (int x = std::max(radius, inner_end); x < w; ++x) dst[x] = blurred_at(x);
+  for (int y = band * kTile; y < std::min(in.rows, (band + 1) * kTile); ++y) {
+    const float* src = in.ptr<float>(y);
+    float* dst = out.ptr<float>(y);
+    auto blurred_at = [&](int x) {  // border pixels repeat the edge
+      float sum = 0.0f;
+      for (int k = -radius; k <= radius; ++k)
+        sum += psf_[static_cast<std::size_t>(k + radius)] * src[std::clamp(x + k, 0, w - 1)];
+      return sum;
+    };
+    const int inner_end = std::max(radius, w - radius);
+    for (int x = 0; x < std::min(radius, w); ++x) dst[x] = blurred_at(x);
+    // The interior without clamping, tap by tap across the row: the same
+    // order of additions per pixel (so the same bits), and loops over x
+    // that the compiler vectorises.
+    for (int x = radius; x < inner_end; ++x) dst[x] = 0.0f;
+    for (int k = 0; k <= 2 * radius; ++k) {
+      const float weight = psf_[static_cast<std::size_t>(k)];
+      const float* shifted = src + k - radius;
+      for (int x = radius; x < inner_end; ++x) dst[x] += weight * shifted[x];
     }
+    for (int x = std::max(radius, inner_end); x < w; ++x) dst[x] = blurred_at(x);
+  }
 }
 
-void Simulator::sensor_rows(int camera, const SensorState& s, const cv::Mat& counts, cv::Mat& out, int band_begin,
-                            int band_step) const {
+void Simulator::sensor_rows(int camera, const SensorState& s, const cv::Mat& counts, cv::Mat& out,
+                            std::atomic<int>& next_band) const {
   const SimOptions& o = options_;
   const int radius = static_cast<int>(psf_.size() / 2);
   const int bands = (o.height + kTile - 1) / kTile;
   std::vector<float> line(static_cast<std::size_t>(o.width));
-  for (int band = band_begin; band < bands; band += band_step)
+  for (int band; (band = next_band.fetch_add(1)) < bands;)
     for (int y = band * kTile; y < std::min(o.height, (band + 1) * kTile); ++y) {
       // The vertical half of the optics' blur, then the detector.
       const float* src[16];
@@ -393,14 +395,19 @@ cv::Mat Simulator::render(int camera, int frame, Shading shading) const {
   const int bands = (o.height + kTile - 1) / kTile;
   // Scene radiance in counts, the optics' blur (rows here, columns in the
   // sensor pass), then the detector: three passes over bands of rows.
-  cv::Mat counts(o.height, o.width, CV_32FC1), blurred(o.height, o.width, CV_32FC1);
-  parallel_for(bands, o.threads, [&](int begin, int step) {
-    render_scene_rows(camera, frame, shading, counts, begin, step);
-    blur_rows(counts, blurred, begin, step);
-  });
+  // The float images are kept per calling thread: allocating them anew
+  // cost page faults on every image.
+  // (References: a lambda on a worker thread naming a thread_local would get that thread's.)
+  thread_local cv::Mat counts_buffer, blurred_buffer;
+  cv::Mat &counts = counts_buffer, &blurred = blurred_buffer;
+  counts.create(o.height, o.width, CV_32FC1);
+  blurred.create(o.height, o.width, CV_32FC1);
+  std::atomic<int> next_band{0}, next_sensor_band{0};
+  parallel_for(bands, o.threads,
+               [&](int, int) { render_scene_rows(camera, frame, shading, counts, blurred, next_band); });
   const SensorState sensor = sensor_state(camera, frame);
   cv::Mat out(o.height, o.width, CV_16UC1);
-  parallel_for(bands, o.threads, [&](int begin, int step) { sensor_rows(camera, sensor, blurred, out, begin, step); });
+  parallel_for(bands, o.threads, [&](int, int) { sensor_rows(camera, sensor, blurred, out, next_sensor_band); });
   return out;
 }
 

@@ -14,6 +14,7 @@
 // is a hash of (seed, frame, camera, pixel), so any number of threads gives
 // byte-identical files.
 
+#include <atomic>
 #include <filesystem>
 #include <functional>
 #include <utility>
@@ -99,19 +100,21 @@ class Simulator {
     std::uint64_t noise_key = 0;
   };
   SensorState sensor_state(int camera, int frame) const;
-  // The passes of render(), each over bands of 16 rows: band_begin, band_begin + band_step, ...
-  void render_scene_rows(int camera, int frame, Shading shading, cv::Mat& counts, int band_begin,
-                         int band_step) const;
+  // The passes of render() over bands of 16 rows, each thread taking the
+  // next band from `next_band`: the scene with the rows' half of the blur,
+  // then the columns' half with the detector.
+  void render_scene_rows(int camera, int frame, Shading shading, cv::Mat& counts, cv::Mat& blurred,
+                         std::atomic<int>& next_band) const;
+  void sensor_rows(int camera, const SensorState& sensor, const cv::Mat& counts, cv::Mat& out,
+                   std::atomic<int>& next_band) const;
   // Counts of four pixels (from `pixel` on in one row) whose rays all end on
   // one room face, none of `candidates` in the way; false: render them one
   // by one.
   bool render_room_packet(int camera, const cv::Matx33f& R, const cv::Vec3f& C, double t_s,
                           const std::vector<int>& candidates, std::size_t pixel, float* out) const;
-  void blur_rows(const cv::Mat& in, cv::Mat& out, int band_begin, int band_step) const;
-  void sensor_rows(int camera, const SensorState& sensor, const cv::Mat& counts, cv::Mat& out, int band_begin,
-                   int band_step) const;
-  std::vector<double> rays_[2];            // per pixel x, y of the undistorted ray
-  struct FloatRays {                       // the same in float, and the length of (x, y, 1)
+  void blur_band(const cv::Mat& in, cv::Mat& out, int band) const;
+  std::vector<double> rays_[2];  // per pixel x, y of the undistorted ray
+  struct FloatRays {             // the same in float, and the length of (x, y, 1)
     std::vector<float> x, y, length;
   };
   FloatRays float_rays_[2];
