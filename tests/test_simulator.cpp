@@ -477,6 +477,9 @@ TEST_CASE("simulator packets: four-ray room shading equals the per-pixel referen
       INFO(preset << " frame " << frame << ": " << different << " pixels differ, " << far_off << " by more than 8");
       CHECK(different < 0.01 * diff.total());
       CHECK(far_off < 0.001 * diff.total());
+      // Packets of 8 (AVX2, where this machine has it) and of 4 give the same bits.
+      const cv::Mat four = s.render(0, frame, Simulator::Shading::Packets4);
+      CHECK(cv::countNonZero(four != fast) == 0);
     }
   }
 }

@@ -16,7 +16,7 @@
 
 #include "core/params.h"
 #include "datasets/sim/sim_options.h"
-#include "datasets/sim/simd4.h"
+#include "datasets/sim/simd.h"
 
 namespace firebot::sim {
 
@@ -58,12 +58,14 @@ struct FireSource {
   double power = 1.0;  // relative
 };
 
-// Four rays from one origin (a camera centre), for rendering four pixels at
+// Rays from one origin (a camera centre), for rendering 4 or 8 pixels at
 // once: directions (x, y, z) with camera depth 1, so that the ray parameter
 // is the camera depth as in Hit::depth, and their lengths.
-struct RayPacket {
-  simd::F4 x, y, z, length;
+template <class F>
+struct Rays {
+  F x, y, z, length;
 };
+using RayPacket = Rays<simd::F4>;
 
 struct Hit {
   bool valid = false;
@@ -125,8 +127,9 @@ class TextureMap {
     const double top = r0[0] + (r0[1] - r0[0]) * fx, bottom = r1[0] + (r1[1] - r1[0]) * fx;
     return top + (bottom - top) * fy;
   }
-  // sample() at four points, in float.
-  simd::F4 sample4(simd::F4 u, simd::F4 v) const;
+  // sample() at 4 or 8 points, in float (sim_scene_packets.cpp).
+  template <class F>
+  [[gnu::always_inline]] inline F sample_lanes(F u, F v) const;
 
  private:
   double u0_ = 0, v0_ = 0, texel_ = 1, inv_texel_ = 1;
@@ -153,15 +156,25 @@ class Scene {
     int id;
   };
   void project_objects(const cv::Matx33d& R_wc, const cv::Vec3d& C, std::vector<Projection>& out) const;
-  // The same for four rays at once, in float, for the renderer: where the
-  // rays leave the room (ray parameters t and the face as in Hit::face);
-  // false when they do not all end on one face.
-  bool room_packet_exit(const cv::Vec3f& origin, const RayPacket& rays, simd::F4& t, int& face) const;
-  // Whether a ray of the packet may hit object `id` (as in cast(candidates))
-  // nearer than t: never false when one does (tested against a slightly
-  // larger box), sometimes true when none does.
-  bool packet_may_hit(int id, const cv::Vec3f& origin, const RayPacket& rays, simd::F4 t) const;
+  // The renderer's fast path (sim_scene_packets.cpp): apparent temperatures
+  // of 4 or 8 neighbouring pixels whose normalised rays (x, y, 1) are read
+  // from x[], y[] (with their lengths), rotated by R_wc, from C, when they all
+  // end on one room face and none of `candidates` (as in cast()) is in the
+  // way; false, writing nothing, otherwise. room_temperatures8() is compiled
+  // for AVX2: call it only where the CPU has it. Per lane the two compute
+  // the same bits, in float; the per-pixel code in double is the reference.
+  bool room_temperatures4(const cv::Matx33f& R_wc, const cv::Vec3f& C, const float* x, const float* y,
+                          const float* length, const std::vector<int>& candidates, double t_s, float* out) const;
+  [[gnu::target("avx2")]] bool room_temperatures8(const cv::Matx33f& R_wc, const cv::Vec3f& C, const float* x,
+                                                  const float* y, const float* length,
+                                                  const std::vector<int>& candidates, double t_s, float* out) const;
+  // Its steps for four rays, for tests: where the rays leave the room (ray
+  // parameters t and the face as in Hit::face; false when they do not all
+  // end on one face); whether a ray may hit object `id` nearer than t (never
+  // false when one does: tested against a slightly larger box); and
   // apparent_temperature() of four rays that end on room face `face` at t.
+  bool room_packet_exit(const cv::Vec3f& origin, const RayPacket& rays, simd::F4& t, int& face) const;
+  bool packet_may_hit(int id, const cv::Vec3f& origin, const RayPacket& rays, simd::F4 t) const;
   simd::F4 room_packet_temperature(const cv::Vec3f& origin, const RayPacket& rays, simd::F4 t, int face,
                                    double t_s) const;
   // Apparent temperature seen along the ray: surface, then smoke and haze.
@@ -199,7 +212,7 @@ class Scene {
   std::vector<FireSource> fires_;
   HeatProfile heat_{};
   std::uint64_t seed_;
-  int threads_;  // for building the maps (0 = hardware)
+  int threads_;                          // for building the maps (0 = hardware)
   std::array<MaterialNoise, 13> noise_;  // by Material
   NoiseKey swirl_;
   // smooth_temperature() of every surface but the flames: the room faces
@@ -215,6 +228,18 @@ class Scene {
   };
   std::vector<PacketBox> packet_boxes_;
   void build_packet_boxes();
+  // The fast path written once for 4 and 8 lanes (always inlined, so that
+  // room_temperatures8() compiles it for AVX2).
+  template <class F>
+  [[gnu::always_inline]] inline bool exit_lanes(const cv::Vec3f& o, const Rays<F>& rays, F& t, int& face) const;
+  template <class F>
+  [[gnu::always_inline]] inline bool may_hit_lanes(int id, const cv::Vec3f& o, const Rays<F>& rays, F t) const;
+  template <class F>
+  [[gnu::always_inline]] inline F temperature_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, int face, double t_s) const;
+  template <class F>
+  [[gnu::always_inline]] inline bool room_temperatures_lanes(const cv::Matx33f& R_wc, const cv::Vec3f& C, const float* x,
+                                                      const float* y, const float* length,
+                                                      const std::vector<int>& candidates, double t_s, float* out) const;
 };
 
 }  // namespace firebot::sim

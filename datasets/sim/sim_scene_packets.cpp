@@ -1,16 +1,25 @@
-// Four rays at once: the renderer's fast path for the pixels that see the
-// room's floor, ceiling and walls (most of every image). It computes what
-// cast() and apparent_temperature() compute for a room face, in float and
-// four lanes per instruction; the per-pixel code in sim_scene.cpp stays the
+// Rays in packets of 4 or 8: the renderer's fast path for the pixels that
+// see the room's floor, ceiling and walls (most of every image). It computes
+// what cast() and apparent_temperature() compute for a room face, in float
+// and one lane per pixel; the per-pixel code in sim_scene.cpp stays the
 // reference for everything else (objects, flames, packets whose rays end on
 // different faces). Both read their constants from sim_scene_internal.h, and
 // tests/test_simulator.cpp checks that the two give the same images.
+//
+// Everything below is a template over the lane type, always inlined into the
+// entry points room_temperatures4() (SSE2) and room_temperatures8() (compiled
+// for AVX2), which do the same operations per lane.
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "datasets/sim/sim_scene.h"
 #include "datasets/sim/sim_scene_internal.h"
+
+// 8-lane vectors pass between always-inlined functions only, so the ABI
+// of passing them without AVX never applies.
+#pragma GCC diagnostic ignored "-Wpsabi"
 
 namespace firebot::sim {
 using namespace simd;
@@ -21,50 +30,59 @@ namespace {
 // at garage distances (about 2e-6 m at 20 m).
 constexpr float kPacketMargin = 0.002f;
 
-F4 smoothstep4(float e0, float e1, F4 x) {
-  const F4 t = clamp((x - e0) * (1.0f / (e1 - e0)), splat(0.0f), splat(1.0f));
+template <class F>
+FIREBOT_LANES F smoothstep_lanes(float e0, float e1, F x) {
+  const F t = clamp((x - e0) * (1.0f / (e1 - e0)), 0.0f, 1.0f);
   return t * t * (3.0f - 2.0f * t);
 }
 
-F4 seam_distance4(F4 x, float period) {
-  const F4 r = x - period * to_float(floor_int(x * (1.0f / period)));
+template <class F>
+FIREBOT_LANES F seam_distance_lanes(F x, float period) {
+  const F r = x - period * to_float(floor_int(x * (1.0f / period)));
   return min(r, period - r);
 }
 
-F4 seam4(F4 x, float period, float width) { return 1.0f - smoothstep4(0.5f * width, width, seam_distance4(x, period)); }
+template <class F>
+FIREBOT_LANES F seam_lanes(F x, float period, float width) {
+  return 1.0f - smoothstep_lanes(0.5f * width, width, seam_distance_lanes(x, period));
+}
 
-F4 noise4(F4 x, F4 y, const NoiseKey& key) {
+template <class F>
+FIREBOT_LANES F noise_lanes(F x, F y, const NoiseKey& key) {
+  using I = IntOf<F>;
   using internal::kLatticeBits;
-  const I4 ix = floor_int(x), iy = floor_int(y);
-  F4 tx = x - to_float(ix), ty = y - to_float(iy);
+  const I ix = floor_int(x), iy = floor_int(y);
+  F tx = x - to_float(ix), ty = y - to_float(iy);
   tx = tx * tx * (3.0f - 2.0f * tx);
   ty = ty * ty * (3.0f - 2.0f * ty);
-  const I4 mask = splat_int(static_cast<std::int32_t>(internal::kLatticeMask));
-  const I4 x0 = (ix + static_cast<std::int32_t>(key.ox)) & mask, y0 = (iy + static_cast<std::int32_t>(key.oy)) & mask;
-  const I4 x1 = (x0 + 1) & mask, y1 = (y0 + 1) & mask;
-  const I4 r0 = y0 << kLatticeBits, r1 = y1 << kLatticeBits;
+  const I mask = splat_int<F>(static_cast<std::int32_t>(internal::kLatticeMask));
+  const I x0 = (ix + static_cast<std::int32_t>(key.ox)) & mask, y0 = (iy + static_cast<std::int32_t>(key.oy)) & mask;
+  const I x1 = (x0 + 1) & mask, y1 = (y0 + 1) & mask;
+  const I r0 = y0 << kLatticeBits, r1 = y1 << kLatticeBits;
   const auto scramble = static_cast<std::int32_t>(key.scramble);
   const float* lattice = internal::noise_lattice();
-  const F4 a = gather(lattice, (r0 | x0) ^ scramble), b = gather(lattice, (r0 | x1) ^ scramble);
-  const F4 c = gather(lattice, (r1 | x0) ^ scramble), d = gather(lattice, (r1 | x1) ^ scramble);
-  const F4 top = a + (b - a) * tx, bottom = c + (d - c) * tx;
+  const F a = gather(lattice, (r0 | x0) ^ scramble), b = gather(lattice, (r0 | x1) ^ scramble);
+  const F c = gather(lattice, (r1 | x0) ^ scramble), d = gather(lattice, (r1 | x1) ^ scramble);
+  const F top = a + (b - a) * tx, bottom = c + (d - c) * tx;
   return top + (bottom - top) * ty;
 }
 
 }  // namespace
 
-F4 TextureMap::sample4(F4 u, F4 v) const {
-  const F4 x = clamp((u - static_cast<float>(u0_)) * static_cast<float>(inv_texel_), splat(0.0f),
-                     splat(static_cast<float>(width_ - 1)));
-  const F4 y = clamp((v - static_cast<float>(v0_)) * static_cast<float>(inv_texel_), splat(0.0f),
-                     splat(static_cast<float>(height_ - 1)));
-  const I4 i = min_int(truncate(x), splat_int(width_ - 2)), j = min_int(truncate(y), splat_int(height_ - 2));
-  const F4 fx = x - to_float(i), fy = y - to_float(j);
-  const I4 k = j * width_ + i;
+template <class F>
+inline F TextureMap::sample_lanes(F u, F v) const {
+  using I = IntOf<F>;
+  const F x =
+      clamp((u - static_cast<float>(u0_)) * static_cast<float>(inv_texel_), 0.0f, static_cast<float>(width_ - 1));
+  const F y =
+      clamp((v - static_cast<float>(v0_)) * static_cast<float>(inv_texel_), 0.0f, static_cast<float>(height_ - 1));
+  const I i = min(truncate(x), splat_int<F>(width_ - 2)), j = min(truncate(y), splat_int<F>(height_ - 2));
+  const F fx = x - to_float(i), fy = y - to_float(j);
+  const I k = j * width_ + i;
   const float* values = values_.data();
-  const F4 a = gather(values, k), b = gather(values, k + 1);
-  const F4 c = gather(values, k + width_), d = gather(values, k + width_ + 1);
-  const F4 top = a + (b - a) * fx, bottom = c + (d - c) * fx;
+  const F a = gather(values, k), b = gather(values, k + 1);
+  const F c = gather(values, k + width_), d = gather(values, k + width_ + 1);
+  const F top = a + (b - a) * fx, bottom = c + (d - c) * fx;
   return top + (bottom - top) * fy;
 }
 
@@ -80,53 +98,59 @@ void Scene::build_packet_boxes() {
   }
 }
 
-bool Scene::room_packet_exit(const cv::Vec3f& o, const RayPacket& rays, F4& t, int& face) const {
+template <class F>
+inline bool Scene::exit_lanes(const cv::Vec3f& o, const Rays<F>& rays, F& t, int& face) const {
+  using I = IntOf<F>;
   // As cast_room(): the nearest exit through the planes of the room, the
   // earlier axis winning ties.
-  const F4 d[3] = {rays.x, rays.y, rays.z};
+  const F d[3] = {rays.x, rays.y, rays.z};
   const float hi[3] = {static_cast<float>(kLength), static_cast<float>(kWidth), static_cast<float>(kHeight)};
   const float eps = static_cast<float>(internal::kEps);
-  F4 best = splat(std::numeric_limits<float>::infinity());
-  I4 axis = splat_int(-1);
+  F best = splat<F>(std::numeric_limits<float>::infinity());
+  I axis = splat_int<F>(-1);
   for (int a = 0; a < 3; ++a) {
-    const F4 t_a = (d[a] > 0.0f ? splat(hi[a] - o[a]) : splat(-o[a])) / d[a];
-    const I4 take = (abs(d[a]) >= eps) & (t_a > eps) & (t_a < best);
+    const F t_a = (d[a] > 0.0f ? splat<F>(hi[a] - o[a]) : splat<F>(-o[a])) / d[a];
+    const I take = (abs(d[a]) >= eps) & (t_a > eps) & (t_a < best);
     best = take ? t_a : best;
-    axis = take ? splat_int(a) : axis;
+    axis = take ? splat_int<F>(a) : axis;
   }
   if (any(axis < 0)) return false;  // outside the room
-  const F4 d_axis = axis == 0 ? d[0] : axis == 1 ? d[1] : d[2];
+  const F d_axis = axis == 0 ? d[0] : axis == 1 ? d[1] : d[2];
   // Faces 0 floor, 1 ceiling, 2 / 3 walls x = 0 / L, 4 / 5 walls y = 0 / W.
-  const I4 faces = 2 * (axis == 2 ? splat_int(0) : axis + 1) + (d_axis > 0.0f ? splat_int(1) : splat_int(0));
+  const I faces = 2 * (axis == 2 ? splat_int<F>(0) : axis + 1) + (d_axis > 0.0f ? splat_int<F>(1) : splat_int<F>(0));
   if (!all(faces == faces[0])) return false;
   t = best;
   face = faces[0];
   return true;
 }
 
-bool Scene::packet_may_hit(int id, const cv::Vec3f& o, const RayPacket& rays, F4 t) const {
+template <class F>
+inline bool Scene::may_hit_lanes(int id, const cv::Vec3f& o, const Rays<F>& rays, F t) const {
+  using I = IntOf<F>;
   const PacketBox& b = packet_boxes_[id >= 0 ? static_cast<std::size_t>(id) : boxes_.size() + (-1 - id)];
   const float c = b.cos_yaw, s = b.sin_yaw;
   const cv::Vec3f rel = o - b.center;
   const float lo[3] = {c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]};
-  const F4 ld[3] = {c * rays.x + s * rays.y, -s * rays.x + c * rays.y, rays.z};
-  F4 near = splat(-std::numeric_limits<float>::max()), far = splat(std::numeric_limits<float>::max());
+  const F ld[3] = {c * rays.x + s * rays.y, -s * rays.x + c * rays.y, rays.z};
+  F near = splat<F>(-std::numeric_limits<float>::max()), far = splat<F>(std::numeric_limits<float>::max());
   for (int a = 0; a < 3; ++a) {
     // Never divide by zero: the slab bounds then stay finite and no NaN can
     // turn a hit into a miss.
-    const F4 dir = abs(ld[a]) < 1e-20f ? splat(1e-20f) : ld[a];
-    const F4 t1 = (-b.half[a] - lo[a]) / dir, t2 = (b.half[a] - lo[a]) / dir;
+    const F dir = abs(ld[a]) < 1e-20f ? splat<F>(1e-20f) : ld[a];
+    const F t1 = (-b.half[a] - lo[a]) / dir, t2 = (b.half[a] - lo[a]) / dir;
     near = max(near, min(t1, t2));
     far = min(far, max(t1, t2));
   }
-  const I4 miss = (near > far) | (far <= 0.0f) | (near >= t * 1.0001f);
+  const I miss = (near > far) | (far <= 0.0f) | (near >= t * 1.0001f);
   return !all(miss);
 }
 
-F4 Scene::room_packet_temperature(const cv::Vec3f& o, const RayPacket& rays, F4 t, int face, double t_s) const {
-  const F4 px = o[0] + t * rays.x, py = o[1] + t * rays.y, pz = o[2] + t * rays.z;
+template <class F>
+inline F Scene::temperature_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, int face, double t_s) const {
+  using I = IntOf<F>;
+  const F px = o[0] + t * rays.x, py = o[1] + t * rays.y, pz = o[2] + t * rays.z;
   // Surface coordinates as room_face_coordinates().
-  F4 u = px, v = py;
+  F u = px, v = py;
   if (face == 2 || face == 3) {
     u = py + 40.0f * static_cast<float>(face - 2);
     v = pz;
@@ -135,48 +159,87 @@ F4 Scene::room_packet_temperature(const cv::Vec3f& o, const RayPacket& rays, F4 
     v = pz;
   }
   const float L = static_cast<float>(kLength), W = static_cast<float>(kWidth), H = static_cast<float>(kHeight);
-  const F4 edge = min(min(pz, H - pz), min(px, L - px) + min(py, W - py));
+  const F edge = min(min(pz, H - pz), min(px, L - px) + min(py, W - py));
 
   // surface_temperature(): the smooth map, then fine_temperature().
-  F4 T = maps_[static_cast<std::size_t>(face)].sample4(u, v);
+  F T = maps_[static_cast<std::size_t>(face)].sample_lanes(u, v);
   using namespace internal;
   if (face == 0) {
     const auto period = static_cast<float>(kFloorJointPeriod), width = static_cast<float>(kFloorJointWidth);
-    T -= static_cast<float>(kFloorJointDepth) * (seam4(u, period, width) + seam4(v, period, width));
+    T -= static_cast<float>(kFloorJointDepth) * (seam_lanes(u, period, width) + seam_lanes(v, period, width));
   } else if (face >= 2) {
     const auto height = static_cast<float>(kBlockHeight), length = static_cast<float>(kBlockLength);
     const auto mortar = static_cast<float>(kMortarWidth);
-    const I4 row = floor_int(v * (1.0f / height));
-    const F4 shifted = u + ((row & 1) != 0 ? splat(0.5f * length) : splat(0.0f));
-    T -= static_cast<float>(kMortarDepth) * max(seam4(v, height, mortar), seam4(shifted, length, mortar));
-    const I4 column = floor_int(shifted * (1.0f / length));
+    const I row = floor_int(v * (1.0f / height));
+    const F shifted = u + ((row & 1) != 0 ? splat<F>(0.5f * length) : splat<F>(0.0f));
+    T -= static_cast<float>(kMortarDepth) * max(seam_lanes(v, height, mortar), seam_lanes(shifted, length, mortar));
+    const I column = floor_int(shifted * (1.0f / length));
     const std::uint64_t seed = noise_[static_cast<std::size_t>(Material::Wall)].seed;
-    F4 offset;
-    for (int k = 0; k < 4; ++k) offset[k] = static_cast<float>(block_offset(seed, column[k], row[k]));
+    F offset;
+    for (int k = 0; k < Lanes<F>::n; ++k) offset[k] = static_cast<float>(block_offset(seed, column[k], row[k]));
     T += offset;
   }
-  T += edge < static_cast<float>(kRimWidth) ? splat(static_cast<float>(kRimRise)) : splat(0.0f);
+  T += edge < static_cast<float>(kRimWidth) ? splat<F>(static_cast<float>(kRimRise)) : splat<F>(0.0f);
 
   // apparent_temperature(): the hot smoke layer along the path inside it, then haze.
   const auto smoke_bottom = static_cast<float>(heat_.smoke_bottom_z);
-  const I4 rising = (pz > smoke_bottom) & (rays.z > static_cast<float>(kEps));
+  const I rising = (pz > smoke_bottom) & (rays.z > static_cast<float>(kEps));
   if (any(rising)) {
-    const F4 t_enter = max(splat(0.0f), (smoke_bottom - o[2]) / rays.z);
-    const F4 length = (t - t_enter) * rays.length;
-    const I4 inside = rising & (length > 0.0f);
+    const F t_enter = max(splat<F>(0.0f), (smoke_bottom - o[2]) / rays.z);
+    const F length = (t - t_enter) * rays.length;
+    const I inside = rising & (length > 0.0f);
     if (any(inside)) {
-      const F4 swirl =
-          static_cast<float>(kSwirl) * noise4(px * 0.7f + static_cast<float>(0.3 * t_s), py * 0.7f, swirl_);
-      const F4 smoke_T = static_cast<float>(heat_.smoke_c) + plume_.sample4(px, py) + swirl;
-      const F4 opacity = 1.0f - exp_nonpositive(-static_cast<float>(heat_.smoke_absorption) * length);
+      const F swirl =
+          static_cast<float>(kSwirl) * noise_lanes(px * 0.7f + static_cast<float>(0.3 * t_s), py * 0.7f, swirl_);
+      const F smoke_T = static_cast<float>(heat_.smoke_c) + plume_.sample_lanes(px, py) + swirl;
+      const F opacity = 1.0f - exp_nonpositive(-static_cast<float>(heat_.smoke_absorption) * length);
       T = inside ? T + (smoke_T - T) * opacity : T;
     }
   }
   if (heat_.haze_per_m > 0) {
-    const F4 a = 1.0f - exp_nonpositive(-static_cast<float>(heat_.haze_per_m) * t * rays.length);
+    const F a = 1.0f - exp_nonpositive(-static_cast<float>(heat_.haze_per_m) * t * rays.length);
     T = T + (static_cast<float>(heat_.haze_c) - T) * a;
   }
   return T;
+}
+
+template <class F>
+inline bool Scene::room_temperatures_lanes(const cv::Matx33f& R, const cv::Vec3f& C, const float* x_in, const float* y_in,
+                                    const float* length, const std::vector<int>& candidates, double t_s,
+                                    float* out) const {
+  const F x = load<F>(x_in), y = load<F>(y_in);
+  const Rays<F> rays{R(0, 0) * x + R(0, 1) * y + R(0, 2), R(1, 0) * x + R(1, 1) * y + R(1, 2),
+                     R(2, 0) * x + R(2, 1) * y + R(2, 2), load<F>(length)};
+  F t;
+  int face = -1;
+  if (!exit_lanes(C, rays, t, face)) return false;
+  for (int c : candidates)
+    if (may_hit_lanes(c, C, rays, t)) return false;
+  const F T = temperature_lanes(C, rays, t, face, t_s);
+  std::memcpy(out, &T, sizeof T);
+  return true;
+}
+
+bool Scene::room_temperatures4(const cv::Matx33f& R, const cv::Vec3f& C, const float* x, const float* y,
+                               const float* length, const std::vector<int>& candidates, double t_s, float* out) const {
+  return room_temperatures_lanes<F4>(R, C, x, y, length, candidates, t_s, out);
+}
+
+bool Scene::room_temperatures8(const cv::Matx33f& R, const cv::Vec3f& C, const float* x, const float* y,
+                               const float* length, const std::vector<int>& candidates, double t_s, float* out) const {
+  return room_temperatures_lanes<F8>(R, C, x, y, length, candidates, t_s, out);
+}
+
+bool Scene::room_packet_exit(const cv::Vec3f& o, const RayPacket& rays, F4& t, int& face) const {
+  return exit_lanes(o, rays, t, face);
+}
+
+bool Scene::packet_may_hit(int id, const cv::Vec3f& o, const RayPacket& rays, F4 t) const {
+  return may_hit_lanes(id, o, rays, t);
+}
+
+F4 Scene::room_packet_temperature(const cv::Vec3f& o, const RayPacket& rays, F4 t, int face, double t_s) const {
+  return temperature_lanes(o, rays, t, face, t_s);
 }
 
 }  // namespace firebot::sim

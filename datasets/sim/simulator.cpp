@@ -79,6 +79,11 @@ cv::Vec2d distort(const std::vector<double>& d, double x, double y) {
           y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y};
 }
 
+bool cpu_has_avx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+
 }  // namespace
 
 Simulator::Simulator(SimOptions options)
@@ -295,12 +300,24 @@ void Simulator::render_scene_rows(int camera, int frame, Shading shading, cv::Ma
           const double T = h.valid ? scene_.apparent_temperature(C, dir, h, t) : 15.0;
           dst[x] = static_cast<float>(o.counts_at_15c + o.counts_per_c * (T - 15.0));
         };
+        // Packets of 8 (AVX2) where the CPU has it, else of 4; an 8-packet
+        // that is not on one face is tried as two 4-packets, so that every
+        // pixel gets the same bits either way.
+        auto quad = [&](int x) {
+          if (!render_room_packet(camera, 4, R_f, C_f, t, candidates, static_cast<std::size_t>(y) * o.width + x,
+                                  dst + x))
+            for (int k = 0; k < 4; ++k) per_pixel(x + k);
+        };
         int x = x0;
-        if (shading == Shading::Packets)
-          for (; x + 4 <= x1; x += 4)
-            if (!render_room_packet(camera, R_f, C_f, t, candidates, static_cast<std::size_t>(y) * o.width + x,
-                                    dst + x))
-              for (int k = 0; k < 4; ++k) per_pixel(x + k);
+        if (shading == Shading::Packets && cpu_has_avx2())
+          for (; x + 8 <= x1; x += 8)
+            if (!render_room_packet(camera, 8, R_f, C_f, t, candidates, static_cast<std::size_t>(y) * o.width + x,
+                                    dst + x)) {
+              quad(x);
+              quad(x + 4);
+            }
+        if (shading != Shading::PerPixel)
+          for (; x + 4 <= x1; x += 4) quad(x);
         for (; x < x1; ++x) per_pixel(x);
       }
     }
@@ -308,25 +325,17 @@ void Simulator::render_scene_rows(int camera, int frame, Shading shading, cv::Ma
   }
 }
 
-bool Simulator::render_room_packet(int camera, const cv::Matx33f& R, const cv::Vec3f& C, double t_s,
+bool Simulator::render_room_packet(int camera, int lanes, const cv::Matx33f& R, const cv::Vec3f& C, double t_s,
                                    const std::vector<int>& candidates, std::size_t pixel, float* out) const {
-  using namespace simd;
-  const SimOptions& o = options_;
   const FloatRays& rays = float_rays_[camera];
-  F4 x, y, length;
-  std::memcpy(&x, &rays.x[pixel], sizeof x);
-  std::memcpy(&y, &rays.y[pixel], sizeof y);
-  std::memcpy(&length, &rays.length[pixel], sizeof length);
-  const RayPacket packet{R(0, 0) * x + R(0, 1) * y + R(0, 2), R(1, 0) * x + R(1, 1) * y + R(1, 2),
-                         R(2, 0) * x + R(2, 1) * y + R(2, 2), length};
-  F4 t;
-  int face = -1;
-  if (!scene_.room_packet_exit(C, packet, t, face)) return false;
-  for (int c : candidates)
-    if (scene_.packet_may_hit(c, C, packet, t)) return false;
-  const F4 T = scene_.room_packet_temperature(C, packet, t, face, t_s);
-  const F4 counts = static_cast<float>(o.counts_at_15c) + static_cast<float>(o.counts_per_c) * (T - 15.0f);
-  std::memcpy(out, &counts, sizeof counts);
+  float T[8];
+  const bool done =
+      lanes == 8
+          ? scene_.room_temperatures8(R, C, &rays.x[pixel], &rays.y[pixel], &rays.length[pixel], candidates, t_s, T)
+          : scene_.room_temperatures4(R, C, &rays.x[pixel], &rays.y[pixel], &rays.length[pixel], candidates, t_s, T);
+  if (!done) return false;
+  const auto at_15c = static_cast<float>(options_.counts_at_15c), per_c = static_cast<float>(options_.counts_per_c);
+  for (int k = 0; k < lanes; ++k) out[k] = at_15c + per_c * (T[k] - 15.0f);
   return true;
 }
 

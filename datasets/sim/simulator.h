@@ -69,10 +69,11 @@ class Simulator {
   // The surface seen through pixel (u, v) at a frame; depth = camera z [m].
   Hit hit(int camera, int frame, double u, double v) const;
 
-  // How render() computes the scene: four pixels at once in float where
-  // their rays end on one room face (the default), or every pixel on its
-  // own in double (the reference, for tests). The images agree to rounding.
-  enum class Shading { Packets, PerPixel };
+  // How render() computes the scene: packets of 8 pixels (AVX2, where the
+  // CPU has it) or 4 (SSE2) in float where their rays end on one room face
+  // (the default; the two give the same bits), only packets of 4, or every
+  // pixel on its own in double (the reference). The images agree to rounding.
+  enum class Shading { Packets, Packets4, PerPixel };
   // Raw 16-bit image with all sensor effects except the FFC freeze.
   cv::Mat render(int camera, int frame, Shading shading = Shading::Packets) const;
   // Depth [m] (CV_32F) of every pixel; 0 where nothing is hit.
@@ -107,10 +108,10 @@ class Simulator {
                          std::atomic<int>& next_band) const;
   void sensor_rows(int camera, const SensorState& sensor, const cv::Mat& counts, cv::Mat& out,
                    std::atomic<int>& next_band) const;
-  // Counts of four pixels (from `pixel` on in one row) whose rays all end on
-  // one room face, none of `candidates` in the way; false: render them one
-  // by one.
-  bool render_room_packet(int camera, const cv::Matx33f& R, const cv::Vec3f& C, double t_s,
+  // Counts of `lanes` (4 or 8) pixels from `pixel` on in one row whose rays
+  // all end on one room face, none of `candidates` in the way; false: none
+  // written.
+  bool render_room_packet(int camera, int lanes, const cv::Matx33f& R, const cv::Vec3f& C, double t_s,
                           const std::vector<int>& candidates, std::size_t pixel, float* out) const;
   void blur_band(const cv::Mat& in, cv::Mat& out, int band) const;
   std::vector<double> rays_[2];  // per pixel x, y of the undistorted ray
