@@ -598,32 +598,33 @@ double Scene::fine_temperature(const Hit& h) const {
     case Material::Ceiling:
       break;
     case Material::Pillar:
-      T -= 0.6 * seam(v, 1.0, 0.03);
+      T = seam_detail<Material::Pillar>(u, v);
       break;
     case Material::CarBody:
-      T += -0.8 * seam(u, 1.1, 0.02) + 0.6 * seam(v, 0.45, 0.03);
+      T = seam_detail<Material::CarBody>(u, v);
       break;
     case Material::CarWindow:
-      T += h.edge_distance < 0.06 ? 4.0 : 0.0;
-      break;  // warmer frames
+      T += h.edge_distance < kWindowFrame ? kWindowFrameRise : 0.0;
+      break;
     case Material::Tyre:
-      T += 1.2 * seam(std::hypot(u - std::floor(u / 0.64) * 0.64 - 0.32, v - 0.32), 0.18, 0.03);
+      T += kTyreRingRise * seam(std::hypot(u - std::floor(u / kTyreCell) * kTyreCell - kTyreRing, v - kTyreRing),
+                                kTyreRingPeriod, kTyreRingWidth);
       break;
     case Material::Container:
-      T += 0.8 * seam(u, 2.0, 0.03);
+      T = seam_detail<Material::Container>(u, v);
       break;
     case Material::Pallet:
-      T -= 1.5 * seam(u, 0.15, 0.04);
+      T = seam_detail<Material::Pallet>(u, v);
       break;
     case Material::Scooter:
-      T += 1.5 * seam(u, 0.5, 0.04);
+      T = seam_detail<Material::Scooter>(u, v);
       break;
     case Material::Door:
-      T += -1.2 * seam(v, 0.55, 0.03) - 0.4 * seam(u, 0.6, 0.015);
+      T = seam_detail<Material::Door>(u, v);
       break;
     case Material::Pipe:
-      T -= 6.0 * seam(u, 1.5, 0.05);
-      break;  // brackets and insulation joints
+      T = seam_detail<Material::Pipe>(u, v);
+      break;
   }
   // Edges of structures: a thin warmer rim (corners exchange heat differently).
   if (h.edge_distance < kRimWidth) T += kRimRise;

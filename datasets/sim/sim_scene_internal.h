@@ -1,6 +1,6 @@
 #pragma once
 // Internals of the scene's thermal textures shared by the per-pixel code
-// (sim_scene.cpp) and the four-ray packets (sim_scene_packets.cpp), so that
+// (sim_scene.cpp) and the ray packets (sim_scene_packets.cpp), so that
 // both read one definition of every constant. Not part of the API.
 
 #include <algorithm>
@@ -47,6 +47,51 @@ constexpr double kFloorJointPeriod = 6.0, kFloorJointWidth = 0.02, kFloorJointDe
 constexpr double kBlockHeight = 0.2, kBlockLength = 0.4, kMortarWidth = 0.012, kMortarDepth = 0.35;
 constexpr double kBlockSpread = 0.25;  // per-block offsets are uniform in +-kBlockSpread
 constexpr double kRimWidth = 0.025, kRimRise = 0.6;
+
+// Fine detail of the objects [degC]: most materials have straight seams
+// (panel joints, ribs, slats, brackets), T += amplitude * seam(u or v,
+// period, width); tyres have rings, car windows warmer frames.
+struct SeamLine {
+  double amplitude;
+  bool along_u;  // seam(u, ...), else seam(v, ...)
+  double period, width;
+};
+struct SeamSet {
+  int count;
+  SeamLine line[2];
+};
+constexpr SeamSet seams_of(Material m) {
+  switch (m) {
+    case Material::Pillar:
+      return {1, {{-0.6, false, 1.0, 0.03}, {}}};
+    case Material::CarBody:
+      return {2, {{-0.8, true, 1.1, 0.02}, {0.6, false, 0.45, 0.03}}};
+    case Material::Container:
+      return {1, {{0.8, true, 2.0, 0.03}, {}}};
+    case Material::Pallet:
+      return {1, {{-1.5, true, 0.15, 0.04}, {}}};
+    case Material::Scooter:
+      return {1, {{1.5, true, 0.5, 0.04}, {}}};
+    case Material::Door:  // sections and their panels
+      return {2, {{-1.2, false, 0.55, 0.03}, {-0.4, true, 0.6, 0.015}}};
+    case Material::Pipe:  // brackets and insulation joints
+      return {1, {{-6.0, true, 1.5, 0.05}, {}}};
+    default:
+      return {0, {}};
+  }
+}
+// The seams of material M (a constant, so that the divisions fold).
+template <Material M>
+[[gnu::always_inline]] inline double seam_detail(double u, double v) {
+  constexpr SeamSet set = seams_of(M);
+  double T = 0.0;
+  for (int k = 0; k < set.count; ++k)
+    T += set.line[k].amplitude * seam(set.line[k].along_u ? u : v, set.line[k].period, set.line[k].width);
+  return T;
+}
+// Tyres: rings of radius kTyreRing around centres every kTyreCell along u.
+constexpr double kTyreCell = 0.64, kTyreRing = 0.32, kTyreRingPeriod = 0.18, kTyreRingWidth = 0.03, kTyreRingRise = 1.2;
+constexpr double kWindowFrame = 0.06, kWindowFrameRise = 4.0;  // [m], [degC]
 
 // Offset of concrete block (column, row) of a wall (each block differs a
 // little: moisture, cure).
