@@ -159,15 +159,16 @@ class Scene {
   // The renderer's fast path (sim_scene_packets.cpp): apparent temperatures
   // of 4 or 8 neighbouring pixels whose normalised rays (x, y, 1) are read
   // from x[], y[] (with their lengths), rotated by R_wc, from C, when they all
-  // end on one room face and none of `candidates` (as in cast()) is in the
-  // way; false, writing nothing, otherwise. room_temperatures8() is compiled
+  // end on one room face with none of `candidates` (as in cast()) in the way,
+  // or all on one face of one of the candidate boxes (not flames) with
+  // nothing else in front; false, writing nothing, otherwise. packet_temperatures8() is compiled
   // for AVX2: call it only where the CPU has it. Per lane the two compute
   // the same bits, in float; the per-pixel code in double is the reference.
-  bool room_temperatures4(const cv::Matx33f& R_wc, const cv::Vec3f& C, const float* x, const float* y,
-                          const float* length, const std::vector<int>& candidates, double t_s, float* out) const;
-  [[gnu::target("avx2")]] bool room_temperatures8(const cv::Matx33f& R_wc, const cv::Vec3f& C, const float* x,
-                                                  const float* y, const float* length,
-                                                  const std::vector<int>& candidates, double t_s, float* out) const;
+  bool packet_temperatures4(const cv::Matx33f& R_wc, const cv::Vec3f& C, const float* x, const float* y,
+                            const float* length, const std::vector<int>& candidates, double t_s, float* out) const;
+  [[gnu::target("avx2")]] bool packet_temperatures8(const cv::Matx33f& R_wc, const cv::Vec3f& C, const float* x,
+                                                    const float* y, const float* length,
+                                                    const std::vector<int>& candidates, double t_s, float* out) const;
   // Its steps for four rays, for tests: where the rays leave the room (ray
   // parameters t and the face as in Hit::face; false when they do not all
   // end on one face); whether a ray may hit object `id` nearer than t (never
@@ -229,17 +230,36 @@ class Scene {
   std::vector<PacketBox> packet_boxes_;
   void build_packet_boxes();
   // The fast path written once for 4 and 8 lanes (always inlined, so that
-  // room_temperatures8() compiles it for AVX2).
+  // packet_temperatures8() compiles it for AVX2).
   template <class F>
-  [[gnu::always_inline]] inline bool exit_lanes(const cv::Vec3f& o, const Rays<F>& rays, F& t, int& face) const;
+  struct BoxLanes {  // one face of a box hit by every ray
+    F t;
+    F local[3];  // hit points in the box frame
+    int axis = -1;
+    bool positive = true;  // the face at +half[axis], else -half[axis]
+  };
+  template <class F>
+  [[gnu::always_inline]] inline int exit_lanes(const cv::Vec3f& o, const Rays<F>& rays, F& t) const;
   template <class F>
   [[gnu::always_inline]] inline bool may_hit_lanes(int id, const cv::Vec3f& o, const Rays<F>& rays, F t) const;
   template <class F>
-  [[gnu::always_inline]] inline F temperature_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, int face, double t_s) const;
+  [[gnu::always_inline]] inline bool box_lanes(std::size_t i, const cv::Vec3f& o, const Rays<F>& rays,
+                                               BoxLanes<F>& hit) const;
   template <class F>
-  [[gnu::always_inline]] inline bool room_temperatures_lanes(const cv::Matx33f& R_wc, const cv::Vec3f& C, const float* x,
-                                                      const float* y, const float* length,
-                                                      const std::vector<int>& candidates, double t_s, float* out) const;
+  [[gnu::always_inline]] inline F room_surface_lanes(int face, F px, F py, F pz) const;
+  template <class F>
+  [[gnu::always_inline]] inline F box_surface_lanes(std::size_t i, const BoxLanes<F>& hit) const;
+  template <class F>
+  [[gnu::always_inline]] inline F atmosphere_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, F px, F py, F pz, F T,
+                                                   double t_s) const;
+  template <class F>
+  [[gnu::always_inline]] inline F temperature_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, int face,
+                                                    double t_s) const;
+  template <class F>
+  [[gnu::always_inline]] inline bool packet_temperatures_lanes(const cv::Matx33f& R_wc, const cv::Vec3f& C,
+                                                               const float* x, const float* y, const float* length,
+                                                               const std::vector<int>& candidates, double t_s,
+                                                               float* out) const;
 };
 
 }  // namespace firebot::sim

@@ -7,7 +7,7 @@
 // tests/test_simulator.cpp checks that the two give the same images.
 //
 // Everything below is a template over the lane type, always inlined into the
-// entry points room_temperatures4() (SSE2) and room_temperatures8() (compiled
+// entry points packet_temperatures4() (SSE2) and packet_temperatures8() (compiled
 // for AVX2), which do the same operations per lane.
 
 #include <cmath>
@@ -29,6 +29,8 @@ namespace {
 // Objects grow by this much in packet_may_hit() [m], far above float rounding
 // at garage distances (about 2e-6 m at 20 m).
 constexpr float kPacketMargin = 0.002f;
+// exit_lanes() when the rays do not end on one room face / are not all in the room.
+constexpr int kMixedFaces = -1, kOutside = -2;
 
 template <class F>
 FIREBOT_LANES F smoothstep_lanes(float e0, float e1, F x) {
@@ -99,10 +101,10 @@ void Scene::build_packet_boxes() {
 }
 
 template <class F>
-inline bool Scene::exit_lanes(const cv::Vec3f& o, const Rays<F>& rays, F& t, int& face) const {
-  using I = IntOf<F>;
+inline int Scene::exit_lanes(const cv::Vec3f& o, const Rays<F>& rays, F& t) const {
   // As cast_room(): the nearest exit through the planes of the room, the
   // earlier axis winning ties.
+  using I = IntOf<F>;
   const F d[3] = {rays.x, rays.y, rays.z};
   const float hi[3] = {static_cast<float>(kLength), static_cast<float>(kWidth), static_cast<float>(kHeight)};
   const float eps = static_cast<float>(internal::kEps);
@@ -114,13 +116,46 @@ inline bool Scene::exit_lanes(const cv::Vec3f& o, const Rays<F>& rays, F& t, int
     best = take ? t_a : best;
     axis = take ? splat_int<F>(a) : axis;
   }
-  if (any(axis < 0)) return false;  // outside the room
+  if (any(axis < 0)) return kOutside;
+  t = best;
   const F d_axis = axis == 0 ? d[0] : axis == 1 ? d[1] : d[2];
   // Faces 0 floor, 1 ceiling, 2 / 3 walls x = 0 / L, 4 / 5 walls y = 0 / W.
   const I faces = 2 * (axis == 2 ? splat_int<F>(0) : axis + 1) + (d_axis > 0.0f ? splat_int<F>(1) : splat_int<F>(0));
-  if (!all(faces == faces[0])) return false;
-  t = best;
-  face = faces[0];
+  return all(faces == faces[0]) ? faces[0] : kMixedFaces;
+}
+
+// The exact slab test of box i in float: true when every ray enters it
+// through one face, at least kPacketMargin inside that face's edges (so
+// that the per-pixel test in double agrees), and `hit` that face.
+template <class F>
+inline bool Scene::box_lanes(std::size_t i, const cv::Vec3f& o, const Rays<F>& rays, BoxLanes<F>& hit) const {
+  using I = IntOf<F>;
+  const Box& b = boxes_[i];
+  const auto c = static_cast<float>(b.cos_yaw), s = static_cast<float>(b.sin_yaw);
+  const cv::Vec3f half(b.half), rel = o - cv::Vec3f(b.center);
+  const float lo[3] = {c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]};
+  const F ld[3] = {c * rays.x + s * rays.y, -s * rays.x + c * rays.y, rays.z};
+  F near = splat<F>(-std::numeric_limits<float>::max()), far = splat<F>(std::numeric_limits<float>::max());
+  I axis = splat_int<F>(-1);
+  for (int a = 0; a < 3; ++a) {  // as cast_box(): the entry axis is the last to raise `near`
+    const F dir = abs(ld[a]) < 1e-20f ? splat<F>(1e-20f) : ld[a];
+    const F t1 = (-half[a] - lo[a]) / dir, t2 = (half[a] - lo[a]) / dir;
+    const F enter = min(t1, t2);
+    const I take = enter > near;
+    near = take ? enter : near;
+    axis = take ? splat_int<F>(a) : axis;
+    far = min(far, max(t1, t2));
+  }
+  if (!all((near <= far) & (near > static_cast<float>(internal::kEps)) & (axis == axis[0]))) return false;
+  const int a = axis[0], ua = a == 0 ? 1 : 0, va = a == 2 ? 1 : 2;
+  for (int k = 0; k < 3; ++k) hit.local[k] = lo[k] + near * ld[k];
+  const I positive = hit.local[a] > 0.0f;
+  if (!all(positive == positive[0])) return false;
+  if (!all((abs(hit.local[ua]) <= half[ua] - kPacketMargin) & (abs(hit.local[va]) <= half[va] - kPacketMargin)))
+    return false;
+  hit.t = near;
+  hit.axis = a;
+  hit.positive = positive[0] != 0;
   return true;
 }
 
@@ -145,10 +180,10 @@ inline bool Scene::may_hit_lanes(int id, const cv::Vec3f& o, const Rays<F>& rays
   return !all(miss);
 }
 
+// surface_temperature() of room face `face` at the world points (px, py, pz).
 template <class F>
-inline F Scene::temperature_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, int face, double t_s) const {
+inline F Scene::room_surface_lanes(int face, F px, F py, F pz) const {
   using I = IntOf<F>;
-  const F px = o[0] + t * rays.x, py = o[1] + t * rays.y, pz = o[2] + t * rays.z;
   // Surface coordinates as room_face_coordinates().
   F u = px, v = py;
   if (face == 2 || face == 3) {
@@ -161,7 +196,7 @@ inline F Scene::temperature_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, 
   const float L = static_cast<float>(kLength), W = static_cast<float>(kWidth), H = static_cast<float>(kHeight);
   const F edge = min(min(pz, H - pz), min(px, L - px) + min(py, W - py));
 
-  // surface_temperature(): the smooth map, then fine_temperature().
+  // The smooth map, then fine_temperature().
   F T = maps_[static_cast<std::size_t>(face)].sample_lanes(u, v);
   using namespace internal;
   if (face == 0) {
@@ -180,8 +215,17 @@ inline F Scene::temperature_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, 
     T += offset;
   }
   T += edge < static_cast<float>(kRimWidth) ? splat<F>(static_cast<float>(kRimRise)) : splat<F>(0.0f);
+  return T;
+}
 
-  // apparent_temperature(): the hot smoke layer along the path inside it, then haze.
+// apparent_temperature() from the surface temperature T of the hits at t
+// (world points px, py, pz): the hot smoke layer along the path inside it,
+// then haze.
+template <class F>
+inline F Scene::atmosphere_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, F px, F py, F pz, F T,
+                                 double t_s) const {
+  using I = IntOf<F>;
+  using internal::kEps, internal::kSwirl;
   const auto smoke_bottom = static_cast<float>(heat_.smoke_bottom_z);
   const I rising = (pz > smoke_bottom) & (rays.z > static_cast<float>(kEps));
   if (any(rising)) {
@@ -203,35 +247,111 @@ inline F Scene::temperature_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, 
   return T;
 }
 
+// surface_temperature() of face (axis, side) of box i at the points
+// `local` in the box frame.
 template <class F>
-inline bool Scene::room_temperatures_lanes(const cv::Matx33f& R, const cv::Vec3f& C, const float* x_in, const float* y_in,
-                                    const float* length, const std::vector<int>& candidates, double t_s,
-                                    float* out) const {
+inline F Scene::box_surface_lanes(std::size_t i, const BoxLanes<F>& hit) const {
+  using namespace internal;
+  const Box& b = boxes_[i];
+  const int a = hit.axis, ua = a == 0 ? 1 : 0, va = a == 2 ? 1 : 2;
+  // Surface coordinates and edge distance as cast_box().
+  const F u = hit.local[ua] + static_cast<float>(3.1 * a + 17.0 * static_cast<double>(i));
+  const F v = hit.local[va] + (hit.positive ? 0.0f : 5.3f);
+  const F edge =
+      min(static_cast<float>(b.half[ua]) - abs(hit.local[ua]), static_cast<float>(b.half[va]) - abs(hit.local[va]));
+  const auto map = static_cast<std::size_t>(box_maps_[i] + 2 * a + (hit.positive ? 0 : 1));
+  F T = maps_[map].sample_lanes(u, v);
+  if (b.material == Material::CarWindow) {
+    T += edge < static_cast<float>(kWindowFrame) ? splat<F>(static_cast<float>(kWindowFrameRise)) : splat<F>(0.0f);
+  } else if (b.material == Material::Tyre) {
+    const auto cell = static_cast<float>(kTyreCell), ring = static_cast<float>(kTyreRing);
+    const F du = u - to_float(floor_int(u * (1.0f / cell))) * cell - ring, dv = v - ring;
+    F r = du * du + dv * dv;
+    for (int k = 0; k < Lanes<F>::n; ++k) r[k] = std::sqrt(r[k]);
+    T += static_cast<float>(kTyreRingRise) *
+         seam_lanes(r, static_cast<float>(kTyreRingPeriod), static_cast<float>(kTyreRingWidth));
+  } else {
+    const SeamSet seams = seams_of(b.material);
+    for (int k = 0; k < seams.count; ++k) {
+      const SeamLine& line = seams.line[k];
+      T += static_cast<float>(line.amplitude) *
+           seam_lanes(line.along_u ? u : v, static_cast<float>(line.period), static_cast<float>(line.width));
+    }
+  }
+  T += edge < static_cast<float>(kRimWidth) ? splat<F>(static_cast<float>(kRimRise)) : splat<F>(0.0f);
+  return T;
+}
+
+template <class F>
+inline F Scene::temperature_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, int face, double t_s) const {
+  const F px = o[0] + t * rays.x, py = o[1] + t * rays.y, pz = o[2] + t * rays.z;
+  return atmosphere_lanes(o, rays, t, px, py, pz, room_surface_lanes(face, px, py, pz), t_s);
+}
+
+template <class F>
+inline bool Scene::packet_temperatures_lanes(const cv::Matx33f& R, const cv::Vec3f& C, const float* x_in,
+                                             const float* y_in, const float* length, const std::vector<int>& candidates,
+                                             double t_s, float* out) const {
   const F x = load<F>(x_in), y = load<F>(y_in);
   const Rays<F> rays{R(0, 0) * x + R(0, 1) * y + R(0, 2), R(1, 0) * x + R(1, 1) * y + R(1, 2),
                      R(2, 0) * x + R(2, 1) * y + R(2, 2), load<F>(length)};
   F t;
-  int face = -1;
-  if (!exit_lanes(C, rays, t, face)) return false;
+  const int face = exit_lanes(C, rays, t);
+  if (face == kOutside) return false;
+  // The objects that may stand in front of the room.
+  constexpr std::size_t kMaxNear = 16;
+  int near[kMaxNear];
+  std::size_t near_count = 0;
   for (int c : candidates)
-    if (may_hit_lanes(c, C, rays, t)) return false;
-  const F T = temperature_lanes(C, rays, t, face, t_s);
+    if (may_hit_lanes(c, C, rays, t)) {
+      if (near_count == kMaxNear) return false;
+      near[near_count++] = c;
+    }
+  F T;
+  if (near_count == 0) {
+    if (face == kMixedFaces) return false;
+    T = temperature_lanes(C, rays, t, face, t_s);
+  } else {
+    // One box face hit by every ray, nearer than the room in every lane and
+    // with nothing else that may be in front of it.
+    int chosen = -1;
+    BoxLanes<F> hit;
+    for (std::size_t k = 0; k < near_count; ++k) {
+      BoxLanes<F> h;
+      if (near[k] >= 0 && box_lanes(static_cast<std::size_t>(near[k]), C, rays, h) && all(h.t * 1.0001f < t) &&
+          (chosen < 0 || all(h.t < hit.t))) {
+        chosen = near[k];
+        hit = h;
+      }
+    }
+    if (chosen < 0 || box_maps_[static_cast<std::size_t>(chosen)] < 0) return false;  // < 0: flames
+    for (std::size_t k = 0; k < near_count; ++k)
+      if (near[k] != chosen && may_hit_lanes(near[k], C, rays, hit.t)) return false;
+    const F px = C[0] + hit.t * rays.x, py = C[1] + hit.t * rays.y, pz = C[2] + hit.t * rays.z;
+    T = atmosphere_lanes(C, rays, hit.t, px, py, pz, box_surface_lanes(static_cast<std::size_t>(chosen), hit), t_s);
+  }
   std::memcpy(out, &T, sizeof T);
   return true;
 }
 
-bool Scene::room_temperatures4(const cv::Matx33f& R, const cv::Vec3f& C, const float* x, const float* y,
-                               const float* length, const std::vector<int>& candidates, double t_s, float* out) const {
-  return room_temperatures_lanes<F4>(R, C, x, y, length, candidates, t_s, out);
+bool Scene::packet_temperatures4(const cv::Matx33f& R, const cv::Vec3f& C, const float* x, const float* y,
+                                 const float* length, const std::vector<int>& candidates, double t_s,
+                                 float* out) const {
+  return packet_temperatures_lanes<F4>(R, C, x, y, length, candidates, t_s, out);
 }
 
-bool Scene::room_temperatures8(const cv::Matx33f& R, const cv::Vec3f& C, const float* x, const float* y,
-                               const float* length, const std::vector<int>& candidates, double t_s, float* out) const {
-  return room_temperatures_lanes<F8>(R, C, x, y, length, candidates, t_s, out);
+bool Scene::packet_temperatures8(const cv::Matx33f& R, const cv::Vec3f& C, const float* x, const float* y,
+                                 const float* length, const std::vector<int>& candidates, double t_s,
+                                 float* out) const {
+  return packet_temperatures_lanes<F8>(R, C, x, y, length, candidates, t_s, out);
 }
 
 bool Scene::room_packet_exit(const cv::Vec3f& o, const RayPacket& rays, F4& t, int& face) const {
-  return exit_lanes(o, rays, t, face);
+  F4 exit;
+  face = exit_lanes(o, rays, exit);
+  if (face < 0) return false;
+  t = exit;
+  return true;
 }
 
 bool Scene::packet_may_hit(int id, const cv::Vec3f& o, const RayPacket& rays, F4 t) const {

@@ -331,8 +331,8 @@ bool Simulator::render_room_packet(int camera, int lanes, const cv::Matx33f& R, 
   float T[8];
   const bool done =
       lanes == 8
-          ? scene_.room_temperatures8(R, C, &rays.x[pixel], &rays.y[pixel], &rays.length[pixel], candidates, t_s, T)
-          : scene_.room_temperatures4(R, C, &rays.x[pixel], &rays.y[pixel], &rays.length[pixel], candidates, t_s, T);
+          ? scene_.packet_temperatures8(R, C, &rays.x[pixel], &rays.y[pixel], &rays.length[pixel], candidates, t_s, T)
+          : scene_.packet_temperatures4(R, C, &rays.x[pixel], &rays.y[pixel], &rays.length[pixel], candidates, t_s, T);
   if (!done) return false;
   const auto at_15c = static_cast<float>(options_.counts_at_15c), per_c = static_cast<float>(options_.counts_per_c);
   for (int k = 0; k < lanes; ++k) out[k] = at_15c + per_c * (T[k] - 15.0f);
