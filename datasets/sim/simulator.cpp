@@ -197,15 +197,25 @@ cv::Vec2d Simulator::undistort(int camera, double u, double v) const {
   const double xd = (u - c.K(0, 2)) / c.K(0, 0), yd = (v - c.K(1, 2)) / c.K(1, 1);
   double x = xd, y = yd;
   const auto& d = c.distortion;
-  for (int it = 0; it < 500; ++it) {  // fixed point: undistorted = (distorted - tangential) / radial
+  // Newton's method on distort(x, y) = (xd, yd) from the distorted point:
+  // a few steps per pixel (the fixed-point iteration it replaced took
+  // dozens, and most of the set-up time).
+  for (int it = 0; it < 50; ++it) {
     const double r2 = x * x + y * y;
     const double radial = 1 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
-    const double nx = (xd - (2 * d[2] * x * y + d[3] * (r2 + 2 * x * x))) / radial;
-    const double ny = (yd - (d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y)) / radial;
-    const bool done = std::abs(nx - x) + std::abs(ny - y) < 1e-15;
-    x = nx;
-    y = ny;
-    if (done) break;
+    const double dradial = d[0] + 2 * d[1] * r2 + 3 * d[4] * r2 * r2;  // d radial / d r2
+    const double ex = x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x) - xd;
+    const double ey = y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y - yd;
+    const double jxx = radial + 2 * x * x * dradial + 2 * d[2] * y + 6 * d[3] * x;
+    const double jxy = 2 * x * y * dradial + 2 * d[2] * x + 2 * d[3] * y;
+    const double jyx = 2 * x * y * dradial + 2 * d[2] * x + 2 * d[3] * y;
+    const double jyy = radial + 2 * y * y * dradial + 6 * d[2] * y + 2 * d[3] * x;
+    const double det = jxx * jyy - jxy * jyx;
+    if (!(std::abs(det) > 1e-12)) break;  // the model folds over here: caught below
+    const double dx = (jyy * ex - jxy * ey) / det, dy = (jxx * ey - jyx * ex) / det;
+    x -= dx;
+    y -= dy;
+    if (std::abs(dx) + std::abs(dy) < 1e-15) break;
   }
   const cv::Vec2d back = distort(d, x, y);
   if (!(std::abs(back[0] - xd) < 1e-9 && std::abs(back[1] - yd) < 1e-9))
