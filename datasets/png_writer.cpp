@@ -131,10 +131,10 @@ class BitWriter {
 
 // PNG scanlines with the "Sub" filter (type 1) on every row: each byte minus
 // the byte one pixel to its left; 16-bit samples are big-endian.
-std::vector<std::uint8_t> filtered_scanlines(const cv::Mat& image) {
+void filtered_scanlines(const cv::Mat& image, std::vector<std::uint8_t>& raw) {
   const bool wide = image.depth() == CV_16U;
   const std::size_t row_bytes = static_cast<std::size_t>(image.cols) * (wide ? 2 : 1) + 1;
-  std::vector<std::uint8_t> raw(row_bytes * static_cast<std::size_t>(image.rows));
+  raw.resize(row_bytes * static_cast<std::size_t>(image.rows));
   for (int y = 0; y < image.rows; ++y) {
     std::uint8_t* d = &raw[row_bytes * static_cast<std::size_t>(y)];
     *d++ = 1;
@@ -156,12 +156,11 @@ std::vector<std::uint8_t> filtered_scanlines(const cv::Mat& image) {
       }
     }
   }
-  return raw;
 }
 
 // A deflate stream of `data`: one dynamic-Huffman block of literals, or stored
 // blocks where that would be larger.
-std::vector<std::uint8_t> deflate_literals(const std::vector<std::uint8_t>& data) {
+void deflate_literals(const std::vector<std::uint8_t>& data, std::vector<std::uint8_t>& out) {
   // Four histograms, summed: runs of one byte value would otherwise wait
   // on their own previous increment.
   std::array<std::array<std::uint32_t, 256>, 4> counts{};
@@ -188,7 +187,7 @@ std::vector<std::uint8_t> deflate_literals(const std::vector<std::uint8_t>& data
   const std::size_t blocks = std::max<std::size_t>(1, (data.size() + kStoredBlock - 1) / kStoredBlock);
   const std::size_t stored_bytes = data.size() + 5 * blocks;
 
-  std::vector<std::uint8_t> out;
+  out.clear();
   if ((bits + 7) / 8 >= stored_bytes) {
     out.reserve(stored_bytes);
     for (std::size_t b = 0; b < blocks; ++b) {
@@ -202,7 +201,7 @@ std::vector<std::uint8_t> deflate_literals(const std::vector<std::uint8_t>& data
       out.insert(out.end(), data.begin() + static_cast<std::ptrdiff_t>(begin),
                  data.begin() + static_cast<std::ptrdiff_t>(begin + size));
     }
-    return out;
+    return;
   }
   out.resize((bits + 7) / 8 + 8);  // + 8: the writer stores whole 64-bit words
   BitWriter w(out.data());
@@ -235,7 +234,6 @@ std::vector<std::uint8_t> deflate_literals(const std::vector<std::uint8_t>& data
   }
   w.put(table[kEndOfBlock] & 0xffffff, static_cast<int>(table[kEndOfBlock] >> 24));
   out.resize(static_cast<std::size_t>(w.finish() - out.data()));
-  return out;
 }
 
 void put_be32(std::vector<std::uint8_t>& out, std::uint32_t v) {
@@ -251,32 +249,48 @@ void put_chunk(std::vector<std::uint8_t>& out, const char type[4], const std::ve
   put_be32(out, static_cast<std::uint32_t>(crc));
 }
 
-}  // namespace
 
-std::vector<std::uint8_t> encode_png(const cv::Mat& image) {
+// Buffers reused from one image to the next: fresh ones cost page faults
+// (a 640 x 512 16-bit image needs about 1.7 MB of them).
+struct Scratch {
+  std::vector<std::uint8_t> raw, body;
+};
+
+void encode_into(const cv::Mat& image, Scratch& scratch, std::vector<std::uint8_t>& png) {
   if (image.empty() || (image.type() != CV_8UC1 && image.type() != CV_16UC1))
     throw ConfigError("encode_png: need a non-empty CV_8UC1 or CV_16UC1 image, got " +
                       (image.empty() ? std::string("an empty image") : cv::typeToString(image.type())));
-  const std::vector<std::uint8_t> raw = filtered_scanlines(image);
-  std::vector<std::uint8_t> zlib = {0x78, 0x01};  // deflate, 32 KB window, "fastest" level; (0x7801 % 31 == 0)
-  const std::vector<std::uint8_t> body = deflate_literals(raw);
-  zlib.insert(zlib.end(), body.begin(), body.end());
-  put_be32(zlib, static_cast<std::uint32_t>(adler32_z(1L, raw.data(), raw.size())));
+  filtered_scanlines(image, scratch.raw);
+  std::vector<std::uint8_t>& zlib = scratch.body;
+  deflate_literals(scratch.raw, zlib);
+  // zlib header: deflate, 32 KB window, "fastest" level (0x7801 % 31 == 0).
+  zlib.insert(zlib.begin(), {0x78, 0x01});
+  put_be32(zlib, static_cast<std::uint32_t>(adler32_z(1L, scratch.raw.data(), scratch.raw.size())));
 
-  std::vector<std::uint8_t> png = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  png.assign({0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'});
   std::vector<std::uint8_t> header;
   put_be32(header, static_cast<std::uint32_t>(image.cols));
   put_be32(header, static_cast<std::uint32_t>(image.rows));
   header.push_back(image.depth() == CV_16U ? 16 : 8);  // bit depth
-  header.insert(header.end(), {0, 0, 0, 0});           // greyscale, deflate, adaptive filtering, no interlace
+  header.insert(header.end(), {0, 0, 0, 0});            // greyscale, deflate, adaptive filtering, no interlace
   put_chunk(png, "IHDR", header);
   put_chunk(png, "IDAT", zlib);
   put_chunk(png, "IEND", {});
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> encode_png(const cv::Mat& image) {
+  Scratch scratch;
+  std::vector<std::uint8_t> png;
+  encode_into(image, scratch, png);
   return png;
 }
 
 void write_png(const std::filesystem::path& file, const cv::Mat& image) {
-  const std::vector<std::uint8_t> bytes = encode_png(image);
+  thread_local Scratch scratch;
+  thread_local std::vector<std::uint8_t> bytes;
+  encode_into(image, scratch, bytes);
   std::ofstream out(file, std::ios::binary);
   if (!out) throw DataError(file, "cannot open for writing");
   out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));

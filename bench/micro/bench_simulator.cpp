@@ -1,11 +1,19 @@
-// Simulator throughput: one stereo pair (left + right) at 640x512 of the
-// garage-warm preset, rendered on all cores (the simulator's own threads) and
-// on one thread, and the 16-bit PNG encoding of one image that `firebot
-// simulate` pays per image on top: our encoder (datasets/png_writer.h, what
-// AslWriter uses) against cv::imencode's defaults in the same run.
+// Simulator throughput at 640x512 on the garage-warm preset:
+// - one stereo pair rendered on all cores (the simulator's own threads) and
+//   on one thread, against the per-pixel reference shading (double, no ray
+//   packets) in the same run;
+// - `firebot simulate`'s whole job, pairs rendered, PNG-encoded and written
+//   to disk with the IMU, ground truth and scene files: the target
+//   is >= 50 pairs/s on this 2-core machine;
+// - the 16-bit PNG encoding of one image that the job pays per image: our
+//   encoder (datasets/png_writer.h, what AslWriter uses) against
+//   cv::imencode's defaults.
 // Compare with BM_Reference_OrbDetectAndCompute.
 
 #include <benchmark/benchmark.h>
+#include <unistd.h>
+
+#include <filesystem>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -18,12 +26,13 @@ firebot::sim::SimOptions warm_options(int threads) {
   return firebot::sim::resolve_options("garage-warm", firebot::Json{{"frames", 400}, {"threads", threads}});
 }
 
-void render_pairs(benchmark::State& state, int threads) {
+void render_pairs(benchmark::State& state, int threads,
+                  firebot::sim::Simulator::Shading shading = firebot::sim::Simulator::Shading::Packets) {
   cv::setNumThreads(1);
   const firebot::sim::Simulator sim(warm_options(threads));
   int frame = 0;
   for (auto _ : state) {
-    cv::Mat left = sim.render(0, frame), right = sim.render(1, frame);
+    cv::Mat left = sim.render(0, frame, shading), right = sim.render(1, frame, shading);
     benchmark::DoNotOptimize(left.data);
     benchmark::DoNotOptimize(right.data);
     frame = (frame + 37) % sim.frame_count();  // different poses
@@ -33,6 +42,24 @@ void render_pairs(benchmark::State& state, int threads) {
 
 void BM_Simulator_RenderPair640_AllCores(benchmark::State& state) { render_pairs(state, 0); }
 void BM_Simulator_RenderPair640_OneThread(benchmark::State& state) { render_pairs(state, 1); }
+void BM_Simulator_RenderPair640_PerPixelReference_OneThread(benchmark::State& state) {
+  render_pairs(state, 1, firebot::sim::Simulator::Shading::PerPixel);
+}
+
+// The whole job for 200 pairs (a fresh folder each time), set-up included.
+void BM_Simulator_WriteSequence640(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const auto root = std::filesystem::temp_directory_path() / ("firebot_bench_sim_" + std::to_string(::getpid()));
+  constexpr int kPairs = 200;
+  for (auto _ : state) {
+    std::filesystem::remove_all(root);
+    const firebot::sim::Simulator sim(
+        firebot::sim::resolve_options("garage-warm", firebot::Json{{"frames", kPairs}, {"threads", 0}}));
+    sim.write(root);
+  }
+  std::filesystem::remove_all(root);
+  state.SetItemsProcessed(state.iterations() * kPairs);  // pairs
+}
 
 cv::Mat warm_image() {
   const firebot::sim::Simulator sim(warm_options(1));
@@ -66,5 +93,7 @@ void BM_Simulator_EncodePng16_640_Ours(benchmark::State& state) {
 
 BENCHMARK(BM_Simulator_RenderPair640_AllCores)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Simulator_RenderPair640_OneThread)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Simulator_RenderPair640_PerPixelReference_OneThread)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Simulator_WriteSequence640)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK(BM_Simulator_EncodePng16_640_OpenCv)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Simulator_EncodePng16_640_Ours)->Unit(benchmark::kMillisecond);
