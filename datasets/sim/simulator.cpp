@@ -271,6 +271,19 @@ Simulator::SensorState Simulator::sensor_state(int camera, int frame) const {
   return s;
 }
 
+void Simulator::tile_candidates(int camera, const std::vector<Scene::Projection>& objects, int tile_index,
+                                std::vector<int>& candidates) const {
+  // Only objects whose projection overlaps the rays of this tile can be hit.
+  const cv::Vec4f& tile = tile_bounds_[camera][static_cast<std::size_t>(tile_index)];
+  candidates.clear();
+  for (const Scene::Projection& p : objects) {
+    const cv::Vec4f& b = p.bounds;
+    if (b[0] <= tile[1] && tile[0] <= b[1] && b[2] <= tile[3] && tile[2] <= b[3] &&
+        std::find(candidates.begin(), candidates.end(), p.id) == candidates.end())
+      candidates.push_back(p.id);
+  }
+}
+
 void Simulator::render_scene_rows(int camera, int frame, Shading shading, cv::Mat& counts, cv::Mat& blurred,
                                   std::atomic<int>& next_band) const {
   const SimOptions& o = options_;
@@ -292,15 +305,7 @@ void Simulator::render_scene_rows(int camera, int frame, Shading shading, cv::Ma
     const int y0 = band * kTile, y1 = std::min(o.height, y0 + kTile);
     for (int tx = 0; tx < tiles_x; ++tx) {
       const int x0 = tx * kTile, x1 = std::min(o.width, x0 + kTile);
-      // Only objects whose projection overlaps the rays of this tile can be hit.
-      const cv::Vec4f& tile = tile_bounds_[camera][static_cast<std::size_t>(band * tiles_x + tx)];
-      candidates.clear();
-      for (const Scene::Projection& p : objects) {
-        const cv::Vec4f& b = p.bounds;
-        if (b[0] <= tile[1] && tile[0] <= b[1] && b[2] <= tile[3] && tile[2] <= b[3] &&
-            std::find(candidates.begin(), candidates.end(), p.id) == candidates.end())
-          candidates.push_back(p.id);
-      }
+      tile_candidates(camera, objects, band * tiles_x + tx, candidates);
       for (int y = y0; y < y1; ++y) {
         auto* dst = counts.ptr<float>(y);
         auto per_pixel = [&](int x) {
@@ -431,17 +436,28 @@ cv::Mat Simulator::render(int camera, int frame, Shading shading) const {
 }
 
 cv::Mat Simulator::render_depth(int camera, int frame) const {
-  cv::Mat depth(options_.height, options_.width, CV_32FC1, cv::Scalar(0));
+  const SimOptions& o = options_;
+  cv::Mat depth(o.height, o.width, CV_32FC1, cv::Scalar(0));
   cv::Matx33d R;
   cv::Vec3d C;
   camera_pose(camera, frame_time_s(frame), R, C);
-  // Rows interleaved over the render threads (each pixel is independent).
-  parallel_for(options_.height, options_.threads, [&](int begin, int step) {
-    for (int y = begin; y < options_.height; y += step)
-      for (int x = 0; x < options_.width; ++x) {
-        const std::size_t i = static_cast<std::size_t>(y) * options_.width + x;
-        const Hit h = scene_.cast(C, R * cv::Vec3d(rays_[camera][2 * i], rays_[camera][2 * i + 1], 1.0));
-        if (h.valid) depth.at<float>(y, x) = static_cast<float>(h.depth);
+  std::vector<Scene::Projection> objects;
+  scene_.project_objects(R, C, objects);
+  // Tiles culled as in render(); bands to whichever thread is free.
+  const int bands = (o.height + kTile - 1) / kTile, tiles_x = (o.width + kTile - 1) / kTile;
+  std::atomic<int> next_band{0};
+  parallel_for(bands, o.threads, [&](int, int) {
+    std::vector<int> candidates;
+    for (int band; (band = next_band.fetch_add(1)) < bands;)
+      for (int tx = 0; tx < tiles_x; ++tx) {
+        tile_candidates(camera, objects, band * tiles_x + tx, candidates);
+        for (int y = band * kTile; y < std::min(o.height, (band + 1) * kTile); ++y)
+          for (int x = tx * kTile; x < std::min(o.width, (tx + 1) * kTile); ++x) {
+            const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
+            const cv::Vec3d dir = R * cv::Vec3d(rays_[camera][2 * i], rays_[camera][2 * i + 1], 1.0);
+            const Hit h = scene_.cast(C, dir, candidates);
+            if (h.valid) depth.at<float>(y, x) = static_cast<float>(h.depth);
+          }
       }
   });
   return depth;

@@ -108,6 +108,10 @@ class Simulator {
                          std::atomic<int>& next_band) const;
   void sensor_rows(int camera, const SensorState& sensor, const cv::Mat& counts, cv::Mat& out,
                    std::atomic<int>& next_band) const;
+  // The objects (as Scene::cast() takes them) that rays of 16 x 16 tile
+  // `tile_index` can hit, from the projections of the frame's objects.
+  void tile_candidates(int camera, const std::vector<Scene::Projection>& objects, int tile_index,
+                       std::vector<int>& candidates) const;
   // Counts of `lanes` (4 or 8) pixels from `pixel` on in one row whose rays
   // all end on one room face, none of `candidates` in the way; false: none
   // written.
