@@ -1,10 +1,10 @@
 // Rays in packets of 4 or 8: the renderer's fast path for the pixels that
-// see the room's floor, ceiling and walls (most of every image). It computes
-// what cast() and apparent_temperature() compute for a room face, in float
-// and one lane per pixel; the per-pixel code in sim_scene.cpp stays the
-// reference for everything else (objects, flames, packets whose rays end on
-// different faces). Both read their constants from sim_scene_internal.h, and
-// tests/test_simulator.cpp checks that the two give the same images.
+// see the room's floor, ceiling and walls or one face of a box (most of every
+// image). It computes what cast() and apparent_temperature() compute there,
+// in float and one lane per pixel; the per-pixel code in sim_scene.cpp stays
+// the reference for everything else (cylinders, flames, packets across an
+// edge or a silhouette). Both read their constants from sim_scene_internal.h,
+// and tests/test_simulator.cpp checks that the two give the same images.
 //
 // Everything below is a template over the lane type, always inlined into the
 // entry points packet_temperatures4() (SSE2) and packet_temperatures8() (compiled
