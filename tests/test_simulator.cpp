@@ -464,6 +464,46 @@ TEST_CASE("simulator packets: four-ray room shading equals the per-pixel referen
   CHECK(room_packets > 2000);  // most of the image is floor, walls and ceiling
   CHECK(checked_objects > 300);
 
+  // The renderer's entry point, objects included: where it shades a packet,
+  // every lane agrees with the per-pixel reference; boxes are shaded too.
+  std::vector<int> everything;
+  for (int i = 0; i < static_cast<int>(scene.boxes().size()); ++i) everything.push_back(i);
+  for (int i = 0; i < static_cast<int>(scene.cylinders().size()); ++i) everything.push_back(-1 - i);
+  int shaded = 0, on_boxes = 0, refused_on_cylinders = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const int frame = static_cast<int>(rng.uniform(0, sim.frame_count() - 1));
+    const double t_s = sim.frame_time_s(frame);
+    cv::Matx33d R;
+    cv::Vec3d C;
+    sim.camera_pose(0, t_s, R, C);
+    const double u = rng.uniform(0, 630), v = rng.uniform(0, 510);
+    float x[4], y[4], length[4], T[4];
+    Hit reference[4];
+    cv::Vec3d dirs[4];
+    for (int k = 0; k < 4; ++k) {
+      const cv::Vec2d r = sim.undistort(0, u + k, v);
+      x[k] = static_cast<float>(r[0]);
+      y[k] = static_cast<float>(r[1]);
+      length[k] = static_cast<float>(std::sqrt(r[0] * r[0] + r[1] * r[1] + 1.0));
+      dirs[k] = R * cv::Vec3d(r[0], r[1], 1.0);
+      reference[k] = scene.cast(C, dirs[k]);
+    }
+    if (!scene.packet_temperatures4(cv::Matx33f(R), cv::Vec3f(C), x, y, length, everything, t_s, T)) {
+      refused_on_cylinders += reference[0].object < -1;
+      continue;
+    }
+    ++shaded;
+    on_boxes += reference[0].object >= 0;
+    for (int k = 0; k < 4; ++k) {
+      CHECK(reference[k].object == reference[0].object);
+      CHECK(reference[k].material != Material::Fire);
+      CHECK(std::abs(T[k] - scene.apparent_temperature(C, dirs[k], reference[k], t_s)) < 0.02);
+    }
+  }
+  CHECK(shaded > 3000);
+  CHECK(on_boxes > 200);
+  CHECK(refused_on_cylinders > 20);  // pillars and barrels stay per pixel
+
   // Image level: the whole renderer, both ways, on each heat level.
   for (const std::string preset : {"garage-cold", "garage-warm", "garage-hot"}) {
     const Simulator s(resolve_options(preset, Json{{"frames", 0}, {"seed", 5}}));
