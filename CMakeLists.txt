@@ -46,6 +46,9 @@ target_link_libraries(firebot_core
   PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE ZLIB::ZLIB firebot_warnings)
 target_compile_definitions(firebot_core PUBLIC FIREBOT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+# The simulator's 8-lane ray packets pass AVX vectors only between always-
+# inlined functions: GCC's note on the AVX calling convention never applies.
+set_source_files_properties(datasets/sim/sim_scene_packets.cpp PROPERTIES COMPILE_OPTIONS -Wno-psabi)
 
 # ---- firebot_plugins: extractors, descriptors, matchers ---------------------
 # plugins/common/ holds code that several plugins share (e.g. SURF's integral-

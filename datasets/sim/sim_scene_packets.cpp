@@ -17,10 +17,6 @@
 #include "datasets/sim/sim_scene.h"
 #include "datasets/sim/sim_scene_internal.h"
 
-// 8-lane vectors pass between always-inlined functions only, so the ABI
-// of passing them without AVX never applies.
-#pragma GCC diagnostic ignored "-Wpsabi"
-
 namespace firebot::sim {
 using namespace simd;
 

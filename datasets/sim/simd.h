@@ -12,7 +12,8 @@
 #include <cstring>
 
 // The 8-lane helpers are always inlined: the ABI of passing AVX vectors
-// without AVX never applies.
+// without AVX never applies (CMakeLists.txt silences GCC's -Wpsabi for the
+// file that instantiates them; includers that do not are unaffected).
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wpsabi"
 
