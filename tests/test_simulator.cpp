@@ -49,6 +49,27 @@ cv::Matx33d exp_so3(const cv::Vec3d& w) {
   return R;
 }
 
+// Four neighbouring pixels of a random place in a random frame of the left camera.
+struct RandomQuad {
+  double t_s;
+  cv::Matx33d R;  // camera -> world
+  cv::Vec3d C;
+  cv::Vec2d rays[4];  // undistorted normalised rays
+  cv::Vec3d dirs[4];  // the same in the world
+};
+
+RandomQuad random_quad(const Simulator& sim, Rng& rng) {
+  RandomQuad q;
+  q.t_s = sim.frame_time_s(static_cast<int>(rng.uniform(0, sim.frame_count() - 1)));
+  sim.camera_pose(0, q.t_s, q.R, q.C);
+  const double u = rng.uniform(0, 630), v = rng.uniform(0, 510);
+  for (int k = 0; k < 4; ++k) {
+    q.rays[k] = sim.undistort(0, u + k, v);
+    q.dirs[k] = q.R * cv::Vec3d(q.rays[k][0], q.rays[k][1], 1.0);
+  }
+  return q;
+}
+
 double rotation_angle_deg(const cv::Matx33d& R) {
   const double c = std::clamp((cv::trace(R) - 1.0) / 2.0, -1.0, 1.0);
   return std::acos(c) * 180.0 / M_PI;
@@ -114,11 +135,12 @@ TEST_CASE("simulator geometry: rendered surface points project through the writt
       CHECK(cv::norm(hr.point - h.point) < 1e-6 * std::max(1.0, h.depth));
       // Rectified disparity = f B / Z (Z in the rectified left frame).
       std::vector<cv::Point2d> rl, rr;
-      cv::undistortPoints(std::vector<cv::Point2d>{{static_cast<double>(x), static_cast<double>(y)}}, rl, cv::Mat(left.K),
-                          left.distortion, cv::Mat(rect.R1), cv::Mat(rect.P1),
+      cv::undistortPoints(std::vector<cv::Point2d>{{static_cast<double>(x), static_cast<double>(y)}}, rl,
+                          cv::Mat(left.K), left.distortion, cv::Mat(rect.R1), cv::Mat(rect.P1),
                           cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
       cv::undistortPoints(std::vector<cv::Point2d>{pr}, rr, cv::Mat(right.K), right.distortion, cv::Mat(rect.R2),
-                          cv::Mat(rect.P2), cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
+                          cv::Mat(rect.P2),
+                          cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
       const double Z = (rect.R1 * X)[2];
       const double expected = rect.P1(0, 0) * rect.baseline / Z;
       worst_disparity = std::max(worst_disparity, std::abs((rl[0].x - rr[0].x) - expected));
@@ -153,9 +175,15 @@ TEST_CASE("simulator texture maps interpolate bilinearly and clamp at the border
 TEST_CASE("simulator culling: every object a ray hits lies inside its projected bounds", "[simulator]") {
   // render() only casts a tile's rays against the objects whose projection
   // overlaps the tile; a hit outside the bounds would be a missing object.
-  const Simulator sim(resolve_options("garage-warm", Json{{"frames", 1}, {"width", 160}, {"height", 128}, {"fx", 102.0},
-                                                          {"fy", 102.5}, {"cx_left", 81.5}, {"cy_left", 64.5},
-                                                          {"cx_right", 78.7}, {"cy_right", 63.2}}));
+  const Simulator sim(resolve_options("garage-warm", Json{{"frames", 1},
+                                                          {"width", 160},
+                                                          {"height", 128},
+                                                          {"fx", 102.0},
+                                                          {"fy", 102.5},
+                                                          {"cx_left", 81.5},
+                                                          {"cy_left", 64.5},
+                                                          {"cx_right", 78.7},
+                                                          {"cy_right", 63.2}}));
   std::vector<Scene::Projection> objects;
   int hits = 0, outside = 0;
   for (double t : {2.0, 20.0, 45.0, 70.0, 95.0}) {
@@ -172,7 +200,8 @@ TEST_CASE("simulator culling: every object a ray hits lies inside its projected 
         ++hits;
         bool inside = false;
         for (const Scene::Projection& p : objects)
-          inside = inside || (p.id == id && r[0] >= p.bounds[0] && r[0] <= p.bounds[1] && r[1] >= p.bounds[2] && r[1] <= p.bounds[3]);
+          inside = inside || (p.id == id && r[0] >= p.bounds[0] && r[0] <= p.bounds[1] && r[1] >= p.bounds[2] &&
+                              r[1] <= p.bounds[3]);
         outside += !inside;
       }
   }
@@ -237,7 +266,8 @@ TEST_CASE("simulator IMU: integrating the noiseless IMU reproduces the ground tr
 }
 
 TEST_CASE("simulator IMU: noise statistics match the configured densities", "[simulator]") {
-  SimOptions o = resolve_options("garage-warm", Json{{"frames", 1200}, {"gyro_bias_init", 0.0}, {"accel_bias_init", 0.0}});
+  SimOptions o =
+      resolve_options("garage-warm", Json{{"frames", 1200}, {"gyro_bias_init", 0.0}, {"accel_bias_init", 0.0}});
   const Simulator sim(o);
   const auto clean = sim.imu_samples(false), noisy = sim.imu_samples(true);
   REQUIRE(clean.size() == noisy.size());
@@ -387,17 +417,20 @@ TEST_CASE("simulator loop closures of the garage drive", "[simulator]") {
 }
 
 TEST_CASE("simulator bad options give clear errors", "[simulator]") {
-  CHECK_THROWS_WITH(resolve_options("garage-lukewarm", Json::object()), Catch::Contains("unknown preset") && Catch::Contains("garage-hot"));
+  CHECK_THROWS_WITH(resolve_options("garage-lukewarm", Json::object()),
+                    Catch::Contains("unknown preset") && Catch::Contains("garage-hot"));
   CHECK_THROWS_AS(resolve_options("tiny", Json{{"fps", -5.0}}), ConfigError);
   CHECK_THROWS_WITH(resolve_options("tiny", Json{{"imu_rate_hz", -100.0}}), Catch::Contains("imu_rate_hz"));
   CHECK_THROWS_WITH(resolve_options("tiny", Json{{"hfov_deg", 190.0}}), Catch::Contains("impossible field of view"));
   CHECK_THROWS_WITH(resolve_options("tiny", Json{{"fx", 10.0}, {"fy", 10.0}}), Catch::Contains("field of view"));
-  CHECK_THROWS_WITH(resolve_options("tiny", Json{{"colour", "red"}}), Catch::Contains("colour") && Catch::Contains("heat_level"));
+  CHECK_THROWS_WITH(resolve_options("tiny", Json{{"colour", "red"}}),
+                    Catch::Contains("colour") && Catch::Contains("heat_level"));
   CHECK_THROWS_AS(resolve_options("tiny", Json{{"distortion_left", {0.1, 0.2}}}), ConfigError);
   CHECK_THROWS_AS(resolve_options("tiny", Json{{"heat_level", "boiling"}}), ConfigError);
   CHECK_NOTHROW(resolve_options("garage-hot", Json{{"hfov_deg", 80.0}}));
   // 95 deg as a pinhole FOV needs more than this lens's distortion can give.
-  CHECK_THROWS_WITH(resolve_options("garage-hot", Json{{"hfov_deg", 95.0}}), Catch::Contains("impossible field of view"));
+  CHECK_THROWS_WITH(resolve_options("garage-hot", Json{{"hfov_deg", 95.0}}),
+                    Catch::Contains("impossible field of view"));
 }
 
 TEST_CASE("simulator packets: four-ray room shading equals the per-pixel reference", "[simulator]") {
@@ -407,18 +440,12 @@ TEST_CASE("simulator packets: four-ray room shading equals the per-pixel referen
   Rng rng(17);
   int room_packets = 0, checked_objects = 0;
   for (int trial = 0; trial < 4000; ++trial) {
-    const int frame = static_cast<int>(rng.uniform(0, sim.frame_count() - 1));
-    const double t_s = sim.frame_time_s(frame);
-    cv::Matx33d R;
-    cv::Vec3d C;
-    sim.camera_pose(0, t_s, R, C);
-    // Four neighbouring pixels of a random place in the image.
-    const double u = rng.uniform(0, 630), v = rng.uniform(0, 510);
-    cv::Vec3d dirs[4];
+    const RandomQuad quad = random_quad(sim, rng);
+    const double t_s = quad.t_s;
+    const cv::Vec3d& C = quad.C;
+    const cv::Vec3d* dirs = quad.dirs;
     RayPacket packet;
     for (int k = 0; k < 4; ++k) {
-      const cv::Vec2d r = sim.undistort(0, u + k, v);
-      dirs[k] = R * cv::Vec3d(r[0], r[1], 1.0);
       packet.x[k] = static_cast<float>(dirs[k][0]);
       packet.y[k] = static_cast<float>(dirs[k][1]);
       packet.z[k] = static_cast<float>(dirs[k][2]);
@@ -450,9 +477,8 @@ TEST_CASE("simulator packets: four-ray room shading equals the per-pixel referen
                           static_cast<float>(room[2].depth), static_cast<float>(room[3].depth)};
     const int objects = static_cast<int>(scene.boxes().size() + scene.cylinders().size());
     for (int id = 0; id < objects; ++id) {
-      const int candidate = id < static_cast<int>(scene.boxes().size())
-                                ? id
-                                : -1 - (id - static_cast<int>(scene.boxes().size()));
+      const int candidate =
+          id < static_cast<int>(scene.boxes().size()) ? id : -1 - (id - static_cast<int>(scene.boxes().size()));
       bool hit = false;
       for (int k = 0; k < 4; ++k) hit = hit || scene.cast(C, dirs[k], {candidate}).object != -1;
       if (hit) {
@@ -471,24 +497,20 @@ TEST_CASE("simulator packets: four-ray room shading equals the per-pixel referen
   for (int i = 0; i < static_cast<int>(scene.cylinders().size()); ++i) everything.push_back(-1 - i);
   int shaded = 0, on_boxes = 0, refused_on_cylinders = 0;
   for (int trial = 0; trial < 4000; ++trial) {
-    const int frame = static_cast<int>(rng.uniform(0, sim.frame_count() - 1));
-    const double t_s = sim.frame_time_s(frame);
-    cv::Matx33d R;
-    cv::Vec3d C;
-    sim.camera_pose(0, t_s, R, C);
-    const double u = rng.uniform(0, 630), v = rng.uniform(0, 510);
+    const RandomQuad quad = random_quad(sim, rng);
+    const double t_s = quad.t_s;
+    const cv::Vec3d& C = quad.C;
+    const cv::Vec3d* dirs = quad.dirs;
     float x[4], y[4], length[4], T[4];
     Hit reference[4];
-    cv::Vec3d dirs[4];
     for (int k = 0; k < 4; ++k) {
-      const cv::Vec2d r = sim.undistort(0, u + k, v);
+      const cv::Vec2d& r = quad.rays[k];
       x[k] = static_cast<float>(r[0]);
       y[k] = static_cast<float>(r[1]);
       length[k] = static_cast<float>(std::sqrt(r[0] * r[0] + r[1] * r[1] + 1.0));
-      dirs[k] = R * cv::Vec3d(r[0], r[1], 1.0);
       reference[k] = scene.cast(C, dirs[k]);
     }
-    if (!scene.packet_temperatures4(cv::Matx33f(R), cv::Vec3f(C), x, y, length, everything, t_s, T)) {
+    if (!scene.packet_temperatures4(cv::Matx33f(quad.R), cv::Vec3f(C), x, y, length, everything, t_s, T)) {
       refused_on_cylinders += reference[0].object < -1;
       continue;
     }

@@ -24,24 +24,22 @@ typedef std::int32_t I4 __attribute__((vector_size(16)));
 typedef float F8 __attribute__((vector_size(32)));
 typedef std::int32_t I8 __attribute__((vector_size(32)));
 
+template <class F, class I, int N>
+struct LaneTypes {
+  using Float = F;
+  using Int = I;
+  static constexpr int n = N;
+};
 template <class V>
-struct Lanes;
+struct Lanes;  // by float or int vector
 template <>
-struct Lanes<F4> {
-  using Int = I4;
-  using Float = F4;
-  static constexpr int n = 4;
-};
+struct Lanes<F4> : LaneTypes<F4, I4, 4> {};
 template <>
-struct Lanes<I4> : Lanes<F4> {};
+struct Lanes<I4> : LaneTypes<F4, I4, 4> {};
 template <>
-struct Lanes<F8> {
-  using Int = I8;
-  using Float = F8;
-  static constexpr int n = 8;
-};
+struct Lanes<F8> : LaneTypes<F8, I8, 8> {};
 template <>
-struct Lanes<I8> : Lanes<F8> {};
+struct Lanes<I8> : LaneTypes<F8, I8, 8> {};
 template <class V>
 using IntOf = typename Lanes<V>::Int;
 template <class V>
