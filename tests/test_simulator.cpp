@@ -491,11 +491,12 @@ TEST_CASE("simulator packets: four-ray room shading equals the per-pixel referen
   CHECK(checked_objects > 300);
 
   // The renderer's entry point, objects included: where it shades a packet,
-  // every lane agrees with the per-pixel reference; boxes are shaded too.
+  // every lane agrees with the per-pixel reference; boxes and pillars are
+  // shaded too, flames never.
   std::vector<int> everything;
   for (int i = 0; i < static_cast<int>(scene.boxes().size()); ++i) everything.push_back(i);
   for (int i = 0; i < static_cast<int>(scene.cylinders().size()); ++i) everything.push_back(-1 - i);
-  int shaded = 0, on_boxes = 0, refused_on_cylinders = 0;
+  int shaded = 0, on_boxes = 0, on_cylinders = 0, refused_on_flames = 0;
   for (int trial = 0; trial < 4000; ++trial) {
     const RandomQuad quad = random_quad(sim, rng);
     const double t_s = quad.t_s;
@@ -511,11 +512,12 @@ TEST_CASE("simulator packets: four-ray room shading equals the per-pixel referen
       reference[k] = scene.cast(C, dirs[k]);
     }
     if (!scene.packet_temperatures4(cv::Matx33f(quad.R), cv::Vec3f(C), x, y, length, everything, t_s, T)) {
-      refused_on_cylinders += reference[0].object < -1;
+      refused_on_flames += reference[0].material == Material::Fire;
       continue;
     }
     ++shaded;
     on_boxes += reference[0].object >= 0;
+    on_cylinders += reference[0].object < -1;
     for (int k = 0; k < 4; ++k) {
       CHECK(reference[k].object == reference[0].object);
       CHECK(reference[k].material != Material::Fire);
@@ -524,7 +526,8 @@ TEST_CASE("simulator packets: four-ray room shading equals the per-pixel referen
   }
   CHECK(shaded > 3000);
   CHECK(on_boxes > 200);
-  CHECK(refused_on_cylinders > 20);  // pillars and barrels stay per pixel
+  CHECK(on_cylinders > 20);      // pillars
+  CHECK(refused_on_flames > 2);  // flames stay per pixel (a few in view)
 
   // Image level: the whole renderer, both ways, on each heat level.
   for (const std::string preset : {"garage-cold", "garage-warm", "garage-hot"}) {

@@ -160,8 +160,9 @@ class Scene {
   // of 4 or 8 neighbouring pixels whose normalised rays (x, y, 1) are read
   // from x[], y[] (with their lengths), rotated by R_wc, from C, when they all
   // end on one room face with none of `candidates` (as in cast()) in the way,
-  // or all on one face of one of the candidate boxes (not flames) with
-  // nothing else in front; false, writing nothing, otherwise. packet_temperatures8() is compiled
+  // or all on one face of one candidate box or on the side of one candidate
+  // cylinder (not flames) with nothing else in front; false, writing
+  // nothing, otherwise. packet_temperatures8() is compiled
   // for AVX2: call it only where the CPU has it. Per lane the two compute
   // the same bits, in float; the per-pixel code in double is the reference.
   bool packet_temperatures4(const cv::Matx33f& R_wc, const cv::Vec3f& C, const float* x, const float* y,
@@ -232,11 +233,11 @@ class Scene {
   // The fast path written once for 4 and 8 lanes (always inlined, so that
   // packet_temperatures8() compiles it for AVX2).
   template <class F>
-  struct BoxLanes {  // one face of a box hit by every ray
-    F t;
-    F local[3];  // hit points in the box frame
-    int axis = -1;
-    bool positive = true;  // the face at +half[axis], else -half[axis]
+  struct ObjectLanes {  // one face of one object hit by every ray
+    F t{};
+    F u{}, v{}, edge{};  // surface coordinates and edge distance as in Hit
+    Material material = Material::Concrete;
+    int map = -1;  // index into maps_; -1: flames
   };
   template <class F>
   [[gnu::always_inline]] inline int exit_lanes(const cv::Vec3f& o, const Rays<F>& rays, F& t) const;
@@ -244,11 +245,14 @@ class Scene {
   [[gnu::always_inline]] inline bool may_hit_lanes(int id, const cv::Vec3f& o, const Rays<F>& rays, F t) const;
   template <class F>
   [[gnu::always_inline]] inline bool box_lanes(std::size_t i, const cv::Vec3f& o, const Rays<F>& rays,
-                                               BoxLanes<F>& hit) const;
+                                               ObjectLanes<F>& hit) const;
+  template <class F>
+  [[gnu::always_inline]] inline bool cylinder_lanes(std::size_t i, const cv::Vec3f& o, const Rays<F>& rays,
+                                                    ObjectLanes<F>& hit) const;
   template <class F>
   [[gnu::always_inline]] inline F room_surface_lanes(int face, F px, F py, F pz) const;
   template <class F>
-  [[gnu::always_inline]] inline F box_surface_lanes(std::size_t i, const BoxLanes<F>& hit) const;
+  [[gnu::always_inline]] inline F object_surface_lanes(const ObjectLanes<F>& hit) const;
   template <class F>
   [[gnu::always_inline]] inline F atmosphere_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, F px, F py, F pz, F T,
                                                    double t_s) const;

@@ -122,9 +122,9 @@ inline int Scene::exit_lanes(const cv::Vec3f& o, const Rays<F>& rays, F& t) cons
 
 // The exact slab test of box i in float: true when every ray enters it
 // through one face, at least kPacketMargin inside that face's edges (so
-// that the per-pixel test in double agrees), and `hit` that face.
+// that the per-pixel test in double agrees), with `hit` on that face.
 template <class F>
-inline bool Scene::box_lanes(std::size_t i, const cv::Vec3f& o, const Rays<F>& rays, BoxLanes<F>& hit) const {
+inline bool Scene::box_lanes(std::size_t i, const cv::Vec3f& o, const Rays<F>& rays, ObjectLanes<F>& hit) const {
   using I = IntOf<F>;
   const Box& b = boxes_[i];
   const auto c = static_cast<float>(b.cos_yaw), s = static_cast<float>(b.sin_yaw);
@@ -144,14 +144,48 @@ inline bool Scene::box_lanes(std::size_t i, const cv::Vec3f& o, const Rays<F>& r
   }
   if (!all((near <= far) & (near > static_cast<float>(internal::kEps)) & (axis == axis[0]))) return false;
   const int a = axis[0], ua = a == 0 ? 1 : 0, va = a == 2 ? 1 : 2;
-  for (int k = 0; k < 3; ++k) hit.local[k] = lo[k] + near * ld[k];
-  const I positive = hit.local[a] > 0.0f;
+  F local[3];
+  for (int k = 0; k < 3; ++k) local[k] = lo[k] + near * ld[k];
+  const I positive = local[a] > 0.0f;
   if (!all(positive == positive[0])) return false;
-  if (!all((abs(hit.local[ua]) <= half[ua] - kPacketMargin) & (abs(hit.local[va]) <= half[va] - kPacketMargin)))
-    return false;
+  if (!all((abs(local[ua]) <= half[ua] - kPacketMargin) & (abs(local[va]) <= half[va] - kPacketMargin))) return false;
+  // Surface coordinates, edge distance and map as cast_box().
+  const bool plus = positive[0] != 0;
   hit.t = near;
-  hit.axis = a;
-  hit.positive = positive[0] != 0;
+  hit.u = local[ua] + static_cast<float>(3.1 * a + 17.0 * static_cast<double>(i));
+  hit.v = local[va] + (plus ? 0.0f : 5.3f);
+  hit.edge = min(half[ua] - abs(local[ua]), half[va] - abs(local[va]));
+  hit.material = b.material;
+  hit.map = box_maps_[i] < 0 ? -1 : box_maps_[i] + 2 * a + (plus ? 0 : 1);
+  return true;
+}
+
+// The side of vertical cylinder i: true when every ray enters it there, at
+// least kPacketMargin inside its silhouette and its ends.
+template <class F>
+inline bool Scene::cylinder_lanes(std::size_t i, const cv::Vec3f& o, const Rays<F>& rays, ObjectLanes<F>& hit) const {
+  const Cylinder& cy = cylinders_[i];
+  const auto r = static_cast<float>(cy.radius), z0 = static_cast<float>(cy.z0), z1 = static_cast<float>(cy.z1);
+  const float ox = o[0] - static_cast<float>(cy.cx), oy = o[1] - static_cast<float>(cy.cy);
+  const float cq = ox * ox + oy * oy - r * r;
+  if (!(cq > 0.0f) || o[2] <= z0 || o[2] >= z1) return false;  // inside, above or below: caps may show
+  const F a = rays.x * rays.x + rays.y * rays.y, bq = ox * rays.x + oy * rays.y;
+  const F disc = bq * bq - a * cq;
+  // Closest approach to the axis at most r - margin: disc >= a (2 r m - m^2).
+  if (!all((a > static_cast<float>(internal::kEps)) & (disc >= a * (2.0f * r - kPacketMargin) * kPacketMargin)))
+    return false;
+  const F t = (-bq - sqrt_lanes(disc)) / a;
+  const F z = o[2] + t * rays.z;
+  if (!all((t > static_cast<float>(internal::kEps)) & (z >= z0 + kPacketMargin) & (z <= z1 - kPacketMargin)))
+    return false;
+  // As cast_cylinder()'s side.
+  const F px = ox + t * rays.x, py = oy + t * rays.y;
+  hit.t = t;
+  hit.u = atan2_lanes(py, px) * r + static_cast<float>(40.0 * static_cast<double>(i));
+  hit.v = z;
+  hit.edge = min(z - z0, z1 - z);
+  hit.material = cy.material;
+  hit.map = cylinder_maps_[i];  // the side's map; -1 for flames
   return true;
 }
 
@@ -243,38 +277,29 @@ inline F Scene::atmosphere_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, F
   return T;
 }
 
-// surface_temperature() of face (axis, side) of box i at the points
-// `local` in the box frame.
+// surface_temperature() of an object's face (not flames).
 template <class F>
-inline F Scene::box_surface_lanes(std::size_t i, const BoxLanes<F>& hit) const {
+inline F Scene::object_surface_lanes(const ObjectLanes<F>& hit) const {
   using namespace internal;
-  const Box& b = boxes_[i];
-  const int a = hit.axis, ua = a == 0 ? 1 : 0, va = a == 2 ? 1 : 2;
-  // Surface coordinates and edge distance as cast_box().
-  const F u = hit.local[ua] + static_cast<float>(3.1 * a + 17.0 * static_cast<double>(i));
-  const F v = hit.local[va] + (hit.positive ? 0.0f : 5.3f);
-  const F edge =
-      min(static_cast<float>(b.half[ua]) - abs(hit.local[ua]), static_cast<float>(b.half[va]) - abs(hit.local[va]));
-  const auto map = static_cast<std::size_t>(box_maps_[i] + 2 * a + (hit.positive ? 0 : 1));
-  F T = maps_[map].sample_lanes(u, v);
-  if (b.material == Material::CarWindow) {
-    T += edge < static_cast<float>(kWindowFrame) ? splat<F>(static_cast<float>(kWindowFrameRise)) : splat<F>(0.0f);
-  } else if (b.material == Material::Tyre) {
+  const F u = hit.u, v = hit.v;
+  F T = maps_[static_cast<std::size_t>(hit.map)].sample_lanes(u, v);
+  if (hit.material == Material::CarWindow) {
+    T += hit.edge < static_cast<float>(kWindowFrame) ? splat<F>(static_cast<float>(kWindowFrameRise)) : splat<F>(0.0f);
+  } else if (hit.material == Material::Tyre) {
     const auto cell = static_cast<float>(kTyreCell), ring = static_cast<float>(kTyreRing);
     const F du = u - to_float(floor_int(u * (1.0f / cell))) * cell - ring, dv = v - ring;
-    F r = du * du + dv * dv;
-    for (int k = 0; k < Lanes<F>::n; ++k) r[k] = std::sqrt(r[k]);
-    T += static_cast<float>(kTyreRingRise) *
-         seam_lanes(r, static_cast<float>(kTyreRingPeriod), static_cast<float>(kTyreRingWidth));
+    T += static_cast<float>(kTyreRingRise) * seam_lanes(sqrt_lanes(du * du + dv * dv),
+                                                        static_cast<float>(kTyreRingPeriod),
+                                                        static_cast<float>(kTyreRingWidth));
   } else {
-    const SeamSet seams = seams_of(b.material);
+    const SeamSet seams = seams_of(hit.material);
     for (int k = 0; k < seams.count; ++k) {
       const SeamLine& line = seams.line[k];
       T += static_cast<float>(line.amplitude) *
            seam_lanes(line.along_u ? u : v, static_cast<float>(line.period), static_cast<float>(line.width));
     }
   }
-  T += edge < static_cast<float>(kRimWidth) ? splat<F>(static_cast<float>(kRimRise)) : splat<F>(0.0f);
+  T += hit.edge < static_cast<float>(kRimWidth) ? splat<F>(static_cast<float>(kRimRise)) : splat<F>(0.0f);
   return T;
 }
 
@@ -308,23 +333,27 @@ inline bool Scene::packet_temperatures_lanes(const cv::Matx33f& R, const cv::Vec
     if (face == kMixedFaces) return false;
     T = temperature_lanes(C, rays, t, face, t_s);
   } else {
-    // One box face hit by every ray, nearer than the room in every lane and
-    // with nothing else that may be in front of it.
-    int chosen = -1;
-    BoxLanes<F> hit;
+    // One face of one object hit by every ray, nearer than the room in
+    // every lane and with nothing else that may be in front of it.
+    int chosen = 0;
+    bool found = false;
+    ObjectLanes<F> hit;
     for (std::size_t k = 0; k < near_count; ++k) {
-      BoxLanes<F> h;
-      if (near[k] >= 0 && box_lanes(static_cast<std::size_t>(near[k]), C, rays, h) && all(h.t * 1.0001f < t) &&
-          (chosen < 0 || all(h.t < hit.t))) {
-        chosen = near[k];
+      ObjectLanes<F> h;
+      const int id = near[k];
+      const bool whole = id >= 0 ? box_lanes(static_cast<std::size_t>(id), C, rays, h)
+                                 : cylinder_lanes(static_cast<std::size_t>(-1 - id), C, rays, h);
+      if (whole && all(h.t * 1.0001f < t) && (!found || all(h.t < hit.t))) {
+        chosen = id;
+        found = true;
         hit = h;
       }
     }
-    if (chosen < 0 || box_maps_[static_cast<std::size_t>(chosen)] < 0) return false;  // < 0: flames
+    if (!found || hit.map < 0) return false;  // map < 0: flames
     for (std::size_t k = 0; k < near_count; ++k)
       if (near[k] != chosen && may_hit_lanes(near[k], C, rays, hit.t)) return false;
     const F px = C[0] + hit.t * rays.x, py = C[1] + hit.t * rays.y, pz = C[2] + hit.t * rays.z;
-    T = atmosphere_lanes(C, rays, hit.t, px, py, pz, box_surface_lanes(static_cast<std::size_t>(chosen), hit), t_s);
+    T = atmosphere_lanes(C, rays, hit.t, px, py, pz, object_surface_lanes(hit), t_s);
   }
   std::memcpy(out, &T, sizeof T);
   return true;

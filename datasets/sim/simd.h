@@ -109,6 +109,32 @@ FIREBOT_LANES FloatOf<I> gather(const float* table, I index) {
 }
 
 template <class F>
+FIREBOT_LANES F sqrt_lanes(F x) {
+  for (int k = 0; k < Lanes<F>::n; ++k) x[k] = __builtin_sqrtf(x[k]);  // becomes one sqrtps
+  return x;
+}
+
+// atan2(y, x) to about 1e-7 rad (not both zero): atan on [0, 1] by the
+// polynomial of Abramowitz & Stegun 4.4.49 (error <= 2e-8), then the octant.
+template <class F>
+FIREBOT_LANES F atan2_lanes(F y, F x) {
+  const F ax = abs(x), ay = abs(y);
+  const IntOf<F> steep = ay > ax;
+  const F q = (steep ? ax : ay) / (steep ? ay : ax), q2 = q * q;
+  F p = 0.0218612288f + q2 * -0.0040540580f;
+  p = -0.0559098861f + q2 * p;
+  p = 0.0964200441f + q2 * p;
+  p = -0.1390853351f + q2 * p;
+  p = 0.1994653599f + q2 * p;
+  p = -0.3332985605f + q2 * p;
+  p = 0.9999993329f + q2 * p;
+  F a = q * p;
+  a = steep ? 1.57079633f - a : a;
+  a = x < 0.0f ? 3.14159265f - a : a;
+  return y < 0.0f ? -a : a;
+}
+
+template <class F>
 FIREBOT_LANES F load(const float* p) {
   F v;
   std::memcpy(&v, p, sizeof v);
