@@ -4,7 +4,8 @@
 # 5th, simulated once into data/; then the thermal preprocessing (AGC, hot
 # mask, frozen frames) and the thesis feature benchmark (all pipelines of
 # configs/thesis.json) over it, and the report.
-#   FRAMES=0 simulates the whole drive (about 2000 pairs, several minutes).
+#   FRAMES=0 simulates the whole drive (2325 pairs, under a minute; the
+#   benchmark over it takes far longer).
 #   JOBS=2 runs pipelines in parallel (faster; timings then under load).
 set -euo pipefail
 cd "$(dirname "$0")/.."
