@@ -158,8 +158,8 @@ void filtered_scanlines(const cv::Mat& image, std::vector<std::uint8_t>& raw) {
   }
 }
 
-// A deflate stream of `data`: one dynamic-Huffman block of literals, or stored
-// blocks where that would be larger.
+// A deflate stream of `data`, appended to `out`: one dynamic-Huffman block of
+// literals, or stored blocks where that would be larger.
 void deflate_literals(const std::vector<std::uint8_t>& data, std::vector<std::uint8_t>& out) {
   // Four histograms, summed: runs of one byte value would otherwise wait
   // on their own previous increment.
@@ -187,9 +187,9 @@ void deflate_literals(const std::vector<std::uint8_t>& data, std::vector<std::ui
   const std::size_t blocks = std::max<std::size_t>(1, (data.size() + kStoredBlock - 1) / kStoredBlock);
   const std::size_t stored_bytes = data.size() + 5 * blocks;
 
-  out.clear();
+  const std::size_t start = out.size();
   if ((bits + 7) / 8 >= stored_bytes) {
-    out.reserve(stored_bytes);
+    out.reserve(start + stored_bytes);
     for (std::size_t b = 0; b < blocks; ++b) {
       const std::size_t begin = b * kStoredBlock, size = std::min(kStoredBlock, data.size() - begin);
       out.push_back(b + 1 == blocks ? 1 : 0);  // BFINAL, BTYPE 00, padded to the byte
@@ -203,8 +203,8 @@ void deflate_literals(const std::vector<std::uint8_t>& data, std::vector<std::ui
     }
     return;
   }
-  out.resize((bits + 7) / 8 + 8);  // + 8: the writer stores whole 64-bit words
-  BitWriter w(out.data());
+  out.resize(start + (bits + 7) / 8 + 8);  // + 8: the writer stores whole 64-bit words
+  BitWriter w(out.data() + start);
   w.put(1, 1);                                                // BFINAL
   w.put(2, 2);                                                // BTYPE 10: dynamic Huffman codes
   w.put(kLiterals - 257, 5);                                  // HLIT
@@ -249,7 +249,6 @@ void put_chunk(std::vector<std::uint8_t>& out, const char type[4], const std::ve
   put_be32(out, static_cast<std::uint32_t>(crc));
 }
 
-
 // Buffers reused from one image to the next: fresh ones cost page faults
 // (a 640 x 512 16-bit image needs about 1.7 MB of them).
 struct Scratch {
@@ -262,9 +261,8 @@ void encode_into(const cv::Mat& image, Scratch& scratch, std::vector<std::uint8_
                       (image.empty() ? std::string("an empty image") : cv::typeToString(image.type())));
   filtered_scanlines(image, scratch.raw);
   std::vector<std::uint8_t>& zlib = scratch.body;
+  zlib.assign({0x78, 0x01});  // zlib header: deflate, 32 KB window, "fastest" level (0x7801 % 31 == 0)
   deflate_literals(scratch.raw, zlib);
-  // zlib header: deflate, 32 KB window, "fastest" level (0x7801 % 31 == 0).
-  zlib.insert(zlib.begin(), {0x78, 0x01});
   put_be32(zlib, static_cast<std::uint32_t>(adler32_z(1L, scratch.raw.data(), scratch.raw.size())));
 
   png.assign({0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'});
@@ -272,7 +270,7 @@ void encode_into(const cv::Mat& image, Scratch& scratch, std::vector<std::uint8_
   put_be32(header, static_cast<std::uint32_t>(image.cols));
   put_be32(header, static_cast<std::uint32_t>(image.rows));
   header.push_back(image.depth() == CV_16U ? 16 : 8);  // bit depth
-  header.insert(header.end(), {0, 0, 0, 0});            // greyscale, deflate, adaptive filtering, no interlace
+  header.insert(header.end(), {0, 0, 0, 0});           // greyscale, deflate, adaptive filtering, no interlace
   put_chunk(png, "IHDR", header);
   put_chunk(png, "IDAT", zlib);
   put_chunk(png, "IEND", {});

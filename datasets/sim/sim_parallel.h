@@ -1,13 +1,15 @@
 #pragma once
-// The simulator's only threading primitive: bands of rows, texture maps and
-// cameras are independent, so a static interleaved split is all it needs.
+// The simulator's only threading primitive: bands of rows, texture-map rows
+// and cameras are independent, so each index simply goes to whichever
+// thread is free next (a PNG writer thread may take a core now and then,
+// and bands differ in cost).
 
 #include <functional>
 
 namespace firebot::sim {
 
-// Runs a function over [0, n) on `threads` threads (0 = hardware), each
-// taking every threads-th index. Exceptions are rethrown on the caller.
-void parallel_for(int n, int threads, const std::function<void(int begin, int step)>& body);
+// Runs body(i) once for every i in [0, n) on `threads` threads (0 =
+// hardware). Exceptions are rethrown on the caller.
+void parallel_for(int n, int threads, const std::function<void(int index)>& body);
 
 }  // namespace firebot::sim

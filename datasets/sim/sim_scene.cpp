@@ -448,12 +448,11 @@ void Scene::build_maps() {
   auto add_map = [&](Material m, double base_c, double u0, double v0, double u1, double v1, const auto& point) {
     TextureMap map(u0, v0, u1, v1, kMapTexel);
     // Rows on all threads for the large maps (the room faces take most of the set-up time).
-    parallel_for(map.height(), map.height() >= 64 ? threads_ : 1, [&](int begin, int step) {
-      for (int j = begin; j < map.height(); j += step)
-        for (int i = 0; i < map.width(); ++i) {
-          const double u = map.u_at(i), v = map.v_at(j);
-          map.at(i, j) = static_cast<float>(smooth_temperature(m, point(u, v), u, v, base_c));
-        }
+    parallel_for(map.height(), map.height() >= 64 ? threads_ : 1, [&](int j) {
+      for (int i = 0; i < map.width(); ++i) {
+        const double u = map.u_at(i), v = map.v_at(j);
+        map.at(i, j) = static_cast<float>(smooth_temperature(m, point(u, v), u, v, base_c));
+      }
     });
     maps_.push_back(std::move(map));
   };

@@ -65,6 +65,41 @@ FIREBOT_LANES F noise_lanes(F x, F y, const NoiseKey& key) {
   return top + (bottom - top) * ty;
 }
 
+// The slab test of the rays against a box turned by yaw (cos, sin) about z:
+// where they enter (near; axis: the last axis to raise it, as cast_box())
+// and leave (far), with origin and directions in the box frame.
+template <class F>
+struct Slab {
+  F near, far;
+  IntOf<F> axis;
+  float lo[3];
+  F ld[3];
+  FIREBOT_LANES Slab(const cv::Vec3f& center, const cv::Vec3f& half, float c, float s, const cv::Vec3f& o,
+                     const Rays<F>& rays) {
+    const cv::Vec3f rel = o - center;
+    lo[0] = c * rel[0] + s * rel[1];
+    lo[1] = -s * rel[0] + c * rel[1];
+    lo[2] = rel[2];
+    ld[0] = c * rays.x + s * rays.y;
+    ld[1] = -s * rays.x + c * rays.y;
+    ld[2] = rays.z;
+    near = splat<F>(-std::numeric_limits<float>::max());
+    far = splat<F>(std::numeric_limits<float>::max());
+    axis = splat_int<F>(-1);
+    for (int a = 0; a < 3; ++a) {
+      // Never divide by zero: the slab bounds then stay finite and no NaN
+      // can turn a hit into a miss.
+      const F dir = abs(ld[a]) < 1e-20f ? splat<F>(1e-20f) : ld[a];
+      const F t1 = (-half[a] - lo[a]) / dir, t2 = (half[a] - lo[a]) / dir;
+      const F enter = min(t1, t2);
+      const IntOf<F> take = enter > near;
+      near = take ? enter : near;
+      axis = take ? splat_int<F>(a) : axis;
+      far = min(far, max(t1, t2));
+    }
+  }
+};
+
 }  // namespace
 
 template <class F>
@@ -127,21 +162,12 @@ template <class F>
 inline bool Scene::box_lanes(std::size_t i, const cv::Vec3f& o, const Rays<F>& rays, ObjectLanes<F>& hit) const {
   using I = IntOf<F>;
   const Box& b = boxes_[i];
-  const auto c = static_cast<float>(b.cos_yaw), s = static_cast<float>(b.sin_yaw);
-  const cv::Vec3f half(b.half), rel = o - cv::Vec3f(b.center);
-  const float lo[3] = {c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]};
-  const F ld[3] = {c * rays.x + s * rays.y, -s * rays.x + c * rays.y, rays.z};
-  F near = splat<F>(-std::numeric_limits<float>::max()), far = splat<F>(std::numeric_limits<float>::max());
-  I axis = splat_int<F>(-1);
-  for (int a = 0; a < 3; ++a) {  // as cast_box(): the entry axis is the last to raise `near`
-    const F dir = abs(ld[a]) < 1e-20f ? splat<F>(1e-20f) : ld[a];
-    const F t1 = (-half[a] - lo[a]) / dir, t2 = (half[a] - lo[a]) / dir;
-    const F enter = min(t1, t2);
-    const I take = enter > near;
-    near = take ? enter : near;
-    axis = take ? splat_int<F>(a) : axis;
-    far = min(far, max(t1, t2));
-  }
+  const cv::Vec3f half(b.half);
+  const Slab<F> slab(cv::Vec3f(b.center), half, static_cast<float>(b.cos_yaw), static_cast<float>(b.sin_yaw), o, rays);
+  const F near = slab.near, far = slab.far;
+  const I axis = slab.axis;
+  const float* lo = slab.lo;
+  const F* ld = slab.ld;
   if (!all((near <= far) & (near > static_cast<float>(internal::kEps)) & (axis == axis[0]))) return false;
   const int a = axis[0], ua = a == 0 ? 1 : 0, va = a == 2 ? 1 : 2;
   F local[3];
@@ -193,20 +219,8 @@ template <class F>
 inline bool Scene::may_hit_lanes(int id, const cv::Vec3f& o, const Rays<F>& rays, F t) const {
   using I = IntOf<F>;
   const PacketBox& b = packet_boxes_[id >= 0 ? static_cast<std::size_t>(id) : boxes_.size() + (-1 - id)];
-  const float c = b.cos_yaw, s = b.sin_yaw;
-  const cv::Vec3f rel = o - b.center;
-  const float lo[3] = {c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]};
-  const F ld[3] = {c * rays.x + s * rays.y, -s * rays.x + c * rays.y, rays.z};
-  F near = splat<F>(-std::numeric_limits<float>::max()), far = splat<F>(std::numeric_limits<float>::max());
-  for (int a = 0; a < 3; ++a) {
-    // Never divide by zero: the slab bounds then stay finite and no NaN can
-    // turn a hit into a miss.
-    const F dir = abs(ld[a]) < 1e-20f ? splat<F>(1e-20f) : ld[a];
-    const F t1 = (-b.half[a] - lo[a]) / dir, t2 = (b.half[a] - lo[a]) / dir;
-    near = max(near, min(t1, t2));
-    far = min(far, max(t1, t2));
-  }
-  const I miss = (near > far) | (far <= 0.0f) | (near >= t * 1.0001f);
+  const Slab<F> slab(b.center, b.half, b.cos_yaw, b.sin_yaw, o, rays);
+  const I miss = (slab.near > slab.far) | (slab.far <= 0.0f) | (slab.near >= t * 1.0001f);
   return !all(miss);
 }
 

@@ -1,7 +1,6 @@
 #include "datasets/sim/simulator.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <exception>
@@ -107,8 +106,8 @@ Simulator::Simulator(SimOptions options)
   }
   // Undistorted rays of every pixel, and the vignetting (cos^4-like falloff).
   const int tiles_x = (o.width + kTile - 1) / kTile, tiles_y = (o.height + kTile - 1) / kTile;
-  parallel_for(2, o.threads, [&](int first_camera, int step) {
-    for (int cam = first_camera; cam < 2; cam += step) {
+  parallel_for(2, o.threads, [&](int cam) {
+    {
       const CameraModel& c = cam == 0 ? calibration_.left : calibration_.right;
       rays_[cam].resize(static_cast<std::size_t>(o.width) * o.height * 2);
       vignetting_[cam].resize(static_cast<std::size_t>(o.width) * o.height);
@@ -284,70 +283,72 @@ void Simulator::tile_candidates(int camera, const std::vector<Scene::Projection>
   }
 }
 
-void Simulator::render_scene_rows(int camera, int frame, Shading shading, cv::Mat& counts, cv::Mat& blurred,
-                                  std::atomic<int>& next_band) const {
-  const SimOptions& o = options_;
-  const double t = frame_time_s(frame);
-  cv::Matx33d R;
-  cv::Vec3d C;
-  camera_pose(camera, t, R, C);
-  std::vector<Scene::Projection> objects;
-  scene_.project_objects(R, C, objects);
-  const cv::Matx33f R_f(R);
-  const cv::Vec3f C_f(C);
-  const std::vector<double>& rays = rays_[camera];
-  std::vector<int> candidates;
-  const int bands = (o.height + kTile - 1) / kTile;
-  const int tiles_x = (o.width + kTile - 1) / kTile;
-  // Bands in turn to whichever thread is free: the writer's thread takes a
-  // core now and then, and the bands differ in cost.
-  for (int band; (band = next_band.fetch_add(1)) < bands;) {
-    const int y0 = band * kTile, y1 = std::min(o.height, y0 + kTile);
-    for (int tx = 0; tx < tiles_x; ++tx) {
-      const int x0 = tx * kTile, x1 = std::min(o.width, x0 + kTile);
-      tile_candidates(camera, objects, band * tiles_x + tx, candidates);
-      for (int y = y0; y < y1; ++y) {
-        auto* dst = counts.ptr<float>(y);
-        auto per_pixel = [&](int x) {
-          const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
-          const cv::Vec3d dir = R * cv::Vec3d(rays[2 * i], rays[2 * i + 1], 1.0);
-          const Hit h = scene_.cast(C, dir, candidates);
-          const double T = h.valid ? scene_.apparent_temperature(C, dir, h, t) : 15.0;
-          dst[x] = static_cast<float>(o.counts_at_15c + o.counts_per_c * (T - 15.0));
-        };
-        // Packets of 8 (AVX2) where the CPU has it, else of 4; an 8-packet
-        // that is not on one face is tried as two 4-packets, so that every
-        // pixel gets the same bits either way.
-        auto quad = [&](int x) {
-          if (!render_room_packet(camera, 4, R_f, C_f, t, candidates, static_cast<std::size_t>(y) * o.width + x,
-                                  dst + x))
-            for (int k = 0; k < 4; ++k) per_pixel(x + k);
-        };
-        int x = x0;
-        if (shading == Shading::Packets && cpu_has_avx2())
-          for (; x + 8 <= x1; x += 8)
-            if (!render_room_packet(camera, 8, R_f, C_f, t, candidates, static_cast<std::size_t>(y) * o.width + x,
-                                    dst + x)) {
-              quad(x);
-              quad(x + 4);
-            }
-        if (shading != Shading::PerPixel)
-          for (; x + 4 <= x1; x += 4) quad(x);
-        for (; x < x1; ++x) per_pixel(x);
-      }
-    }
-    blur_band(counts, blurred, band);
-  }
+Simulator::FrameView Simulator::frame_view(int camera, int frame) const {
+  FrameView v;
+  v.camera = camera;
+  v.t_s = frame_time_s(frame);
+  camera_pose(camera, v.t_s, v.R, v.C);
+  v.R_f = cv::Matx33f(v.R);
+  v.C_f = cv::Vec3f(v.C);
+  scene_.project_objects(v.R, v.C, v.objects);
+  return v;
 }
 
-bool Simulator::render_room_packet(int camera, int lanes, const cv::Matx33f& R, const cv::Vec3f& C, double t_s,
-                                   const std::vector<int>& candidates, std::size_t pixel, float* out) const {
-  const FloatRays& rays = float_rays_[camera];
+void Simulator::render_scene_band(const FrameView& view, Shading shading, cv::Mat& counts, cv::Mat& blurred,
+                                  int band) const {
+  const SimOptions& o = options_;
+  const int camera = view.camera;
+  const double t = view.t_s;
+  const cv::Matx33d& R = view.R;
+  const cv::Vec3d& C = view.C;
+  const std::vector<double>& rays = rays_[camera];
+  std::vector<int> candidates;
+  const int tiles_x = (o.width + kTile - 1) / kTile;
+  const int y0 = band * kTile, y1 = std::min(o.height, y0 + kTile);
+  for (int tx = 0; tx < tiles_x; ++tx) {
+    const int x0 = tx * kTile, x1 = std::min(o.width, x0 + kTile);
+    tile_candidates(camera, view.objects, band * tiles_x + tx, candidates);
+    for (int y = y0; y < y1; ++y) {
+      auto* dst = counts.ptr<float>(y);
+      auto per_pixel = [&](int x) {
+        const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
+        const cv::Vec3d dir = R * cv::Vec3d(rays[2 * i], rays[2 * i + 1], 1.0);
+        const Hit h = scene_.cast(C, dir, candidates);
+        const double T = h.valid ? scene_.apparent_temperature(C, dir, h, t) : 15.0;
+        dst[x] = static_cast<float>(o.counts_at_15c + o.counts_per_c * (T - 15.0));
+      };
+      // Packets of 8 (AVX2) where the CPU has it, else of 4; an 8-packet
+      // that is not on one face is tried as two 4-packets, so that every
+      // pixel gets the same bits either way.
+      auto packet = [&](int x, int lanes) {
+        return render_room_packet(view, lanes, candidates, static_cast<std::size_t>(y) * o.width + x, dst + x);
+      };
+      auto quad = [&](int x) {
+        if (!packet(x, 4))
+          for (int k = 0; k < 4; ++k) per_pixel(x + k);
+      };
+      int x = x0;
+      if (shading == Shading::Packets && cpu_has_avx2())
+        for (; x + 8 <= x1; x += 8)
+          if (!packet(x, 8)) {
+            quad(x);
+            quad(x + 4);
+          }
+      if (shading != Shading::PerPixel)
+        for (; x + 4 <= x1; x += 4) quad(x);
+      for (; x < x1; ++x) per_pixel(x);
+    }
+  }
+  blur_band(counts, blurred, band);
+}
+
+bool Simulator::render_room_packet(const FrameView& view, int lanes, const std::vector<int>& candidates,
+                                   std::size_t pixel, float* out) const {
+  const FloatRays& rays = float_rays_[view.camera];
+  const float *x = &rays.x[pixel], *y = &rays.y[pixel], *length = &rays.length[pixel];
   float T[8];
-  const bool done =
-      lanes == 8
-          ? scene_.packet_temperatures8(R, C, &rays.x[pixel], &rays.y[pixel], &rays.length[pixel], candidates, t_s, T)
-          : scene_.packet_temperatures4(R, C, &rays.x[pixel], &rays.y[pixel], &rays.length[pixel], candidates, t_s, T);
+  const bool done = lanes == 8 ? scene_.packet_temperatures8(view.R_f, view.C_f, x, y, length, candidates, view.t_s, T)
+                               : scene_.packet_temperatures4(view.R_f, view.C_f, x, y, length, candidates, view.t_s, T);
   if (!done) return false;
   const auto at_15c = static_cast<float>(options_.counts_at_15c), per_c = static_cast<float>(options_.counts_per_c);
   for (int k = 0; k < lanes; ++k) out[k] = at_15c + per_c * (T[k] - 15.0f);
@@ -381,37 +382,34 @@ void Simulator::blur_band(const cv::Mat& in, cv::Mat& out, int band) const {
   }
 }
 
-void Simulator::sensor_rows(int camera, const SensorState& s, const cv::Mat& counts, cv::Mat& out,
-                            std::atomic<int>& next_band) const {
+void Simulator::sensor_band(int camera, const SensorState& s, const cv::Mat& counts, cv::Mat& out, int band) const {
   const SimOptions& o = options_;
   const int radius = static_cast<int>(psf_.size() / 2);
-  const int bands = (o.height + kTile - 1) / kTile;
   std::vector<float> line(static_cast<std::size_t>(o.width));
-  for (int band; (band = next_band.fetch_add(1)) < bands;)
-    for (int y = band * kTile; y < std::min(o.height, (band + 1) * kTile); ++y) {
-      // The vertical half of the optics' blur, then the detector.
-      const float* src[16];
-      for (int k = -radius; k <= radius; ++k) src[k + radius] = counts.ptr<float>(std::clamp(y + k, 0, o.height - 1));
-      auto* dst = out.ptr<std::uint16_t>(y);
-      const float row = s.row[static_cast<std::size_t>(y)] + static_cast<float>(s.offset);
-      const float noise = static_cast<float>(o.temporal_noise_counts);
-      // Tap by tap across the row (vectorised; per pixel the same order of additions).
-      std::fill(line.begin(), line.end(), 0.0f);
-      for (int k = 0; k <= 2 * radius; ++k) {
-        const float weight = psf_[static_cast<std::size_t>(k)];
-        const float* tap = src[k];
-        for (int x = 0; x < o.width; ++x) line[static_cast<std::size_t>(x)] += weight * tap[x];
-      }
-      for (int x = 0; x < o.width; ++x) {
-        const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
-        float value = line[static_cast<std::size_t>(x)];
-        value += row + s.column[static_cast<std::size_t>(x)] - vignetting_[camera][i];
-        value += noise * fast_normal_from_hash(mix64(s.noise_key + i));  // SplitMix64 of a counter
-        // 14-bit data shifted to 16 bits (sec. 4.1).
-        const auto c14 = static_cast<int>(std::clamp(value * 0.25f + 0.5f, 0.0f, 16383.5f));  // rounded, >= 0
-        dst[x] = static_cast<std::uint16_t>(c14 * 4);
-      }
+  for (int y = band * kTile; y < std::min(o.height, (band + 1) * kTile); ++y) {
+    // The vertical half of the optics' blur, then the detector.
+    const float* src[16];
+    for (int k = -radius; k <= radius; ++k) src[k + radius] = counts.ptr<float>(std::clamp(y + k, 0, o.height - 1));
+    auto* dst = out.ptr<std::uint16_t>(y);
+    const float row = s.row[static_cast<std::size_t>(y)] + static_cast<float>(s.offset);
+    const float noise = static_cast<float>(o.temporal_noise_counts);
+    // Tap by tap across the row (vectorised; per pixel the same order of additions).
+    std::fill(line.begin(), line.end(), 0.0f);
+    for (int k = 0; k <= 2 * radius; ++k) {
+      const float weight = psf_[static_cast<std::size_t>(k)];
+      const float* tap = src[k];
+      for (int x = 0; x < o.width; ++x) line[static_cast<std::size_t>(x)] += weight * tap[x];
     }
+    for (int x = 0; x < o.width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
+      float value = line[static_cast<std::size_t>(x)];
+      value += row + s.column[static_cast<std::size_t>(x)] - vignetting_[camera][i];
+      value += noise * fast_normal_from_hash(mix64(s.noise_key + i));  // SplitMix64 of a counter
+      // 14-bit data shifted to 16 bits (sec. 4.1).
+      const auto c14 = static_cast<int>(std::clamp(value * 0.25f + 0.5f, 0.0f, 16383.5f));  // rounded, >= 0
+      dst[x] = static_cast<std::uint16_t>(c14 * 4);
+    }
+  }
 }
 
 cv::Mat Simulator::render(int camera, int frame, Shading shading) const {
@@ -426,39 +424,32 @@ cv::Mat Simulator::render(int camera, int frame, Shading shading) const {
   cv::Mat &counts = counts_buffer, &blurred = blurred_buffer;
   counts.create(o.height, o.width, CV_32FC1);
   blurred.create(o.height, o.width, CV_32FC1);
-  std::atomic<int> next_band{0}, next_sensor_band{0};
-  parallel_for(bands, o.threads,
-               [&](int, int) { render_scene_rows(camera, frame, shading, counts, blurred, next_band); });
+  const FrameView view = frame_view(camera, frame);
+  parallel_for(bands, o.threads, [&](int band) { render_scene_band(view, shading, counts, blurred, band); });
   const SensorState sensor = sensor_state(camera, frame);
   cv::Mat out(o.height, o.width, CV_16UC1);
-  parallel_for(bands, o.threads, [&](int, int) { sensor_rows(camera, sensor, blurred, out, next_sensor_band); });
+  parallel_for(bands, o.threads, [&](int band) { sensor_band(camera, sensor, blurred, out, band); });
   return out;
 }
 
 cv::Mat Simulator::render_depth(int camera, int frame) const {
   const SimOptions& o = options_;
   cv::Mat depth(o.height, o.width, CV_32FC1, cv::Scalar(0));
-  cv::Matx33d R;
-  cv::Vec3d C;
-  camera_pose(camera, frame_time_s(frame), R, C);
-  std::vector<Scene::Projection> objects;
-  scene_.project_objects(R, C, objects);
-  // Tiles culled as in render(); bands to whichever thread is free.
+  const FrameView view = frame_view(camera, frame);
+  // Tiles culled as in render().
   const int bands = (o.height + kTile - 1) / kTile, tiles_x = (o.width + kTile - 1) / kTile;
-  std::atomic<int> next_band{0};
-  parallel_for(bands, o.threads, [&](int, int) {
+  parallel_for(bands, o.threads, [&](int band) {
     std::vector<int> candidates;
-    for (int band; (band = next_band.fetch_add(1)) < bands;)
-      for (int tx = 0; tx < tiles_x; ++tx) {
-        tile_candidates(camera, objects, band * tiles_x + tx, candidates);
-        for (int y = band * kTile; y < std::min(o.height, (band + 1) * kTile); ++y)
-          for (int x = tx * kTile; x < std::min(o.width, (tx + 1) * kTile); ++x) {
-            const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
-            const cv::Vec3d dir = R * cv::Vec3d(rays_[camera][2 * i], rays_[camera][2 * i + 1], 1.0);
-            const Hit h = scene_.cast(C, dir, candidates);
-            if (h.valid) depth.at<float>(y, x) = static_cast<float>(h.depth);
-          }
-      }
+    for (int tx = 0; tx < tiles_x; ++tx) {
+      tile_candidates(camera, view.objects, band * tiles_x + tx, candidates);
+      for (int y = band * kTile; y < std::min(o.height, (band + 1) * kTile); ++y)
+        for (int x = tx * kTile; x < std::min(o.width, (tx + 1) * kTile); ++x) {
+          const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
+          const Hit h =
+              scene_.cast(view.C, view.R * cv::Vec3d(rays_[camera][2 * i], rays_[camera][2 * i + 1], 1.0), candidates);
+          if (h.valid) depth.at<float>(y, x) = static_cast<float>(h.depth);
+        }
+    }
   });
   return depth;
 }

@@ -14,7 +14,6 @@
 // is a hash of (seed, frame, camera, pixel), so any number of threads gives
 // byte-identical files.
 
-#include <atomic>
 #include <filesystem>
 #include <functional>
 #include <utility>
@@ -101,22 +100,31 @@ class Simulator {
     std::uint64_t noise_key = 0;
   };
   SensorState sensor_state(int camera, int frame) const;
-  // The passes of render() over bands of 16 rows, each thread taking the
-  // next band from `next_band`: the scene with the rows' half of the blur,
-  // then the columns' half with the detector.
-  void render_scene_rows(int camera, int frame, Shading shading, cv::Mat& counts, cv::Mat& blurred,
-                         std::atomic<int>& next_band) const;
-  void sensor_rows(int camera, const SensorState& sensor, const cv::Mat& counts, cv::Mat& out,
-                   std::atomic<int>& next_band) const;
+  // What every band of one image needs: the camera's pose at the frame and
+  // the projections of the objects for culling.
+  struct FrameView {
+    int camera = 0;
+    double t_s = 0;
+    cv::Matx33d R;  // camera -> world
+    cv::Vec3d C;
+    cv::Matx33f R_f;  // the same in float, for the packets
+    cv::Vec3f C_f;
+    std::vector<Scene::Projection> objects;
+  };
+  FrameView frame_view(int camera, int frame) const;
+  // The passes of render() over one band of 16 rows: the scene with the
+  // rows' half of the blur, then the columns' half with the detector.
+  void render_scene_band(const FrameView& view, Shading shading, cv::Mat& counts, cv::Mat& blurred, int band) const;
+  void sensor_band(int camera, const SensorState& sensor, const cv::Mat& counts, cv::Mat& out, int band) const;
   // The objects (as Scene::cast() takes them) that rays of 16 x 16 tile
   // `tile_index` can hit, from the projections of the frame's objects.
   void tile_candidates(int camera, const std::vector<Scene::Projection>& objects, int tile_index,
                        std::vector<int>& candidates) const;
   // Counts of `lanes` (4 or 8) pixels from `pixel` on in one row whose rays
-  // all end on one room face, none of `candidates` in the way; false: none
-  // written.
-  bool render_room_packet(int camera, int lanes, const cv::Matx33f& R, const cv::Vec3f& C, double t_s,
-                          const std::vector<int>& candidates, std::size_t pixel, float* out) const;
+  // all end on one surface, none of `candidates` in the way
+  // (Scene::packet_temperatures4/8); false: none written.
+  bool render_room_packet(const FrameView& view, int lanes, const std::vector<int>& candidates, std::size_t pixel,
+                          float* out) const;
   void blur_band(const cv::Mat& in, cv::Mat& out, int band) const;
   std::vector<double> rays_[2];  // per pixel x, y of the undistorted ray
   struct FloatRays {             // the same in float, and the length of (x, y, 1)
