@@ -321,7 +321,7 @@ void Simulator::render_scene_band(const FrameView& view, Shading shading, cv::Ma
       // that is not on one face is tried as two 4-packets, so that every
       // pixel gets the same bits either way.
       auto packet = [&](int x, int lanes) {
-        return render_room_packet(view, lanes, candidates, static_cast<std::size_t>(y) * o.width + x, dst + x);
+        return render_packet(view, lanes, candidates, static_cast<std::size_t>(y) * o.width + x, dst + x);
       };
       auto quad = [&](int x) {
         if (!packet(x, 4))
@@ -342,8 +342,8 @@ void Simulator::render_scene_band(const FrameView& view, Shading shading, cv::Ma
   blur_band(counts, blurred, band);
 }
 
-bool Simulator::render_room_packet(const FrameView& view, int lanes, const std::vector<int>& candidates,
-                                   std::size_t pixel, float* out) const {
+bool Simulator::render_packet(const FrameView& view, int lanes, const std::vector<int>& candidates, std::size_t pixel,
+                              float* out) const {
   const FloatRays& rays = float_rays_[view.camera];
   const float *x = &rays.x[pixel], *y = &rays.y[pixel], *length = &rays.length[pixel];
   float T[8];

@@ -123,8 +123,8 @@ class Simulator {
   // Counts of `lanes` (4 or 8) pixels from `pixel` on in one row whose rays
   // all end on one surface, none of `candidates` in the way
   // (Scene::packet_temperatures4/8); false: none written.
-  bool render_room_packet(const FrameView& view, int lanes, const std::vector<int>& candidates, std::size_t pixel,
-                          float* out) const;
+  bool render_packet(const FrameView& view, int lanes, const std::vector<int>& candidates, std::size_t pixel,
+                     float* out) const;
   void blur_band(const cv::Mat& in, cv::Mat& out, int band) const;
   std::vector<double> rays_[2];  // per pixel x, y of the undistorted ray
   struct FloatRays {             // the same in float, and the length of (x, y, 1)
