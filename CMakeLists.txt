@@ -36,35 +36,86 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)  # datasets/png_writer.cpp (zlib1g-dev, pulled in by libopencv-dev)
 
-# ---- firebot_core: frames, AGC, masks, calibration, dataset I/O, registry ---
-# Sources are globbed per folder so that adding a file (a plugin, a module)
-# never needs an edit here; CONFIGURE_DEPENDS re-globs on every build.
-file(GLOB FIREBOT_CORE_SOURCES CONFIGURE_DEPENDS core/*.cpp datasets/*.cpp datasets/sim/*.cpp bench/*.cpp reports/*.cpp)
+# ---- layers ------------------------------------------------------------------
+# One library per layer, each linking only the layers below it (DESIGN.md):
+#
+#   core < datasets < features < bench, slam < reports < apps
+#
+# The build enforces it: a layer's headers are reachable only through a folder
+# of links made for that layer (build/layers/<layer>/<folder> -> <folder>), and
+# a library's include path holds its own layer's folder plus, through its PUBLIC
+# links, those of the layers below. The source root is on no include path, so
+# an upward include (say "bench/..." from core/) names a file the compiler
+# cannot find. Sources are globbed per folder, so adding a file (a plugin, a
+# module) needs no edit here; CONFIGURE_DEPENDS re-globs on every build.
+function(firebot_layer target layer)
+  set(dir ${CMAKE_BINARY_DIR}/layers/${layer})
+  file(MAKE_DIRECTORY ${dir})
+  foreach(folder ${ARGN})
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${folder} ${dir}/${folder} SYMBOLIC)
+  endforeach()
+  target_include_directories(${target} PUBLIC ${dir})
+endfunction()
+
+# core: types, errors, declared parameters, registry, AGC, hot mask, frozen
+# frames, calibration and rectification, progress, CPU features.
+file(GLOB FIREBOT_CORE_SOURCES CONFIGURE_DEPENDS core/*.cpp)
 add_library(firebot_core STATIC ${FIREBOT_CORE_SOURCES})
-target_include_directories(firebot_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+firebot_layer(firebot_core core core)
 target_link_libraries(firebot_core
   PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE ZLIB::ZLIB firebot_warnings)
+  PRIVATE firebot_warnings)
 target_compile_definitions(firebot_core PUBLIC FIREBOT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# datasets: ASL/EuRoC I/O, the PNG writer, the tiny sequence, the simulator.
+file(GLOB FIREBOT_DATASETS_SOURCES CONFIGURE_DEPENDS datasets/*.cpp datasets/sim/*.cpp)
+add_library(firebot_datasets STATIC ${FIREBOT_DATASETS_SOURCES})
+firebot_layer(firebot_datasets datasets datasets)
+target_link_libraries(firebot_datasets PUBLIC firebot_core PRIVATE ZLIB::ZLIB firebot_warnings)
 # The simulator's 8-lane ray packets pass AVX vectors only between always-
 # inlined functions: GCC's note on the AVX calling convention never applies.
 set_source_files_properties(datasets/sim/sim_scene_packets.cpp PROPERTIES COMPILE_OPTIONS -Wno-psabi)
 
-# ---- firebot_plugins: extractors, descriptors, matchers ---------------------
-# plugins/common/ holds code that several plugins share (e.g. SURF's integral-
-# image filters used by both its detector and its descriptor).
-# An OBJECT library: every plugin's object file is linked into each consumer,
-# so the static registrars inside them always run (a static archive would let
-# the linker drop them because nothing references them by name).
+# features: the plugin interfaces, the pipeline, frame preparation (features/),
+# and the plugins themselves (plugins/). The plugins are an OBJECT library:
+# every plugin's object file is linked into each executable, so the static
+# registrars inside them always run (a static archive would let the linker
+# drop them because nothing references them by name). Layers above link
+# firebot_features and create plugins by name through the registry; only
+# executables link firebot_plugins.
+file(GLOB FIREBOT_FEATURES_SOURCES CONFIGURE_DEPENDS features/*.cpp)
+add_library(firebot_features STATIC ${FIREBOT_FEATURES_SOURCES})
+firebot_layer(firebot_features features features plugins)
+target_link_libraries(firebot_features PUBLIC firebot_datasets PRIVATE firebot_warnings)
+
 file(GLOB FIREBOT_PLUGIN_SOURCES CONFIGURE_DEPENDS
   plugins/extractors/*.cpp plugins/descriptors/*.cpp plugins/matchers/*.cpp plugins/common/*.cpp)
 add_library(firebot_plugins OBJECT ${FIREBOT_PLUGIN_SOURCES})
-target_link_libraries(firebot_plugins PUBLIC firebot_core PRIVATE firebot_warnings)
+target_link_libraries(firebot_plugins PUBLIC firebot_features PRIVATE firebot_warnings)
 
-# ---- the firebot executable ------------------------------------------------
+# bench: the benchmark runner, metrics, ground truth, baselines, keypoint
+# survey, CNN training-patch export.
+file(GLOB FIREBOT_BENCH_SOURCES CONFIGURE_DEPENDS bench/*.cpp)
+add_library(firebot_bench STATIC ${FIREBOT_BENCH_SOURCES})
+firebot_layer(firebot_bench bench bench)
+target_link_libraries(firebot_bench PUBLIC firebot_features PRIVATE firebot_warnings)
+
+# reports: report generation from run files (may read bench's and slam's outputs).
+file(GLOB FIREBOT_REPORTS_SOURCES CONFIGURE_DEPENDS reports/*.cpp)
+add_library(firebot_reports STATIC ${FIREBOT_REPORTS_SOURCES})
+firebot_layer(firebot_reports reports reports)
+target_link_libraries(firebot_reports PUBLIC firebot_bench PRIVATE firebot_warnings)
+
+# apps: the subcommands (apps/cmd_<name>.cpp) and the jobs only the CLI runs,
+# as a library that tests can call; main.cpp alone is the executable.
 file(GLOB FIREBOT_APP_SOURCES CONFIGURE_DEPENDS apps/*.cpp)
-add_executable(firebot ${FIREBOT_APP_SOURCES})
-target_link_libraries(firebot PRIVATE firebot_core firebot_plugins CLI11::CLI11 firebot_warnings)
+list(REMOVE_ITEM FIREBOT_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/apps/main.cpp)
+add_library(firebot_apps OBJECT ${FIREBOT_APP_SOURCES})
+firebot_layer(firebot_apps apps apps)
+target_link_libraries(firebot_apps PUBLIC firebot_reports CLI11::CLI11 PRIVATE firebot_warnings)
+
+add_executable(firebot apps/main.cpp)
+target_link_libraries(firebot PRIVATE firebot_apps firebot_plugins firebot_warnings)
 
 # ---- tests -----------------------------------------------------------------
 if(FIREBOT_BUILD_TESTS)

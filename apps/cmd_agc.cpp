@@ -3,7 +3,7 @@
 #include <iostream>
 
 #include "apps/commands.h"
-#include "core/agc_job.h"
+#include "apps/agc_job.h"
 #include "core/error.h"
 
 namespace firebot::cli {

@@ -1,13 +1,13 @@
 // `firebot cnn-patches`: training pairs for the CNN descriptor (thesis sec.
 // 4.3.2) from simulated sequences with ground-truth depth: keypoints on the
 // rectified left image and the patch at their true position in the right
-// image, written as .npy for cnn/train.py (datasets/cnn_patches.h).
+// image, written as .npy for cnn/train.py (bench/cnn_patch_export.h).
 
 #include <iostream>
 
 #include "apps/commands.h"
 #include "core/error.h"
-#include "datasets/cnn_patches.h"
+#include "bench/cnn_patch_export.h"
 
 namespace firebot::cli {
 namespace {

@@ -4,7 +4,7 @@
 #include <iostream>
 
 #include "apps/commands.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 
 namespace firebot::cli {

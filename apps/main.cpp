@@ -9,13 +9,6 @@
 #include "apps/commands.h"
 #include "core/error.h"
 
-namespace firebot::cli {
-std::vector<CommandEntry>& command_list() {
-  static std::vector<CommandEntry> commands;
-  return commands;
-}
-}  // namespace firebot::cli
-
 int main(int argc, char** argv) {
   CLI::App app{"firebot: thermal stereo(-inertial) feature benchmark and SLAM toolkit"};
   app.set_version_flag("--version", "firebot 0.1.0");

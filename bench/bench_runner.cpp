@@ -84,14 +84,20 @@ struct FrameRecord {
 
 FrameRecord measure(const Pipeline& pipeline, const PreparedPair& pair, const BenchOptions& options,
                     const StereoGroundTruth* truth) {
+  // The timed part of the protocol (sec. 4.4.2): detection, description and
+  // matching; a steady clock, single-threaded only if the caller set
+  // cv::setNumThreads(1).
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
   const PairFeatures f = pipeline.run(pair.frames.left, pair.frames.right);
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
   FrameRecord r;
   r.index = pair.frames.index;
   r.t_ns = pair.frames.t_ns;
   r.keypoints = f.left.size();
   r.keypoints_right = f.right.size();
   r.matches = f.matches.size();
-  r.seconds = f.seconds;
+  r.seconds = seconds;
   std::vector<cv::Point2f> left, right;
   for (const cv::DMatch& m : f.matches) {
     left.push_back(f.left[static_cast<std::size_t>(m.queryIdx)].pt);

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "bench/metrics.h"
-#include "bench/pipeline.h"
+#include "features/pipeline.h"
 #include "core/params.h"
 #include "core/thermal.h"
 #include "datasets/asl_dataset.h"

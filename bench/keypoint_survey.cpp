@@ -4,7 +4,7 @@
 #include <memory>
 #include <optional>
 
-#include "core/features.h"
+#include "features/features.h"
 #include "core/progress.h"
 #include "core/registry.h"
 

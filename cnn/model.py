@@ -91,7 +91,7 @@ class DescriptorNet(nn.Module):
 def standardise(patches_u8):
     """uint8 (N, S, S) -> float (N, 1, S, S), zero mean and unit deviation per patch.
 
-    Must equal cnn::standardise_patch in datasets/cnn_patches.cpp: mean and
+    Must equal cnn::standardise_patch in features/cnn_patch.cpp: mean and
     population deviation over the patch, deviation floored at 1 grey level so
     a flat patch maps to zeros instead of dividing by zero. Per-patch
     standardisation removes the AGC's gain and offset, which change with the

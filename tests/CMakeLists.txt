@@ -7,8 +7,10 @@ target_link_libraries(firebot_catch_main PUBLIC Catch2::Catch2)
 
 # Helpers shared by the tests (temp dirs, textured images, warps, scores),
 # compiled once.
+# Tests sit on top of every library layer ("tests/..." headers are their own).
 add_library(firebot_test_support STATIC tests_support.cpp feature_fixtures.cpp)
-target_link_libraries(firebot_test_support PUBLIC firebot_core PRIVATE firebot_warnings)
+firebot_layer(firebot_test_support tests tests)
+target_link_libraries(firebot_test_support PUBLIC firebot_reports PRIVATE firebot_warnings)
 
 # One executable per tests/test_*.cpp: a module's tests build (and fail) on
 # their own, and `ctest -R calibration` runs one module.
@@ -16,7 +18,7 @@ file(GLOB FIREBOT_TEST_SOURCES CONFIGURE_DEPENDS test_*.cpp)
 foreach(test_source ${FIREBOT_TEST_SOURCES})
   get_filename_component(test_name ${test_source} NAME_WE)
   add_executable(${test_name} ${test_source})
-  target_link_libraries(${test_name} PRIVATE firebot_core firebot_plugins firebot_test_support firebot_catch_main firebot_warnings)
+  target_link_libraries(${test_name} PRIVATE firebot_plugins firebot_test_support firebot_catch_main firebot_warnings)
   target_compile_definitions(${test_name} PRIVATE FIREBOT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
   catch_discover_tests(${test_name} TEST_PREFIX "${test_name}: " PROPERTIES TIMEOUT 300)
 endforeach()

@@ -13,7 +13,7 @@
 #include "bench/bench_runner.h"
 #include "bench/ground_truth.h"
 #include "bench/metrics.h"
-#include "bench/pipeline.h"
+#include "features/pipeline.h"
 #include "core/error.h"
 #include "datasets/sim/simulator.h"
 #include "tests/tests_support.h"

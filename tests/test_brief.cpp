@@ -11,10 +11,10 @@
 #include <sstream>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/binary_pattern.h"
-#include "plugins/common/hamming.h"
+#include "features/hamming.h"
 #include "tests/feature_fixtures.h"
 #include "tests/tests_support.h"
 

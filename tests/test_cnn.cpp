@@ -1,4 +1,4 @@
-// CNN descriptor (plugins/descriptors/cnn.cpp, datasets/cnn_patches.h): the
+// CNN descriptor (plugins/descriptors/cnn.cpp, bench/cnn_patch_export.h): the
 // shipped models load and give unit-length descriptors of the declared size,
 // reproduce torch's numbers for the patches saved at export, are
 // deterministic and independent of batch size and thread count; the patch
@@ -15,11 +15,11 @@
 
 #include "bench/ground_truth.h"
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "core/thermal.h"
 #include "datasets/asl_dataset.h"
-#include "datasets/cnn_patches.h"
+#include "bench/cnn_patch_export.h"
 #include "datasets/sim/simulator.h"
 #include "tests/feature_fixtures.h"
 #include "tests/tests_support.h"

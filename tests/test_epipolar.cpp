@@ -9,7 +9,7 @@
 #include <random>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "tests/feature_fixtures.h"
 

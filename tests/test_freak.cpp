@@ -13,7 +13,7 @@
 #include <tuple>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/binary_pattern.h"
 #include "plugins/common/freak_training.h"

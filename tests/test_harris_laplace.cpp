@@ -12,7 +12,7 @@
 #include <sstream>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "tests/feature_fixtures.h"
 

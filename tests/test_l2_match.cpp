@@ -1,4 +1,4 @@
-// Tests of the float-descriptor brute-force matcher (plugins/common/l2_match.h):
+// Tests of the float-descriptor brute-force matcher (features/l2_match.h):
 // distances on hand cases, and the same matches as OpenCV's cv::BFMatcher
 // (NORM_L2) with and without cross-check, for the descriptor lengths of
 // SURF (64), SIFT and CNN (128, 256) and an odd one, and for query counts
@@ -11,7 +11,7 @@
 #include <opencv2/features2d.hpp>
 
 #include "core/error.h"
-#include "plugins/common/l2_match.h"
+#include "features/l2_match.h"
 
 using namespace firebot;
 

@@ -24,7 +24,8 @@
 #include <vector>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
+#include "plugins/common/sift_octave.h"
 #include "core/registry.h"
 #include "tests/feature_fixtures.h"
 
@@ -367,19 +368,25 @@ TEST_CASE("brisk descriptor: only patternScale changes the descriptors", "[openc
 
 TEST_CASE("sift descriptor on sift keypoints matches OpenCV's detect-and-compute with the thesis settings",
           "[opencv][sift]") {
-  // The two plugins split one OpenCV call; the pyramid level comes back from
-  // the keypoints' packed octave code. Measured: identical to cv::SIFT::compute
-  // on the same keypoints, but OpenCV's own compute-on-given-keypoints path
-  // differs from its detectAndCompute by 5.8 % (relative L2 over all rows), an
-  // OpenCV property (it rebuilds the pyramid with a different octave count).
-  // Asserted: exact equality with compute, relative difference < 0.10 to
-  // detectAndCompute.
+  // The two plugins split one OpenCV call. The extractor turns OpenCV's
+  // packed octave code into a plain level and the descriptor recovers the
+  // code from the size (plugins/common/sift_octave.h). Measured: identical
+  // to cv::SIFT::compute on OpenCV's own keypoints, but OpenCV's
+  // compute-on-given-keypoints path differs from its detectAndCompute by
+  // 5.8 % (relative L2 over all rows), an OpenCV property (it rebuilds the
+  // pyramid with a different octave count). Asserted: exact equality with
+  // compute, relative difference < 0.10 to detectAndCompute.
   const Frame frame = make_frame(base_image());
   auto keypoints = Registry<Extractor>::instance().create("sift")->detect(frame);
-  const auto opencv_keypoints = keypoints;
   const cv::Mat ours = Registry<Descriptor>::instance().create("sift")->compute(frame, keypoints);
   const auto sift = cv::SIFT::create(2500, 3, 0.01, 3.0, 0.5);
-  std::vector<cv::KeyPoint> computed_keypoints = opencv_keypoints, reference_keypoints;
+  std::vector<cv::KeyPoint> computed_keypoints, reference_keypoints;
+  sift->detect(base_image(), computed_keypoints);
+  REQUIRE(computed_keypoints.size() == keypoints.size());
+  for (std::size_t i = 0; i < keypoints.size(); ++i) {
+    CHECK(keypoints[i].pt == computed_keypoints[i].pt);
+    CHECK(keypoints[i].octave == sift::level_from_packed(computed_keypoints[i].octave, 3));
+  }
   cv::Mat computed, reference;
   sift->compute(base_image(), computed_keypoints, computed);
   sift->detectAndCompute(base_image(), cv::noArray(), reference_keypoints, reference);
@@ -466,10 +473,20 @@ TEST_CASE("bad input to the OpenCV wrappers is a typed error", "[opencv]") {
   CHECK_THROWS_AS(Registry<Descriptor>::instance().create("brisk", {{"patternScale", -1.0}}), ConfigError);
 }
 
-TEST_CASE("sift descriptor turns OpenCV's assertion on foreign octave codes into an error", "[opencv][sift]") {
-  // A keypoint whose octave field decodes to octave -56 (not a SIFT code):
-  // OpenCV asserts; the plugin must throw firebot::Error, not crash.
+TEST_CASE("sift descriptor ignores the octave field and picks the level from the size", "[opencv][sift]") {
+  // Descriptors never read KeyPoint::octave (features/features.h): a code
+  // that OpenCV would assert on (octave -56) and a plain level give the
+  // same descriptor as the right code, and the caller's octave comes back.
   const Frame frame = make_frame(base_image());
-  std::vector<cv::KeyPoint> keypoints = {cv::KeyPoint(320.f, 256.f, 12.f, -1.f, 0.f, 200)};
-  CHECK_THROWS_AS(Registry<Descriptor>::instance().create("sift")->compute(frame, keypoints), Error);
+  const auto descriptor = Registry<Descriptor>::instance().create("sift");
+  std::vector<cv::KeyPoint> foreign = {cv::KeyPoint(320.f, 256.f, 12.f, -1.f, 0.f, 200)};
+  std::vector<cv::KeyPoint> plain = {cv::KeyPoint(320.f, 256.f, 12.f, -1.f, 0.f, 3)};
+  const cv::Mat a = descriptor->compute(frame, foreign), b = descriptor->compute(frame, plain);
+  REQUIRE(a.rows == 1);
+  CHECK(cv::norm(a, b, cv::NORM_INF) == 0.0);
+  CHECK(foreign[0].octave == 200);
+  // By hand: size 12 px, sigma 0.5, 3 layers: log2(12 / 1) = 3.585, 3 x 3.585
+  // = 10.75 -> 11 = 3 o + l with l in 1..3: octave 3, layer 2.
+  CHECK(sift::packed_from_size(12.f, 0.5, 3, frame.img8.size()) == (3 | 2 << 8));
+  CHECK(sift::level_from_packed(3 | 2 << 8, 3) == 13);  // 3 (3 + 1) + 2 - 1
 }

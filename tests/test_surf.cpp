@@ -12,7 +12,7 @@
 #include <sstream>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/surf_core.h"
 #include "tests/feature_fixtures.h"
@@ -436,54 +436,34 @@ TEST_CASE("surf rejects bad input with typed errors", "[surf]") {
   CHECK(outside.size() == 1);
 }
 
-TEST_CASE("surf descriptor reuses the detector's integral image only for identical pixels", "[surf]") {
-  surf::forget_kept_integrals();
-  cv::Mat image = textured_image(cv::Size(64, 48), 7);
-  const auto detected = surf::integral_for_detection(image);
-  // Same pixels (the same buffer, or a copy of it): the kept table.
-  CHECK(surf::integral_for_description(image) == detected);
-  CHECK(surf::integral_for_description(image.clone()) == detected);
-  // The buffer refilled in place: a new table with the new sums.
-  const double before = detected->box_sum(10, 10, 11, 11);
-  image.at<std::uint8_t>(10, 10) = static_cast<std::uint8_t>(image.at<std::uint8_t>(10, 10) ^ 0x80);
-  const auto after = surf::integral_for_description(image);
-  CHECK(after != detected);
-  CHECK(after->box_sum(10, 10, 11, 11) == image.at<std::uint8_t>(10, 10));
-  CHECK(after->box_sum(10, 10, 11, 11) != before);
-  // A description builds without keeping: the next lookup builds again.
-  CHECK(surf::integral_for_description(image) != after);
-  // Other size or depth: never the kept table.
-  cv::Mat wide16;
-  image.convertTo(wide16, CV_16UC1);
-  CHECK(surf::integral_for_description(wide16) != detected);
-
-  // Two frames are kept (a stereo pair), the oldest goes first.
-  const cv::Mat a = textured_image(cv::Size(64, 48), 8), b = textured_image(cv::Size(64, 48), 9);
-  const auto table_a = surf::integral_for_detection(a);
-  const auto table_b = surf::integral_for_detection(b);
-  CHECK(surf::integral_for_description(a) == table_a);
-  CHECK(surf::integral_for_description(b) == table_b);
-  surf::integral_for_detection(textured_image(cv::Size(64, 48), 10));
-  CHECK(surf::integral_for_description(a) != table_a);
-  CHECK(surf::integral_for_description(b) == table_b);
-  surf::forget_kept_integrals();
-  CHECK(surf::integral_for_description(b) != table_b);
+TEST_CASE("surf descriptor reuses the detector's integral image only for the image it was built from", "[surf]") {
+  const Frame left = make_frame(textured_image(kSize, 11)), right = make_frame(textured_image(kSize, 12));
+  const auto extractor = surf_extractor();
+  DetectionScratch scratch;
+  const std::vector<cv::KeyPoint> detected = extractor->detect(left, {}, scratch);
+  const auto* shared = std::any_cast<surf::IntegralScratch>(&scratch);
+  REQUIRE(shared != nullptr);
+  CHECK(shared->built_from(left.img8));
+  // A copy of the pixels is another buffer, and so are the other image and
+  // the raw16 view: never mistaken for the detected one.
+  CHECK_FALSE(shared->built_from(left.img8.clone()));
+  CHECK_FALSE(shared->built_from(right.img8));
+  CHECK_FALSE(shared->built_from(left.raw16));
+  CHECK(shared->table->box_sum(10, 10, 11, 11) == left.img8.at<std::uint8_t>(10, 10));
 }
 
-TEST_CASE("surf descriptor of a detected frame equals the one built from scratch", "[surf]") {
-  // The pipeline order (detect both, describe both) reuses the kept tables;
-  // describing after forgetting them builds new ones: same descriptors.
+TEST_CASE("surf detect_and_describe equals detection and description from scratch", "[surf]") {
+  // detect_and_describe hands the extractor's table to the descriptor;
+  // describing without it builds a new one: same keypoints, same descriptors.
   const Frame left = make_frame(textured_image(kSize, 11)), right = make_frame(textured_image(kSize, 12));
   const auto extractor = surf_extractor();
   const auto descriptor = surf_descriptor({{"extended", false}, {"reuseOrientation", true}});
-  auto left_keypoints = extractor->detect(left), right_keypoints = extractor->detect(right);
-  auto left_again = left_keypoints, right_again = right_keypoints;
-  const cv::Mat left_kept = descriptor->compute(left, left_keypoints);
-  const cv::Mat right_kept = descriptor->compute(right, right_keypoints);
-  surf::forget_kept_integrals();
-  const cv::Mat left_fresh = descriptor->compute(left, left_again);
-  const cv::Mat right_fresh = descriptor->compute(right, right_again);
-  REQUIRE(left_kept.rows > 100);
-  CHECK(cv::norm(left_kept, left_fresh, cv::NORM_INF) == 0.0);
-  CHECK(cv::norm(right_kept, right_fresh, cv::NORM_INF) == 0.0);
+  for (const Frame* frame : {&left, &right}) {
+    const FeatureSet shared = detect_and_describe(*extractor, descriptor.get(), *frame);
+    std::vector<cv::KeyPoint> keypoints = extractor->detect(*frame);
+    const cv::Mat fresh = descriptor->compute(*frame, keypoints);
+    REQUIRE(fresh.rows > 100);
+    REQUIRE(shared.keypoints.size() == keypoints.size());
+    CHECK(cv::norm(shared.descriptors, fresh, cv::NORM_INF) == 0.0);
+  }
 }

@@ -9,7 +9,7 @@
 #include <set>
 #include <string>
 
-#include "core/features.h"
+#include "features/features.h"
 #include "core/params.h"
 #include "core/registry.h"
 

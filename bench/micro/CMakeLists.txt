@@ -5,5 +5,7 @@ find_package(benchmark REQUIRED)
 file(GLOB FIREBOT_MICRO_SOURCES CONFIGURE_DEPENDS bench_*.cpp)
 if(FIREBOT_MICRO_SOURCES)
   add_executable(firebot_micro ${FIREBOT_MICRO_SOURCES} ${CMAKE_SOURCE_DIR}/tests/feature_fixtures.cpp)
-  target_link_libraries(firebot_micro PRIVATE firebot_core firebot_plugins benchmark::benchmark_main firebot_warnings)
+  # The benchmarks share the tests' fixtures (tests/feature_fixtures.h).
+  firebot_layer(firebot_micro micro tests)
+  target_link_libraries(firebot_micro PRIVATE firebot_bench firebot_plugins benchmark::benchmark_main firebot_warnings)
 endif()

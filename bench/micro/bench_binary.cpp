@@ -5,15 +5,15 @@
 //   the border, the counter `described` says how many remain);
 // - cross-checked brute-force matching of 1500 x 1500 64-byte descriptors,
 //   with the project's "bruteforce" matcher (OpenCV BFMatcher) and with the
-//   popcount matcher of plugins/common/hamming.h.
+//   popcount matcher of features/hamming.h.
 
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/hamming.h"
+#include "features/hamming.h"
 #include "tests/feature_fixtures.h"
 
 namespace {

@@ -1,6 +1,6 @@
 // Float-descriptor brute-force matching, cross-checked, 1200 x 1200 unit
 // rows of 64 (SURF) and 128 (SIFT, CNN) floats: OpenCV's cv::BFMatcher
-// (NORM_L2) against the blocked matcher of plugins/common/l2_match.h (what
+// (NORM_L2) against the blocked matcher of features/l2_match.h (what
 // the "bruteforce" matcher uses for float descriptors), in the same run.
 // Quote as ratios to each other and to BM_Reference_OrbDetectAndCompute.
 
@@ -8,7 +8,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 
-#include "plugins/common/l2_match.h"
+#include "features/l2_match.h"
 
 namespace {
 

@@ -14,7 +14,7 @@
 #include <opencv2/core.hpp>
 
 #include "bench/micro/bench_frames.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/params.h"
 #include "core/registry.h"
 

@@ -18,7 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "bench/micro/bench_frames.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 
 namespace {

@@ -8,7 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include "bench/micro/bench_frames.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/surf_core.h"
 
@@ -45,8 +45,9 @@ void BM_SurfDetectAndDescribe64(benchmark::State& state, BenchImage image) {
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
   for (auto _ : state) {
-    keypoints = extractor->detect(frame);
-    descriptors = descriptor->compute(frame, keypoints);
+    firebot::FeatureSet set = firebot::detect_and_describe(*extractor, descriptor.get(), frame);
+    keypoints = std::move(set.keypoints);
+    descriptors = set.descriptors;
     benchmark::DoNotOptimize(descriptors.data);
   }
   set_keypoint_counters(state, keypoints.size());
@@ -56,23 +57,23 @@ void BM_SurfDetectAndDescribe64(benchmark::State& state, BenchImage image) {
 // angles, which the descriptor reuses (reuseOrientation = true, as in the
 // SURF pipeline); `recompute` = 1 sets reuseOrientation = false, so the
 // orientation is computed again per keypoint (what OpenCV's SURF::compute
-// does). `own_table` = 0: the descriptor finds the integral image the
-// detection kept (surf_core.h), as in a pipeline that describes the frame it
-// has just detected on; 1: the kept tables are dropped before every
-// description, which then builds its own (e.g. keypoints of another detector).
+// does). `own_table` = 0: the descriptor is handed the integral image the
+// detection built (detect_and_describe's scratch), as in a pipeline; 1: it
+// builds its own (e.g. keypoints of another detector).
 void BM_SurfDescribe128(benchmark::State& state, BenchImage image) {
   cv::setNumThreads(1);
   const bool recompute = state.range(0) != 0, own_table = state.range(1) != 0;
   const auto descriptor = firebot::Registry<firebot::Descriptor>::instance().create(
       "surf", {{"extended", true}, {"reuseOrientation", !recompute}});
   const firebot::Frame& frame = bench_frame(image);
-  const std::vector<cv::KeyPoint> detected = surf_extractor()->detect(frame);
+  firebot::DetectionScratch scratch;
+  const std::vector<cv::KeyPoint> detected = surf_extractor()->detect(frame, {}, scratch);
+  if (own_table) scratch.reset();
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
   for (auto _ : state) {
-    if (own_table) firebot::surf::forget_kept_integrals();
     keypoints = detected;
-    descriptors = descriptor->compute(frame, keypoints);
+    descriptors = descriptor->compute(frame, keypoints, nullptr, scratch);
     benchmark::DoNotOptimize(descriptors.data);
   }
   set_keypoint_counters(state, detected.size());

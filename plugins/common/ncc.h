@@ -11,7 +11,7 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
-#include "core/features.h"
+#include "features/features.h"
 #include "core/frame.h"
 
 namespace firebot {

@@ -67,47 +67,6 @@ IntegralImage::IntegralImage(const cv::Mat& image) {
   }
 }
 
-namespace {
-
-// A table and a copy of the pixels it was built from.
-struct KeptTable {
-  cv::Mat pixels;
-  std::shared_ptr<const IntegralImage> table;
-};
-
-// The tables of the last two frames detected on this thread, most recent first.
-std::vector<KeptTable>& kept_tables() {
-  thread_local std::vector<KeptTable> kept;
-  return kept;
-}
-
-bool same_pixels(const cv::Mat& a, const cv::Mat& b) {
-  if (a.size() != b.size() || a.type() != b.type()) return false;
-  const std::size_t row_bytes = static_cast<std::size_t>(a.cols) * a.elemSize();
-  for (int y = 0; y < a.rows; ++y)
-    if (std::memcmp(a.ptr(y), b.ptr(y), row_bytes) != 0) return false;
-  return true;
-}
-
-}  // namespace
-
-std::shared_ptr<const IntegralImage> integral_for_detection(const cv::Mat& image) {
-  auto table = std::make_shared<const IntegralImage>(image);  // throws on a bad image before anything is kept
-  std::vector<KeptTable>& kept = kept_tables();
-  constexpr std::size_t kKept = 2;  // a stereo pair: detect left, detect right, then describe both
-  if (kept.size() == kKept) kept.pop_back();
-  kept.insert(kept.begin(), KeptTable{image.clone(), table});
-  return table;
-}
-
-std::shared_ptr<const IntegralImage> integral_for_description(const cv::Mat& image) {
-  for (const KeptTable& entry : kept_tables())
-    if (same_pixels(entry.pixels, image)) return entry.table;
-  return std::make_shared<const IntegralImage>(image);
-}
-
-void forget_kept_integrals() { kept_tables().clear(); }
-
 double IntegralImage::clipped_box_sum(int x0, int y0, int x1, int y1, int& area) const {
   x0 = std::clamp(x0, 0, width_);
   x1 = std::clamp(x1, 0, width_);

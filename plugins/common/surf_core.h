@@ -71,23 +71,20 @@ class IntegralImage {
   double unit_ = 1.0;
 };
 
-// The table for the "surf" extractor and descriptor, shared between them:
-// a pipeline describes the frames it has just detected on (detect left,
-// detect right, describe left, describe right), and the descriptor then
-// reuses the detector's table instead of building it again.
-// - integral_for_detection builds the table and keeps it, with a copy of the
-//   image, among the last two kept on this thread (~1.6 MB each at 640x512);
-// - integral_for_description returns a kept table only if the image has the
-//   same size and type and its pixels compare equal to that copy (so a buffer
-//   refilled in place is never mistaken for its old content), else builds a
-//   new table and keeps nothing. The comparison reads the image once; the
-//   copy and the comparison cost a few percent of a build.
-// Detection always builds: a benchmark that detects on the same frame again
-// and again measures what a stream of new frames costs.
-std::shared_ptr<const IntegralImage> integral_for_detection(const cv::Mat& image);
-std::shared_ptr<const IntegralImage> integral_for_description(const cv::Mat& image);
-// Drops this thread's kept tables (tests, benchmarks of description alone).
-void forget_kept_integrals();
+// What the "surf" extractor leaves for the "surf" descriptor
+// (features/features.h, DetectionScratch): its table and the image it was
+// built from. The descriptor reuses the table only for that same image
+// (same buffer, size and type), e.g. not when it reads raw16 and the
+// extractor read img8.
+struct IntegralScratch {
+  const void* data = nullptr;
+  cv::Size size;
+  int type = -1;
+  std::shared_ptr<const IntegralImage> table;
+  bool built_from(const cv::Mat& image) const {
+    return table && image.data == data && image.size() == size && image.type() == type;
+  }
+};
 
 // Box-filter approximations of the second derivatives for a filter of side
 // `size` (9, 15, 21, ... or 18, 30, ...) whose top-left pixel is (left, top),

@@ -21,7 +21,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/binary_pattern.h"
 
@@ -57,7 +57,8 @@ class BriefDescriptor final : public Descriptor {
         depth_(p["depth"].get<std::string>() == "16" ? InputDepth::Bits16 : InputDepth::Bits8),
         pairs_(load_pairs(p["patternFile"].get<std::string>(), bytes_ * 8)) {}
 
-  cv::Mat compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints) const override {
+  cv::Mat describe(const Frame& frame, std::vector<cv::KeyPoint>& keypoints, std::vector<int>& kept_index,
+                   const DetectionScratch&) const override {
     const cv::Mat& image = input_image(frame, depth_);
     detection_mask(frame);  // validates the mask; description itself ignores it
     // Box sums, exact in both types: 16-bit integers for 8-bit images (at most
@@ -72,12 +73,14 @@ class BriefDescriptor final : public Descriptor {
     std::vector<cv::KeyPoint> kept;
     std::vector<cv::Point> centres;
     kept.reserve(keypoints.size());
-    for (const auto& kp : keypoints) {
+    for (std::size_t i = 0; i < keypoints.size(); ++i) {
+      const cv::KeyPoint& kp = keypoints[i];
       const cv::Point centre(cvRound(kp.pt.x), cvRound(kp.pt.y));
       if (centre.x < border || centre.y < border || centre.x >= image.cols - border ||
           centre.y >= image.rows - border)
         continue;
       kept.push_back(kp);
+      kept_index.push_back(static_cast<int>(i));
       centres.push_back(centre);
     }
     // Described top to bottom, so that neighbouring keypoints find the rows
@@ -93,7 +96,7 @@ class BriefDescriptor final : public Descriptor {
     keypoints = std::move(kept);
     return descriptors;
   }
-  DescriptorNorm norm() const override { return DescriptorNorm::Hamming; }
+  DescriptorInfo info() const override { return {bytes_, CV_8U, DescriptorNorm::Hamming}; }
   InputDepth input_depth() const override { return depth_; }
 
  private:

@@ -10,9 +10,10 @@
 #include <opencv2/features2d.hpp>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/brisk_factory.h"
+#include "plugins/common/opencv_compute.h"
 
 namespace firebot {
 namespace {
@@ -24,21 +25,12 @@ class BriskDescriptor final : public Descriptor {
   explicit BriskDescriptor(const Json& p)
       : brisk_(make_brisk("descriptor 'brisk'", p["threshold"].get<int>(), p["octaves"].get<int>(), p["patternScale"].get<double>())) {}
 
-  cv::Mat compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints) const override {
+  cv::Mat describe(const Frame& frame, std::vector<cv::KeyPoint>& keypoints, std::vector<int>& kept,
+                   const DetectionScratch&) const override {
     const cv::Mat& image = input_image(frame, InputDepth::Bits8);
-    cv::Mat descriptors;
-    if (!keypoints.empty()) {
-      try {
-        brisk_->compute(image, keypoints, descriptors);
-      } catch (const cv::Exception& e) {
-        throw Error(std::string("descriptor 'brisk': OpenCV failed: ") + e.what());
-      }
-    }
-    // Every keypoint may be dropped: keep the shape so matchers see 64 bytes.
-    if (descriptors.empty()) return cv::Mat(0, kBriskDescriptorBytes, CV_8UC1);
-    return descriptors;
+    return compute_with_opencv(*brisk_, image, keypoints, kept, "descriptor 'brisk'");
   }
-  DescriptorNorm norm() const override { return DescriptorNorm::Hamming; }
+  DescriptorInfo info() const override { return {kBriskDescriptorBytes, CV_8U, DescriptorNorm::Hamming}; }
   InputDepth input_depth() const override { return InputDepth::Bits8; }
 
  private:

@@ -2,7 +2,7 @@
 // by cnn/train.py, exported to ONNX and run with OpenCV's cv::dnn. Float
 // descriptors, unit length, matched with L2 (sec. 4.3.4).
 //
-// - Patches: datasets/cnn_patches.h, the same code that exported the
+// - Patches: features/cnn_patch.h, the same code that exported the
 //   training patches (window = patchScale x keypoint size, resampled to
 //   inputSize, standardised per patch), so training and deployment see the
 //   same input. 8-bit (the AGC view, as trained) or 16-bit raw counts: the
@@ -25,9 +25,9 @@
 #include <thread>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
-#include "datasets/cnn_patches.h"
+#include "features/cnn_patch.h"
 
 namespace firebot {
 namespace {
@@ -74,7 +74,8 @@ class CnnDescriptor final : public Descriptor {
     check_shapes(workers_.front()->net);
   }
 
-  cv::Mat compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints) const override {
+  cv::Mat describe(const Frame& frame, std::vector<cv::KeyPoint>& keypoints, std::vector<int>& kept_index,
+                   const DetectionScratch&) const override {
     const cv::Mat& image = input_image(frame, depth_);
     detection_mask(frame);  // validates the mask; description itself ignores it
     const int side = geometry_.size;
@@ -82,17 +83,19 @@ class CnnDescriptor final : public Descriptor {
     std::vector<cv::KeyPoint> kept;
     kept.reserve(keypoints.size());
     cv::Mat patch;
-    for (const cv::KeyPoint& kp : keypoints) {
+    for (std::size_t i = 0; i < keypoints.size(); ++i) {
+      const cv::KeyPoint& kp = keypoints[i];
       if (!cnn::extract_patch(image, kp, geometry_, patch)) continue;
       cnn::standardise_patch(patch, patches.ptr<float>(static_cast<int>(kept.size())));
       kept.push_back(kp);
+      kept_index.push_back(static_cast<int>(i));
     }
     keypoints = std::move(kept);
     cv::Mat descriptors(static_cast<int>(keypoints.size()), descriptor_size_, CV_32F);
     run_slices(patches.rowRange(0, static_cast<int>(keypoints.size())), descriptors);
     return descriptors;
   }
-  DescriptorNorm norm() const override { return DescriptorNorm::L2; }
+  DescriptorInfo info() const override { return {descriptor_size_, CV_32F, DescriptorNorm::L2}; }
   InputDepth input_depth() const override { return depth_; }
 
  private:

@@ -13,7 +13,7 @@
 // orientation replaces kp.angle (degrees) when orientationNormalized.
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/binary_pattern.h"
 #include "plugins/common/freak_training.h"
@@ -52,7 +52,8 @@ class FreakDescriptor final : public Descriptor {
     options_.orientation_normalized = p["orientationNormalized"].get<bool>();
   }
 
-  cv::Mat compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints) const override {
+  cv::Mat describe(const Frame& frame, std::vector<cv::KeyPoint>& keypoints, std::vector<int>& kept_index,
+                   const DetectionScratch&) const override {
     const cv::Mat& image = input_image(frame, depth_);
     detection_mask(frame);  // validates the mask; description itself ignores it
     const freak::RetinaSampler sampler(image, options_);
@@ -61,15 +62,17 @@ class FreakDescriptor final : public Descriptor {
     std::vector<cv::KeyPoint> kept;
     kept.reserve(keypoints.size());
     std::array<float, freak::kPoints> means{};
-    for (cv::KeyPoint kp : keypoints) {
+    for (std::size_t i = 0; i < keypoints.size(); ++i) {
+      cv::KeyPoint kp = keypoints[i];
       if (!sampler.sample(kp, means)) continue;
       freak::freak_tests(means, pairs_, descriptors.ptr<std::uint8_t>(static_cast<int>(kept.size())));
       kept.push_back(kp);
+      kept_index.push_back(static_cast<int>(i));
     }
     keypoints = std::move(kept);
     return descriptors.rowRange(0, static_cast<int>(keypoints.size())).clone();
   }
-  DescriptorNorm norm() const override { return DescriptorNorm::Hamming; }
+  DescriptorInfo info() const override { return {freak::kDescriptorPairs / 8, CV_8U, DescriptorNorm::Hamming}; }
   InputDepth input_depth() const override { return depth_; }
 
  private:

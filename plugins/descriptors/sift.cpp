@@ -5,19 +5,21 @@
 // sampled in the Gaussian pyramid, whose blur depends on nOctaveLayers and
 // sigma, so those two are parameters here with the extractor's thesis values.
 // OpenCV reads the pyramid level from the keypoint's packed `octave` field
-// (octave | layer << 8). Keypoints of other detectors: octave 0 (GFTT, FAST)
-// is described on the full-resolution octave at the keypoint's size; a small
-// level number (ORB's, SURF's) is read as a SIFT octave, i.e. described on
-// that coarser octave (geometry stays right, blur grows); a code that decodes
-// to no valid octave makes OpenCV assert, which becomes a firebot::Error.
+// (octave | layer << 8). Descriptors never read `octave` (features/features.h),
+// so the code is recovered from the keypoint's size
+// (plugins/common/sift_octave.h): exactly the detector's for SIFT keypoints
+// found with the same sigma and nOctaveLayers, the level of matching blur for
+// any other extractor's.
 // Measured: identical to cv::SIFT::compute, and within 6 % (relative L2) of
 // OpenCV's one-call detectAndCompute (see tests/test_opencv_plugins.cpp).
 
 #include <opencv2/features2d.hpp>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
+#include "plugins/common/opencv_compute.h"
+#include "plugins/common/sift_octave.h"
 
 namespace firebot {
 namespace {
@@ -29,20 +31,21 @@ class SiftDescriptor final : public Descriptor {
   explicit SiftDescriptor(const Json& p)
       : n_octave_layers_(p["nOctaveLayers"].get<int>()), sigma_(p["sigma"].get<double>()) {}
 
-  cv::Mat compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints) const override {
+  cv::Mat describe(const Frame& frame, std::vector<cv::KeyPoint>& keypoints, std::vector<int>& kept,
+                   const DetectionScratch&) const override {
     const cv::Mat& image = input_image(frame, InputDepth::Bits8);
-    if (keypoints.empty()) return cv::Mat(0, kSiftDescriptorLength, CV_32FC1);
-    cv::Mat descriptors;
-    try {
-      // nFeatures and the thresholds only affect detection; 0 / defaults here.
-      const auto sift = cv::SIFT::create(0, n_octave_layers_, 0.04, 10.0, sigma_);
-      sift->compute(image, keypoints, descriptors);
-    } catch (const cv::Exception& e) {
-      throw Error(std::string("descriptor 'sift': OpenCV failed: ") + e.what());
+    std::vector<int> octaves(keypoints.size());
+    for (std::size_t i = 0; i < keypoints.size(); ++i) {
+      octaves[i] = keypoints[i].octave;
+      keypoints[i].octave = sift::packed_from_size(keypoints[i].size, sigma_, n_octave_layers_, image.size());
     }
+    // nFeatures and the thresholds only affect detection; 0 / defaults here.
+    const auto sift = cv::SIFT::create(0, n_octave_layers_, 0.04, 10.0, sigma_);
+    cv::Mat descriptors = compute_with_opencv(*sift, image, keypoints, kept, "descriptor 'sift'");
+    for (std::size_t i = 0; i < keypoints.size(); ++i) keypoints[i].octave = octaves[static_cast<std::size_t>(kept[i])];
     return descriptors;
   }
-  DescriptorNorm norm() const override { return DescriptorNorm::L2; }
+  DescriptorInfo info() const override { return {kSiftDescriptorLength, CV_32F, DescriptorNorm::L2}; }
   InputDepth input_depth() const override { return InputDepth::Bits8; }
 
  private:

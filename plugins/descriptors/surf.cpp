@@ -14,7 +14,7 @@
 // are dropped; windows that stick out of the image are described from the
 // part inside (clipped Haar wavelets).
 
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/surf_core.h"
 
@@ -29,14 +29,24 @@ class SurfDescriptor final : public Descriptor {
         reuse_orientation_(p["reuseOrientation"].get<bool>()),
         depth_(p["depth"].get<std::string>() == "16" ? InputDepth::Bits16 : InputDepth::Bits8) {}
 
-  cv::Mat compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints) const override {
-    // The extractor's table when it has just detected on this image, else a new one.
-    const auto table = surf::integral_for_description(input_image(frame, depth_));
+  cv::Mat describe(const Frame& frame, std::vector<cv::KeyPoint>& keypoints, std::vector<int>& kept,
+                   const DetectionScratch& scratch) const override {
+    const cv::Mat& image = input_image(frame, depth_);
+    // The "surf" extractor's table when it has just detected on this image, else a new one.
+    const auto* shared = std::any_cast<surf::IntegralScratch>(&scratch);
+    const auto table = shared != nullptr && shared->built_from(image) ? shared->table
+                                                                       : std::make_shared<const surf::IntegralImage>(image);
     const surf::IntegralImage& integral = *table;
-    std::erase_if(keypoints, [&](const cv::KeyPoint& k) {
-      return !(k.size > 0) || !(k.pt.x >= 0 && k.pt.y >= 0 && k.pt.x <= integral.width() - 1 &&
-                                k.pt.y <= integral.height() - 1);
-    });
+    std::size_t out = 0;
+    for (std::size_t i = 0; i < keypoints.size(); ++i) {
+      const cv::KeyPoint& k = keypoints[i];
+      if (!(k.size > 0) || !(k.pt.x >= 0 && k.pt.y >= 0 && k.pt.x <= integral.width() - 1 &&
+                             k.pt.y <= integral.height() - 1))
+        continue;
+      keypoints[out++] = k;
+      kept.push_back(static_cast<int>(i));
+    }
+    keypoints.resize(out);
     cv::Mat descriptors(static_cast<int>(keypoints.size()), surf::descriptor_length(extended_), CV_32F);
     for (const std::size_t k : surf::top_to_bottom_order(keypoints)) {
       cv::KeyPoint& keypoint = keypoints[k];
@@ -48,7 +58,7 @@ class SurfDescriptor final : public Descriptor {
     }
     return descriptors;
   }
-  DescriptorNorm norm() const override { return DescriptorNorm::L2; }
+  DescriptorInfo info() const override { return {surf::descriptor_length(extended_), CV_32F, DescriptorNorm::L2}; }
   InputDepth input_depth() const override { return depth_; }
 
  private:

@@ -9,7 +9,7 @@
 #include <opencv2/features2d.hpp>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/brisk_factory.h"
 
@@ -21,7 +21,7 @@ class BriskExtractor final : public Extractor {
   explicit BriskExtractor(const Json& p)
       : brisk_(make_brisk("extractor 'brisk'", p["threshold"].get<int>(), p["octaves"].get<int>(), p["patternScale"].get<double>())) {}
 
-  std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
+  std::vector<cv::KeyPoint> detect_keypoints(const Frame& frame, DetectionScratch&) const override {
     const cv::Mat& image = input_image(frame, InputDepth::Bits8);
     const cv::Mat mask = detection_mask(frame);
     std::vector<cv::KeyPoint> keypoints;

@@ -3,7 +3,7 @@
 
 #include <opencv2/features2d.hpp>
 
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 
 namespace firebot {
@@ -16,7 +16,7 @@ class FastExtractor final : public Extractor {
         non_max_suppression_(p["nonMaxSuppression"].get<bool>()),
         type_(to_detector_type(p["detectorType"].get<std::string>())) {}
 
-  std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
+  std::vector<cv::KeyPoint> detect_keypoints(const Frame& frame, DetectionScratch&) const override {
     const auto detector = cv::FastFeatureDetector::create(threshold_, non_max_suppression_, type_);
     std::vector<cv::KeyPoint> keypoints;
     detector->detect(input_image(frame, InputDepth::Bits8), keypoints, detection_mask(frame));

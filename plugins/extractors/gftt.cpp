@@ -13,7 +13,7 @@
 #include <opencv2/features2d.hpp>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 
 namespace firebot {
@@ -32,7 +32,7 @@ class GfttExtractor final : public Extractor {
     if (!(quality_level_ > 0.0)) throw ConfigError("extractor 'gftt': qualityLevel must be > 0");
   }
 
-  std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
+  std::vector<cv::KeyPoint> detect_keypoints(const Frame& frame, DetectionScratch&) const override {
     const cv::Mat& image = input_image(frame, InputDepth::Bits8);
     const cv::Mat mask = detection_mask(frame);
     std::vector<cv::KeyPoint> keypoints;

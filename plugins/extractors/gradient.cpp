@@ -12,7 +12,7 @@
 // are shuffled over the whole image ("equal chance"), and "within the disc"
 // means closer than minDistance.
 
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/gradient_common.h"
 
@@ -28,7 +28,7 @@ class GradientExtractor final : public Extractor {
     params_.seed = static_cast<std::uint32_t>(p["seed"].get<long long>());
   }
 
-  std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
+  std::vector<cv::KeyPoint> detect_keypoints(const Frame& frame, DetectionScratch&) const override {
     const cv::Mat& image = input_image(frame, depth_);
     const cv::Mat mask = detection_mask(frame);
     if (!mask.empty() && mask.size() != image.size())

@@ -32,7 +32,7 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 
 namespace firebot {
@@ -106,7 +106,7 @@ class HarrisLaplaceExtractor final : public Extractor {
         max_corners_(p["maxCorners"].get<int>()),
         num_layers_(p["num_layers"].get<int>()) {}
 
-  std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
+  std::vector<cv::KeyPoint> detect_keypoints(const Frame& frame, DetectionScratch&) const override {
     const cv::Mat& image = input_image(frame, InputDepth::Bits8);
     const cv::Mat mask = detection_mask(frame);
     const double xi = std::pow(2.0, 1.0 / num_layers_);

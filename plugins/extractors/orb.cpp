@@ -32,7 +32,7 @@
 #include <opencv2/features2d.hpp>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 
 namespace firebot {
@@ -55,7 +55,7 @@ class OrbExtractor final : public Extractor {
                         ") must be below nlevels (" + std::to_string(n_levels_) + ")");
   }
 
-  std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
+  std::vector<cv::KeyPoint> detect_keypoints(const Frame& frame, DetectionScratch&) const override {
     const cv::Mat& image = input_image(frame, InputDepth::Bits8);
     const cv::Mat mask = detection_mask(frame);
     std::vector<cv::KeyPoint> keypoints;

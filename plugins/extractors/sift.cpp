@@ -7,14 +7,18 @@
 // first level by max(sqrt(sigma^2 - 1), 0.1) = 0.1: almost no smoothing, many
 // small, noise-driven blobs. That is valid for OpenCV (no assertion) and is
 // what the thesis ran, so we keep it.
-// The keypoints carry OpenCV's packed octave/layer code in `octave`; the
-// "sift" descriptor plugin relies on it to pick the pyramid level.
+// OpenCV's packed octave/layer code is turned into a plain level
+// (plugins/common/sift_octave.h), 2^(1/nOctaveLayers) coarser per level, as
+// features/features.h asks; the "sift" descriptor recovers OpenCV's code
+// from the keypoint's size.
 
+#include <cmath>
 #include <opencv2/features2d.hpp>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
+#include "plugins/common/sift_octave.h"
 
 namespace firebot {
 namespace {
@@ -28,7 +32,7 @@ class SiftExtractor final : public Extractor {
         edge_threshold_(p["edgeThreshold"].get<double>()),
         sigma_(p["sigma"].get<double>()) {}
 
-  std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
+  std::vector<cv::KeyPoint> detect_keypoints(const Frame& frame, DetectionScratch&) const override {
     const cv::Mat& image = input_image(frame, InputDepth::Bits8);
     const cv::Mat mask = detection_mask(frame);
     std::vector<cv::KeyPoint> keypoints;
@@ -38,9 +42,11 @@ class SiftExtractor final : public Extractor {
     } catch (const cv::Exception& e) {
       throw Error(std::string("extractor 'sift': OpenCV failed: ") + e.what());
     }
+    for (cv::KeyPoint& kp : keypoints) kp.octave = sift::level_from_packed(kp.octave, n_octave_layers_);
     return keypoints;
   }
   InputDepth input_depth() const override { return InputDepth::Bits8; }
+  double scale_factor() const override { return std::exp2(1.0 / n_octave_layers_); }
 
  private:
   int n_features_;

@@ -9,10 +9,11 @@
 // as many blobs as on its AGC'd 8-bit view.
 // Each keypoint gets its SURF orientation (angle in degrees) unless upright,
 // the sign of the Laplacian in class_id and its octave. The "surf"
-// descriptor reuses that angle by default (its reuseOrientation), so the
-// orientation is computed once per keypoint.
+// descriptor can reuse that angle (its reuseOrientation), so the
+// orientation is computed once per keypoint, and through detect_and_describe
+// the integral image, so it is built once per image.
 
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/surf_core.h"
 
@@ -29,15 +30,18 @@ class SurfExtractor final : public Extractor {
     params_.octave_layers = p["nOctaveLayers"].get<int>();
   }
 
-  std::vector<cv::KeyPoint> detect(const Frame& frame) const override {
-    // Kept for the "surf" descriptor, which describes this frame next in a pipeline.
-    const auto integral = surf::integral_for_detection(input_image(frame, depth_));
+  std::vector<cv::KeyPoint> detect_keypoints(const Frame& frame, DetectionScratch& scratch) const override {
+    const cv::Mat& image = input_image(frame, depth_);
+    const auto integral = std::make_shared<const surf::IntegralImage>(image);
+    // Left for the "surf" descriptor (detect_and_describe).
+    scratch = surf::IntegralScratch{image.data, image.size(), image.type(), integral};
     std::vector<cv::KeyPoint> keypoints = surf::detect_fast_hessian(*integral, params_, detection_mask(frame));
     for (const std::size_t k : surf::top_to_bottom_order(keypoints))
       keypoints[k].angle = upright_ ? 0.f : surf::dominant_orientation(*integral, keypoints[k]);
     return keypoints;
   }
   InputDepth input_depth() const override { return depth_; }
+  double scale_factor() const override { return 2.0; }  // octave o: filters and sampling step 2^o
 
  private:
   surf::DetectorParams params_;

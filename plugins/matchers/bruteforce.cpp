@@ -5,10 +5,10 @@
 #include <opencv2/features2d.hpp>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/hamming.h"
-#include "plugins/common/l2_match.h"
+#include "features/hamming.h"
+#include "features/l2_match.h"
 
 namespace firebot {
 namespace {

@@ -14,7 +14,7 @@
 #include <opencv2/core/hal/hal.hpp>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 
 namespace firebot {

@@ -25,7 +25,7 @@
 #include <map>
 
 #include "core/error.h"
-#include "core/features.h"
+#include "features/features.h"
 #include "core/registry.h"
 #include "plugins/common/ncc.h"
 
@@ -83,7 +83,9 @@ class NccMatcher final : public Matcher {
   // The thesis's use (sec. 4.2): no right detection; each tracked position
   // becomes a right keypoint with the left keypoint's size and angle.
   std::vector<cv::DMatch> track(const FeatureSet& left, const Frame& right_frame,
-                                std::vector<cv::KeyPoint>& right_keypoints) const override {
+                                std::vector<cv::KeyPoint>& right_keypoints,
+                                const std::vector<cv::Point2f>& predicted) const override {
+    if (!predicted.empty()) throw ConfigError("matcher 'ncc': tracking from predicted positions is not supported yet");
     if (left.frame == nullptr) throw ConfigError("matcher 'ncc': the left feature set needs its frame");
     right_keypoints.clear();
     std::vector<cv::DMatch> matches;

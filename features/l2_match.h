@@ -4,7 +4,7 @@
 // train row at a time with eight independent partial sums per row (which
 // the compiler turns into vector registers; an AVX2 copy is chosen at run
 // time), and cross-check done in the same single pass over all pairs, as
-// plugins/common/hamming.h does for binary descriptors.
+// features/hamming.h does for binary descriptors.
 // Why: cv::BFMatcher(NORM_L2, crossCheck) took ~90 % of a SURF or CNN stereo
 // pair's matching time (69 ms for 1200 x 1200 128-d descriptors here).
 // Semantics equal cv::BFMatcher(cv::NORM_L2, crossCheck): for each query row

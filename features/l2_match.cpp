@@ -1,4 +1,4 @@
-#include "plugins/common/l2_match.h"
+#include "features/l2_match.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,29 +1,30 @@
 #pragma once
-// A feature pipeline of the benchmark (and of SLAM): extractor + optional
+// A feature pipeline of the benchmark and of the SLAM: extractor + optional
 // descriptor + matcher, built from the JSON pipeline objects of DESIGN.md:
 //   { "name": "SURF-BRIEF", "extractor": {"type": "surf", "params": {...}},
 //     "descriptor": {"type": "brief"}, "matcher": {"type": "bruteforce"} }
 // A pipeline whose matcher tracks (the gradient method's NCC tracker) has no
-// descriptor and detects on the left image only.
+// descriptor and detects on the left image only. Its parts are public: the
+// SLAM frontend calls features() per frame with its own budget and mask and
+// the matcher's knn / ratio / window searches; the benchmark times run()
+// (bench/bench_runner.cpp).
 
 #include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "core/features.h"
 #include "core/params.h"
+#include "features/features.h"
 
 namespace firebot {
 
 // What one stereo pair gives: keypoints of both images (for a tracker the
-// right ones are the tracked positions), the matches, and the time of the
-// timed part (detection + description + matching) in seconds.
+// right ones are the tracked positions) and the matches.
 struct PairFeatures {
   std::vector<cv::KeyPoint> left;
   std::vector<cv::KeyPoint> right;
   std::vector<cv::DMatch> matches;
-  double seconds = 0.0;
 };
 
 class Pipeline {
@@ -37,8 +38,16 @@ class Pipeline {
   const std::string& matcher_type() const { return matcher_type_; }
   bool tracks() const { return matcher_->tracks(); }
 
-  // Runs the pipeline on a preprocessed, rectified pair, timing it with a
-  // steady clock. Single-threaded only if the caller set cv::setNumThreads(1).
+  const Extractor& extractor() const { return *extractor_; }
+  const Descriptor* descriptor() const { return descriptor_.get(); }  // nullptr for trackers
+  const Matcher& matcher() const { return *matcher_; }
+
+  // Keypoints and descriptors of one frame (detect_and_describe).
+  FeatureSet features(const Frame& frame, const DetectOptions& options = {}) const;
+
+  // The benchmark's protocol on a preprocessed, rectified pair: features of
+  // both images and the matcher's match(), or features of the left image
+  // and the matcher's track() into the right one.
   PairFeatures run(const Frame& left, const Frame& right) const;
 
  private:

@@ -1,4 +1,4 @@
-#include "core/agc_job.h"
+#include "apps/agc_job.h"
 
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>

@@ -1,6 +1,5 @@
-#include "bench/pipeline.h"
+#include "features/pipeline.h"
 
-#include <chrono>
 #include <set>
 
 #include "core/error.h"
@@ -50,22 +49,20 @@ Pipeline::Pipeline(const Json& spec, const std::string& where) {
     throw ConfigError(here + ": matcher '" + matcher_type_ + "' tracks without descriptors; remove \"descriptor\"");
 }
 
+FeatureSet Pipeline::features(const Frame& frame, const DetectOptions& options) const {
+  return detect_and_describe(*extractor_, descriptor_.get(), frame, options);
+}
+
 PairFeatures Pipeline::run(const Frame& left, const Frame& right) const {
-  using Clock = std::chrono::steady_clock;
   PairFeatures out;
-  const auto start = Clock::now();
-  FeatureSet l{&left, extractor_->detect(left), {}, DescriptorNorm::L2};
+  FeatureSet l = features(left);
   if (matcher_->tracks()) {
     out.matches = matcher_->track(l, right, out.right);
   } else {
-    FeatureSet r{&right, extractor_->detect(right), {}, descriptor_->norm()};
-    l.norm = descriptor_->norm();
-    l.descriptors = descriptor_->compute(left, l.keypoints);
-    r.descriptors = descriptor_->compute(right, r.keypoints);
+    FeatureSet r = features(right);
     out.matches = matcher_->match(l, r);
     out.right = std::move(r.keypoints);
   }
-  out.seconds = std::chrono::duration<double>(Clock::now() - start).count();
   out.left = std::move(l.keypoints);
   return out;
 }

@@ -1,4 +1,4 @@
-#include "plugins/common/hamming.h"
+#include "features/hamming.h"
 
 #include <algorithm>
 #include <cstring>
