@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/progress.h"
+#include "features/frame_preparation.h"
 
 namespace firebot {
 namespace {
@@ -84,16 +85,15 @@ AgcJobSummary run_agc_job(const AgcJobOptions& options) {
 
   Json frames = Json::array();
   std::vector<std::uint64_t> histogram(65536 / options.histogram_bin_width, 0);
-  FrozenFrameDetector frozen_left(options.thermal.frozen_max_mean_abs_diff);
-  FrozenFrameDetector frozen_right(options.thermal.frozen_max_mean_abs_diff);
+  FramePreparation preparation(options.thermal);  // the cameras' geometry: no rectification
   std::string error;
 
   try {
     PrefetchingReader reader(dataset, indices);
     Progress progress("agc", indices.size(), options.progress);
     while (auto pair = reader.next()) {
-      const ThermalStats left = preprocess_frame(pair->left, options.thermal, frozen_left);
-      const ThermalStats right = preprocess_frame(pair->right, options.thermal, frozen_right);
+      const ThermalStats left = preparation.prepare(pair->left, Side::Left);
+      const ThermalStats right = preparation.prepare(pair->right, Side::Right);
       add_to_histogram(pair->left.raw16, options.histogram_bin_width, histogram);
       add_to_histogram(pair->right.raw16, options.histogram_bin_width, histogram);
       if (options.write_images) {

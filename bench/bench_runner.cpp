@@ -12,6 +12,7 @@
 #include "bench/ground_truth.h"
 #include "core/error.h"
 #include "core/progress.h"
+#include "features/frame_preparation.h"
 
 namespace firebot {
 namespace fs = std::filesystem;
@@ -232,21 +233,16 @@ std::string dataset_name(const fs::path& root) {
 // pairs are skipped (and counted) when asked. Never timed.
 std::vector<PreparedPair> prepare_chunk(const AslDataset& dataset, const std::vector<std::size_t>& indices,
                                         std::size_t begin, std::size_t end, const BenchOptions& options,
-                                        const Rectification& rect, const StereoGroundTruth& truth,
-                                        FrozenFrameDetector& frozen_left, FrozenFrameDetector& frozen_right,
+                                        FramePreparation& preparation, const StereoGroundTruth& truth,
                                         std::size_t& frozen_skipped) {
   std::vector<PreparedPair> chunk;
   for (std::size_t k = begin; k < end; ++k) {
     PreparedPair p;
     p.frames = dataset.load_pair(indices[k]);
-    preprocess_frame(p.frames.left, options.thermal, frozen_left);
-    preprocess_frame(p.frames.right, options.thermal, frozen_right);
-    if (options.skip_frozen && (p.frames.left.frozen || p.frames.right.frozen)) {
+    if (!preparation.prepare(p.frames) && options.skip_frozen) {
       ++frozen_skipped;
       continue;
     }
-    rectify_frame(p.frames.left, rect, true);
-    rectify_frame(p.frames.right, rect, false);
     p.depth_m = truth.depth_for(p.frames.t_ns);
     chunk.push_back(std::move(p));
   }
@@ -306,11 +302,10 @@ void run_dataset(const fs::path& root, const BenchOptions& options,
   if (indices.empty()) throw DataError(root, "no stereo pairs to benchmark (none paired, or the selection is empty)");
   const Rectification rect = build_rectification(*dataset.calibration(), options.rectification_alpha);
   const StereoGroundTruth truth(root, *dataset.calibration(), rect);
+  FramePreparation preparation(options.thermal, rect);
 
   const std::string name = dataset_name(root);
   std::vector<std::vector<FrameRecord>> records(pipelines.size());
-  FrozenFrameDetector frozen_left(options.thermal.frozen_max_mean_abs_diff);
-  FrozenFrameDetector frozen_right(options.thermal.frozen_max_mean_abs_diff);
   std::size_t frozen_skipped = 0;
   // Writes the dataset's block from what was measured; `error` marks a
   // dataset cut short (a corrupt frame), whose means cover the pairs before it.
@@ -346,7 +341,7 @@ void run_dataset(const fs::path& root, const BenchOptions& options,
     for (std::size_t begin = 0; begin < indices.size(); begin += options.chunk_pairs) {
       const std::size_t end = std::min(indices.size(), begin + options.chunk_pairs);
       const auto chunk =
-          prepare_chunk(dataset, indices, begin, end, options, rect, truth, frozen_left, frozen_right, frozen_skipped);
+          prepare_chunk(dataset, indices, begin, end, options, preparation, truth, frozen_skipped);
       measure_chunk(pipelines, chunk, options, truth.available() ? &truth : nullptr, records);
       done = end;
       progress.advance(end - begin);

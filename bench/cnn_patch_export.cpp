@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/progress.h"
+#include "features/frame_preparation.h"
 #include "core/registry.h"
 
 namespace firebot::cnn {
@@ -95,18 +96,13 @@ void collect_dataset(const fs::path& root, const PatchExportOptions& options,
   for (const std::size_t i : dataset.select(options.selection))
     if (!truth.depth_for(dataset.pairs()[i].t_ns).empty()) indices.push_back(i);
 
-  FrozenFrameDetector frozen_left(options.thermal.frozen_max_mean_abs_diff);
-  FrozenFrameDetector frozen_right(options.thermal.frozen_max_mean_abs_diff);
+  FramePreparation preparation(options.thermal, rect);  // the benchmark's view of the pair
   const std::size_t patches_before = c.counts.patches;
   Progress progress("cnn-patches " + root.filename().string(), indices.size(), options.progress);
   for (const std::size_t index : indices) {
     progress.advance();
-    StereoFrame pair = dataset.load_pair(index);
-    preprocess_frame(pair.left, options.thermal, frozen_left);
-    preprocess_frame(pair.right, options.thermal, frozen_right);
+    StereoFrame pair = preparation.load(dataset, index);
     if (pair.left.frozen || pair.right.frozen) continue;  // a repeated image, not a new view
-    rectify_frame(pair.left, rect, true);  // the benchmark's view of the pair
-    rectify_frame(pair.right, rect, false);
     const cv::Mat depth = truth.depth_for(pair.t_ns);
     const auto group = static_cast<std::int32_t>(c.counts.pairs_used);
     const std::size_t before = c.counts.patches;

@@ -6,6 +6,7 @@
 
 #include "features/features.h"
 #include "core/progress.h"
+#include "features/frame_preparation.h"
 #include "core/registry.h"
 
 namespace firebot {
@@ -36,14 +37,13 @@ std::vector<KeypointSurveyRow> survey_one(const std::filesystem::path& path, con
   if (dataset.calibration()) rect = build_rectification(*dataset.calibration(), options.rectification_alpha);
 
   std::vector<RunningStats> stats(extractors.size());
-  FrozenFrameDetector frozen(options.thermal.frozen_max_mean_abs_diff);
+  FramePreparation preparation(options.thermal, rect);
   PrefetchingReader reader(dataset, indices);
   Progress progress("keypoints " + path.filename().string(), indices.size(), options.progress);
   while (auto pair = reader.next()) {
     progress.advance();
-    preprocess_frame(pair->left, options.thermal, frozen);
+    preparation.prepare(pair->left, Side::Left);  // the left frame as the protocol sees it
     if (pair->left.frozen && options.skip_frozen) continue;
-    if (rect) rectify_frame(pair->left, *rect, true);  // the left frame as the protocol sees it
     for (std::size_t e = 0; e < extractors.size(); ++e)
       stats[e].add(static_cast<double>(extractors[e]->detect(pair->left).size()));
   }

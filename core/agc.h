@@ -29,17 +29,24 @@
 
 namespace firebot {
 
+// The AGC's parameters with their defaults and ranges (the one place the
+// defaults are written; AgcParams and configs/thermal.json follow it, tested).
+const ParamSchema& agc_schema();
+
 struct AgcParams {
-  double lower_percent = 0.0;      // p_l [%], sec. 5.1
-  double upper_percent = 99.0;     // p_u [%], sec. 5.1
-  int max_intensity = 40000;       // I_max, sec. 5.1 (fig. 5.1: the local minimum near 40000)
+  // p_l [%], sec. 5.1 (0)
+  double lower_percent = schema_default(agc_schema(), "lower_percent").get<double>();
+  // p_u [%], sec. 5.1 (99)
+  double upper_percent = schema_default(agc_schema(), "upper_percent").get<double>();
+  // I_max, sec. 5.1 (40000; fig. 5.1: the local minimum near 40000)
+  int max_intensity = schema_default(agc_schema(), "max_intensity").get<int>();
   // b_d in (0, 1]. The thesis does not state its value; 0.5 puts the mean at
   // mid-gray, which leaves head-room both ways.
-  double target_brightness = 0.5;
-  bool brightness_correction = true;  // apply eqs. 10-11
+  double target_brightness = schema_default(agc_schema(), "target_brightness").get<double>();
+  // apply eqs. 10-11
+  bool brightness_correction = schema_default(agc_schema(), "brightness_correction").get<bool>();
 };
 
-const ParamSchema& agc_schema();
 AgcParams agc_params_from_json(const Json& params);  // validated (ConfigError)
 Json to_json(const AgcParams& params);
 

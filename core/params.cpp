@@ -125,4 +125,10 @@ Json read_json_file(const std::string& path) {
   return parse_json_text(text.str(), path);
 }
 
+const Json& schema_default(const ParamSchema& schema, const std::string& name) {
+  for (const ParamSpec& spec : schema)
+    if (spec.name == name) return spec.default_value;
+  throw std::logic_error("no parameter '" + name + "' in the schema");
+}
+
 }  // namespace firebot

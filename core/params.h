@@ -33,6 +33,11 @@ using ParamSchema = std::vector<ParamSpec>;
 // lists the valid names), has a value of the wrong type, or is out of range.
 Json resolve_params(const ParamSchema& schema, const Json& given, const std::string& context);
 
+// The default of parameter `name` (std::logic_error when the schema has none:
+// a typo in our own code). Lets a C++ struct take its member defaults from
+// the schema, so the schema stays the one place they are written.
+const Json& schema_default(const ParamSchema& schema, const std::string& name);
+
 // A human-readable name of the parameter's type: "bool", "int", "number", ...
 std::string param_type_name(const Json& default_value);
 

@@ -39,8 +39,6 @@ void FrozenFrameDetector::reset() {
   last_diff_ = -1.0;
 }
 
-namespace {
-
 const ParamSchema& hot_mask_schema() {
   static const ParamSchema schema = {
       {"enabled", true, "mask pixels above agc.max_intensity for detection"},
@@ -58,7 +56,6 @@ const ParamSchema& frozen_schema() {
   return schema;
 }
 
-}  // namespace
 
 ThermalParams thermal_params_from_json(const Json& config) {
   const ParamSchema sections = {

@@ -15,6 +15,11 @@
 
 namespace firebot {
 
+// The schemas of the "hot_mask" and "frozen" sections (the AGC's: agc_schema()),
+// the one place their defaults are written.
+const ParamSchema& hot_mask_schema();
+const ParamSchema& frozen_schema();
+
 // Pixels above `max_intensity`, dilated by a disc of radius `margin_px`, are
 // unusable for detection: hot smoke under the ceiling and flames change from
 // frame to frame and their edges are not fixed in the scene (sec. 3, 5.1).
@@ -27,7 +32,9 @@ cv::Mat hot_region_mask(const cv::Mat& raw16, int max_intensity, int margin_px);
 // as "the robot stands still".
 class FrozenFrameDetector {
  public:
-  explicit FrozenFrameDetector(double max_mean_abs_diff = 0.5) : threshold_(max_mean_abs_diff) {}
+  explicit FrozenFrameDetector(
+      double max_mean_abs_diff = schema_default(frozen_schema(), "max_mean_abs_diff").get<double>())
+      : threshold_(max_mean_abs_diff) {}
   // True when `raw` repeats the previous image. A size or type change is never frozen.
   bool update(const cv::Mat& raw);
   // Consecutive frozen frames up to and including the last update.
@@ -44,9 +51,9 @@ class FrozenFrameDetector {
 
 struct ThermalParams {
   AgcParams agc;
-  bool hot_mask_enabled = true;
-  int hot_mask_margin_px = 5;
-  double frozen_max_mean_abs_diff = 0.5;
+  bool hot_mask_enabled = schema_default(hot_mask_schema(), "enabled").get<bool>();
+  int hot_mask_margin_px = schema_default(hot_mask_schema(), "margin_px").get<int>();
+  double frozen_max_mean_abs_diff = schema_default(frozen_schema(), "max_mean_abs_diff").get<double>();
 };
 
 // Parses {"agc": {...}, "hot_mask": {...}, "frozen": {...}}; every section and

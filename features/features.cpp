@@ -1,6 +1,7 @@
 #include "features/features.h"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 
 #include "core/error.h"
@@ -114,8 +115,33 @@ std::vector<cv::KeyPoint> Extractor::detect(const Frame& frame, const DetectOpti
   return keypoints;
 }
 
+namespace {
+
+// Keypoints no descriptor can describe: centre outside the image, a size that
+// is not positive, anything not finite. Dropped here so that no plugin ever
+// samples outside the image for them (OpenCV's SIFT would describe them
+// from clamped pixels). Returns the input indices of the rest.
+std::vector<int> drop_undescribable(std::vector<cv::KeyPoint>& keypoints, cv::Size size) {
+  std::vector<int> index;
+  index.reserve(keypoints.size());
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < keypoints.size(); ++i) {
+    const cv::KeyPoint& k = keypoints[i];
+    const bool inside = k.pt.x >= 0.f && k.pt.y >= 0.f && k.pt.x <= static_cast<float>(size.width - 1) &&
+                        k.pt.y <= static_cast<float>(size.height - 1);  // false for NaN too
+    if (!inside || !(k.size > 0.f) || !std::isfinite(k.size) || !std::isfinite(k.angle)) continue;
+    keypoints[out++] = k;
+    index.push_back(static_cast<int>(i));
+  }
+  keypoints.resize(out);
+  return index;
+}
+
+}  // namespace
+
 cv::Mat Descriptor::compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints, std::vector<int>* kept,
                             const DetectionScratch& scratch) const {
+  const std::vector<int> describable = drop_undescribable(keypoints, frame_size(frame));
   const std::size_t given = keypoints.size();
   std::vector<int> rows;
   rows.reserve(given);
@@ -133,7 +159,10 @@ cv::Mat Descriptor::compute(const Frame& frame, std::vector<cv::KeyPoint>& keypo
   for (std::size_t i = 0; i < rows.size(); ++i)
     if (rows[i] < 0 || static_cast<std::size_t>(rows[i]) >= given || (i > 0 && rows[i] <= rows[i - 1]))
       throw std::logic_error("descriptor returned kept indices that are not increasing indices of the input");
-  if (kept != nullptr) *kept = std::move(rows);
+  if (kept != nullptr) {
+    for (int& row : rows) row = describable[static_cast<std::size_t>(row)];
+    *kept = std::move(rows);
+  }
   return descriptors;
 }
 

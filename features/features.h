@@ -105,7 +105,8 @@ class Descriptor {
   virtual ~Descriptor() = default;
 
   // One row per keypoint. May drop keypoints it cannot describe (too close to
-  // the border): `keypoints` is shrunk to the described ones, in their order,
+  // the border; a centre outside the image, a size <= 0 or a non-finite field
+  // always): `keypoints` is shrunk to the described ones, in their order,
   // and `kept` (when given) receives for each row the index the keypoint had
   // in the input. The matrix has info().length columns of info().type, also
   // when it has no rows. `scratch` is what the extractor left for this frame
@@ -147,7 +148,9 @@ struct MatchWindow {
   // CV_8UC1, query rows x train rows: nonzero = this pair may match. Empty: all.
   cv::Mat candidates;
   // Per query keypoint, where it is expected in the train image [px], and the
-  // radius [px] around it that a train keypoint must lie in. Empty: anywhere.
+  // radius [px] around it that a train keypoint must lie in
+  // (|train - predicted|^2 <= radius^2). Empty: anywhere. A query whose
+  // prediction is not finite has no candidates.
   std::vector<cv::Point2f> predicted;
   float radius_px = 0.f;
 };
@@ -162,7 +165,13 @@ class Matcher {
 
   // For every query row, its k nearest allowed train rows, nearest first
   // (ties by train index); fewer when fewer are allowed. The matcher's own
-  // restrictions (the epipolar band) apply too. The default is exhaustive.
+  // restrictions (the epipolar band) apply too. L2 pairs whose distance is not
+  // finite (NaN descriptors) are never returned. The default compares only
+  // the allowed pairs (train keypoints bucketed around each predicted
+  // position) with the fast kernels of features/hamming.h and l2_match.h.
+  // A mask or prediction of the wrong size, k < 1, or descriptors that cannot
+  // be compared is a ConfigError; matchers without descriptors (tracks())
+  // may refuse with a ConfigError.
   virtual std::vector<std::vector<cv::DMatch>> knn(const FeatureSet& query, const FeatureSet& train, int k,
                                                    const MatchWindow& window = {}) const;
   // Lowe's ratio test on knn(2): a query keeps its nearest train row when that

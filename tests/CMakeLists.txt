@@ -43,3 +43,7 @@ add_test(NAME "bench: thesis config on tiny vs baseline"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_baseline_test.sh $<TARGET_FILE:firebot> ${PROJECT_SOURCE_DIR}
                  ${FIREBOT_BENCH_SANITIZED})
 set_tests_properties("bench: thesis config on tiny vs baseline" PROPERTIES TIMEOUT 900)
+
+# The layers are enforced by the build: an upward include does not compile.
+add_test(NAME "layers: an upward include does not compile" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layers_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties("layers: an upward include does not compile" PROPERTIES TIMEOUT 300)

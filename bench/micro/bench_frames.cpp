@@ -6,6 +6,7 @@
 
 #include "core/calibration.h"
 #include "core/thermal.h"
+#include "features/frame_preparation.h"
 #include "datasets/sim/simulator.h"
 #include "tests/feature_fixtures.h"
 
@@ -22,16 +23,14 @@ BenchPair make_garage_hot_pair() {
   const sim::Simulator simulator(sim::resolve_options("garage-hot", Json::object()));
   const int index = simulator.frame_count() / 2;  // mid-sequence: fire and smoke in view, not the start pose
   const Rectification rect = build_rectification(simulator.calibration(), 0.2);
-  const ThermalParams thermal;  // defaults (sec. 5.1)
+  FramePreparation preparation(ThermalParams{}, rect);  // defaults (sec. 5.1), as the protocol sees it
   Frame frames[2];
   for (int camera = 0; camera < 2; ++camera) {
     Frame& frame = frames[camera];
     frame.t_ns = simulator.frame_stamp_ns(index);
     frame.raw16 = simulator.render(camera, index);
     frame.source_bit_depth = 16;
-    FrozenFrameDetector frozen(thermal.frozen_max_mean_abs_diff);  // one frame: never frozen
-    preprocess_frame(frame, thermal, frozen);
-    rectify_frame(frame, rect, camera == 0);  // as the protocol sees it
+    preparation.prepare(frame, camera == 0 ? Side::Left : Side::Right);
   }
   return {"garage_hot", frames[0], frames[1]};
 }

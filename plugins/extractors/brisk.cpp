@@ -6,6 +6,7 @@
 // patternScale only affects the descriptor; it is accepted here so one
 // parameter set serves both BRISK plugins.
 
+#include <cmath>
 #include <opencv2/features2d.hpp>
 
 #include "core/error.h"
@@ -33,6 +34,9 @@ class BriskExtractor final : public Extractor {
     return keypoints;
   }
   InputDepth input_depth() const override { return InputDepth::Bits8; }
+  // OpenCV's BRISK numbers its layers octave, intra-octave, octave, ...
+  // (scales 1, 1.5, 2, 3, 4, ...): about sqrt(2) per level.
+  double scale_factor() const override { return std::sqrt(2.0); }
 
  private:
   // Created once (plugins/common/brisk_factory.h explains why).

@@ -127,6 +127,7 @@ class HarrisLaplaceExtractor final : public Extractor {
       keypoints.resize(static_cast<std::size_t>(max_corners_));
     return keypoints;
   }
+  double scale_factor() const override { return 2.0; }  // octave = pyramid level, each half the size
   InputDepth input_depth() const override { return InputDepth::Bits8; }
 
  private:

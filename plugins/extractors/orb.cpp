@@ -70,6 +70,7 @@ class OrbExtractor final : public Extractor {
     return keypoints;
   }
   InputDepth input_depth() const override { return InputDepth::Bits8; }
+  double scale_factor() const override { return scale_factor_; }
 
  private:
   int n_features_;

@@ -1,0 +1,79 @@
+#!/usr/bin/env bash
+# The build enforces the layers (CMakeLists.txt, "layers"): a file of a lower
+# layer that includes a header of a higher one does not compile, and one
+# that includes its own layer's or a lower layer's header does. Each check
+# compiles a one-line file with the exact flags the build uses for a real
+# source file of the lower layer (from compile_commands.json).
+# Usage: layers_test.sh BUILD_DIR
+set -euo pipefail
+build=$1
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+failures=0
+
+# The compile command of a source file of `layer` (first match), with its
+# source and output replaced by `$work/<layer>/probe.cpp`.
+command_for() {
+  python3 - "$build/compile_commands.json" "$1" "$work" <<'PY'
+import json, shlex, sys
+entries, layer, work = json.load(open(sys.argv[1])), sys.argv[2], sys.argv[3]
+for e in entries:
+    if e["file"].endswith(".cpp") and e["file"].rsplit("/", 1)[0].endswith("/" + layer):
+        args = shlex.split(e["command"])
+        out = [a for a in args if a not in (e["file"],)]
+        if "-o" in out:
+            i = out.index("-o"); del out[i:i + 2]
+        print(shlex.join(out + ["-fsyntax-only", f"{work}/{layer}/probe.cpp"]))
+        break
+PY
+}
+
+# check LAYER HEADER yes|no: does `#include "HEADER"` compile in LAYER?
+check() {
+  local layer=$1 header=$2 expected=$3
+  mkdir -p "$work/$layer"
+  echo "#include \"$header\"" >"$work/$layer/probe.cpp"
+  local cmd
+  cmd=$(command_for "$layer")
+  if [[ -z $cmd ]]; then
+    echo "FAIL: no source file of layer $layer in $build/compile_commands.json"
+    failures=$((failures + 1))
+    return
+  fi
+  if (cd "$build" && eval "$cmd") >"$work/out.txt" 2>&1; then
+    got=yes
+  elif grep -q "No such file or directory" "$work/out.txt"; then
+    got=no
+  else
+    echo "FAIL: $layer including $header failed for another reason:"
+    cat "$work/out.txt"
+    failures=$((failures + 1))
+    return
+  fi
+  if [[ $got == "$expected" ]]; then
+    echo "ok: $layer including $header compiles: $got"
+  else
+    echo "FAIL: $layer including $header compiles: $got, expected $expected"
+    failures=$((failures + 1))
+  fi
+}
+
+check core core/error.h yes
+check core datasets/asl_dataset.h no
+check core features/features.h no
+check datasets core/frame.h yes
+check datasets features/features.h no
+check datasets bench/metrics.h no
+check features datasets/asl_dataset.h yes
+check features bench/metrics.h no
+check features reports/run_file.h no
+check plugins/extractors features/features.h yes
+check plugins/extractors bench/metrics.h no
+check bench features/pipeline.h yes
+check bench reports/run_file.h no
+check bench apps/commands.h no
+check reports bench/metrics.h yes
+check reports apps/commands.h no
+
+echo "layers: $failures failure(s)"
+((failures == 0))
