@@ -11,6 +11,10 @@ namespace {
 // Higher-is-better metrics compared with an absolute tolerance.
 const char* const kRates[] = {"match_rate", "recall", "efficiency", "true_precision", "inlier_precision"};
 
+// Per-pair counts compared with a relative tolerance, either way: on the same
+// frames a change means the detector or matcher changed.
+const char* const kSteadyCounts[] = {"keypoints", "keypoints_right", "matches"};
+
 // A metric's value: a number, or the mean of a {"mean", "std"} object; none when null.
 std::optional<double> value_of(const Json& metrics, const char* name) {
   if (!metrics.contains(name)) return std::nullopt;
@@ -47,19 +51,35 @@ std::vector<BaselineChange> compare_to_baseline(const Json& run, const Json& bas
     }
     const Json& bm = b["metrics"];
     const Json& rm = (*r)["metrics"];
+    // The run's value of a metric the baseline has; none (and a change) when the run lacks it.
+    auto current = [&](const char* metric, double was, double allowed) -> std::optional<double> {
+      const auto now = value_of(rm, metric);
+      if (!now) changes.push_back({dataset, pipeline, metric, was, 0, allowed, "missing from the run"});
+      return now;
+    };
     auto compare = [&](const char* metric, bool higher_is_better, double allowed) {
       const auto was = value_of(bm, metric);
       if (!was) return;
-      const auto now = value_of(rm, metric);
-      if (!now) {
-        changes.push_back({dataset, pipeline, metric, *was, 0, allowed, "missing from the run"});
-        return;
-      }
-      if (higher_is_better ? *now < allowed : *now > allowed)
+      const auto now = current(metric, *was, allowed);
+      if (now && (higher_is_better ? *now < allowed : *now > allowed))
         changes.push_back({dataset, pipeline, metric, *was, *now, allowed, "worse"});
+    };
+    auto compare_steady = [&](const char* metric, double low, double high) {
+      const auto was = value_of(bm, metric);
+      if (!was) return;
+      const auto now = current(metric, *was, low);
+      if (!now) return;
+      if (*now < low) changes.push_back({dataset, pipeline, metric, *was, *now, low, "fell"});
+      if (*now > high) changes.push_back({dataset, pipeline, metric, *was, *now, high, "rose"});
     };
     for (const char* metric : kRates)
       if (const auto was = value_of(bm, metric)) compare(metric, true, *was - tolerances.rate_abs);
+    for (const char* metric : kSteadyCounts)
+      if (const auto was = value_of(bm, metric))
+        compare_steady(metric, *was * (1.0 - tolerances.count_rel), *was * (1.0 + tolerances.count_rel));
+    // More RANSAC inliers is an improvement; fewer is a regression.
+    if (const auto was = value_of(bm, "correct_matches"))
+      compare("correct_matches", true, *was * (1.0 - tolerances.count_rel));
     if (const auto was = value_of(bm, "entropy")) compare("entropy", false, *was * (1.0 + tolerances.entropy_rel));
     if (const auto was = value_of(bm, "speed_ratio"))
       compare("speed_ratio", false, *was * (1.0 + tolerances.speed_ratio_rel));

@@ -110,6 +110,8 @@ std::vector<cv::KeyPoint> Extractor::detect(const Frame& frame, const DetectOpti
                                             DetectionScratch& scratch) const {
   if (options.max_keypoints < 0) throw ConfigError("keypoint budget must be >= 0 (0 = none)");
   if (options.grid.width < 0 || options.grid.height < 0) throw ConfigError("keypoint grid must not be negative");
+  input_image(frame, input_depth());  // a frame without the image the plugin reads is a ConfigError
+  detection_mask(frame);              // and so is a mask of the wrong size or type
   std::vector<cv::KeyPoint> keypoints = detect_keypoints(with_caller_mask(frame, options.mask), scratch);
   retain_strongest(keypoints, options.max_keypoints, options.grid, frame_size(frame));
   return keypoints;
@@ -141,7 +143,7 @@ std::vector<int> drop_undescribable(std::vector<cv::KeyPoint>& keypoints, cv::Si
 
 cv::Mat Descriptor::compute(const Frame& frame, std::vector<cv::KeyPoint>& keypoints, std::vector<int>* kept,
                             const DetectionScratch& scratch) const {
-  const std::vector<int> describable = drop_undescribable(keypoints, frame_size(frame));
+  const std::vector<int> describable = drop_undescribable(keypoints, input_image(frame, input_depth()).size());
   const std::size_t given = keypoints.size();
   std::vector<int> rows;
   rows.reserve(given);

@@ -14,13 +14,17 @@ target_link_libraries(firebot_test_support PUBLIC firebot_reports PRIVATE firebo
 
 # One executable per tests/test_*.cpp: a module's tests build (and fail) on
 # their own, and `ctest -R calibration` runs one module.
+# A test whose reference data is missing prints "SKIPPED: reference data
+# missing at PATH" (tests/reference_data.h; under CI it fails instead): ctest
+# then lists it as skipped, not passed.
 file(GLOB FIREBOT_TEST_SOURCES CONFIGURE_DEPENDS test_*.cpp)
 foreach(test_source ${FIREBOT_TEST_SOURCES})
   get_filename_component(test_name ${test_source} NAME_WE)
   add_executable(${test_name} ${test_source})
   target_link_libraries(${test_name} PRIVATE firebot_plugins firebot_test_support firebot_catch_main firebot_warnings)
   target_compile_definitions(${test_name} PRIVATE FIREBOT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-  catch_discover_tests(${test_name} TEST_PREFIX "${test_name}: " PROPERTIES TIMEOUT 300)
+  catch_discover_tests(${test_name} TEST_PREFIX "${test_name}: "
+                       PROPERTIES TIMEOUT 300 SKIP_REGULAR_EXPRESSION "SKIPPED: reference data missing at ")
 endforeach()
 
 # End-to-end tests of the firebot executable itself (exit codes, messages).

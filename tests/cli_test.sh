@@ -32,7 +32,8 @@ expect_ok "firebot --help" "$firebot" --help
 grep -q "agc" "$work/out" && pass "--help lists agc" || fail "--help lists agc"
 for sub in plugins agc calib make-tiny simulate train-freak; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
 expect_error "no subcommand" "subcommand" "$firebot"
-expect_error "unknown subcommand" "" "$firebot" frobnicate
+# CLI11 treats an unknown word as a missing subcommand (it does not name the word).
+expect_error "unknown subcommand" "A subcommand is required" "$firebot" frobnicate
 
 expect_ok "plugins (text)" "$firebot" plugins
 grep -q "fast" "$work/out" && pass "plugins lists fast" || fail "plugins lists fast"

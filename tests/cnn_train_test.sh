@@ -45,12 +45,20 @@ step "train one tiny epoch and export ONNX" "$PY" "$here/cnn/train.py" --train "
 for f in tiny.onnx tiny.json tiny.check.json; do
   [[ -s "$work/model/$f" ]] && pass "training wrote $f" || fail "training wrote $f"
 done
-step "the report has a validation AUC in [0, 1]" "$PY" -c "
-import json, sys
+# Validation here is the training folder and its non-matches are easy shuffles:
+# the run gives AUC 0.9987-1.0 (seeds 1-5), an untrained network 0.995 or more,
+# chance 0.5. So 0.95 does not test learning; it catches an evaluation or
+# export that scores at chance (constant descriptors) or backwards (swapped labels).
+step "the report's validation covers every exported pair, AUC far above chance" "$PY" -c "
+import json, sys, numpy as np
 r = json.load(open(sys.argv[1]))
-assert 0.0 <= r['validation']['auc'] <= 1.0 and r['model']['descriptor_size'] == 64
+v = r['validation']
+pairs = len(np.load(sys.argv[2] + '/left.npy'))
+assert v['matches'] == pairs and 0 < v['non_matches'] <= pairs, (v['matches'], v['non_matches'], pairs)
+assert v['auc'] > 0.95, v['auc']
+assert r['model']['descriptor_size'] == 64, r['model']
 assert set(r['onnx_operators']) <= {'Conv', 'Relu', 'Flatten', 'Gemm', 'MatMul', 'BatchNormalization'}, r['onnx_operators']
-" "$work/model/tiny.json"
+" "$work/model/tiny.json" "$work/patches"
 
 # C++ load 1: cv::dnn reproduces torch's numbers for the saved patches.
 step "test_cnn: the plugin reproduces torch on the new model" env FIREBOT_CNN_CHECK_MODEL="$work/model/tiny.onnx" \

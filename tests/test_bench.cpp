@@ -3,6 +3,7 @@
 // ground truth, pipeline configs, the runner end to end on a small simulated
 // sequence, and the baseline comparison.
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
@@ -84,6 +85,12 @@ TEST_CASE("eqs. 42-44: entropy of the feature distribution", "[bench]") {
         points.emplace_back(32.f * c + 20.f, 32.f * r + 20.f);
       }
     CHECK(distribution_entropy(points, image).value() == Approx(1.0));
+  }
+  SECTION("four inliers in three bins (2, 1, 1): H = 119") {
+    // P = 1/2, 1/4, 1/4 in three bins, 0 in 317:
+    // (1/320) [(160 - 1)^2 + 2 (80 - 1)^2 + 317] = (25281 + 12482 + 317) / 320.
+    const std::vector<cv::Point2f> points = {{40.f, 40.f}, {63.f, 33.f}, {300.f, 200.f}, {639.f, 511.f}};
+    CHECK(distribution_entropy(points, image).value() == Approx(119.0));
   }
   SECTION("no points: undefined, not a number pretending to be one") {
     CHECK_FALSE(distribution_entropy({}, image).has_value());
@@ -232,18 +239,43 @@ TEST_CASE("runner end to end on a small simulated sequence", "[bench]") {
     CHECK(m["recall"]["mean"].get<double>() > 0.5);
     CHECK(m["efficiency"].get<double>() ==
           Approx(m["match_rate"]["mean"].get<double>() * m["recall"]["mean"].get<double>()));
-    CHECK(m["entropy"]["mean"].get<double>() >= 0.0);
-    CHECK(m["entropy"]["mean"].get<double>() <= 319.0);
     CHECK(m["fps"].get<double>() > 0.0);
-    CHECK(m["speed_ratio"].is_number());
     CHECK(m["true_precision"]["mean"].get<double>() > 0.2);
     CHECK(m["ground_truth_frames"] == r["frames"]);
     REQUIRE(r["per_frame"].size() == r["frames"]);
     CHECK(r["per_frame"][0]["inliers"].get<int>() <= r["per_frame"][0]["matches"].get<int>());
+    // Eq. 42-44 is H = bins * sum(P^2) - 1, so N inliers can be no more even
+    // than one per bin: H >= bins / min(N, bins) - 1 (points spread evenly
+    // over k bins give exactly bins / k - 1).
+    double entropy_sum = 0.0, counts_sum = 0.0;
+    int with_inliers = 0;
+    for (const Json& f : r["per_frame"]) {
+      if (f["entropy"].is_null()) continue;
+      const double h = f["entropy"].get<double>(), n = f["inliers"].get<double>();
+      INFO("pair " << f["index"] << ": " << n << " inliers, H = " << h);
+      CHECK(h >= 320.0 / std::min(n, 320.0) - 1.0 - 1e-9);
+      ++with_inliers;
+      entropy_sum += h;
+      counts_sum += h * n;
+    }
+    // The summary is the mean over the pairs with inliers; its counts form
+    // weighs each pair's H by its number of inliers.
+    REQUIRE(with_inliers > 0);
+    CHECK(m["entropy"]["mean"].get<double>() == Approx(entropy_sum / with_inliers));
+    CHECK(m["entropy_counts"]["mean"].get<double>() == Approx(counts_sum / with_inliers));
+    // Measured 1.5 (gradient) to 5.7 (ORB, whose inliers cluster); 10 would
+    // mean the inliers crowd as if evenly into 29 of the 320 bins.
+    CHECK(m["entropy"]["mean"].get<double>() < 10.0);
   }
-  // The tracker has no descriptor and the reference pipeline a ratio of 1.
-  CHECK(run["results"][2]["descriptor"].is_null());
-  CHECK(run["results"][0]["metrics"]["speed_ratio"].get<double>() == Approx(1.0));
+  CHECK(run["results"][2]["descriptor"].is_null());  // the tracker has no descriptor
+  // Each speed ratio is the pipeline's mean time over the reference's (ORB).
+  REQUIRE(run["results"][0]["pipeline"] == "ORB");
+  const double orb_ms = run["results"][0]["metrics"]["time_ms"]["mean"].get<double>();
+  REQUIRE(orb_ms > 0.0);
+  for (const Json& r : run["results"]) {
+    INFO(r["pipeline"]);
+    CHECK(r["metrics"]["speed_ratio"].get<double>() == Approx(r["metrics"]["time_ms"]["mean"].get<double>() / orb_ms));
+  }
 
   SECTION("the baseline check passes on itself and fails on a perturbed copy, naming the metric") {
     CHECK(compare_to_baseline(run, run, {}).empty());
@@ -258,6 +290,76 @@ TEST_CASE("runner end to end on a small simulated sequence", "[bench]") {
     missing["results"].erase(missing["results"].begin());
     CHECK(compare_to_baseline(missing, run, {}).at(0).problem == "missing from the run");
     CHECK_THROWS_AS(compare_to_baseline(Json::object(), run, {}), ConfigError);
+  }
+}
+
+TEST_CASE("baseline: keypoint and match counts may not move, inliers may not drop", "[bench]") {
+  // One result with round counts; the default count tolerance is 5 %.
+  auto run_with = [](double keypoints, double keypoints_right, double matches, double inliers) {
+    auto stat = [](double mean) { return Json{{"mean", mean}, {"std", 1.0}}; };
+    return Json{{"schema", "firebot.bench/1"},
+                {"results",
+                 {{{"dataset", "tiny"},
+                   {"pipeline", "ORB"},
+                   {"metrics",
+                    {{"keypoints", stat(keypoints)},
+                     {"keypoints_right", stat(keypoints_right)},
+                     {"matches", stat(matches)},
+                     {"correct_matches", stat(inliers)},
+                     {"recall", stat(0.8)}}}}}}};
+  };
+  const Json baseline = run_with(1000, 800, 500, 400);
+  REQUIRE(BaselineTolerances{}.count_rel == 0.05);
+  // Within 5 % either way, and more inliers: no change.
+  CHECK(compare_to_baseline(run_with(1049, 761, 476, 900), baseline, {}).empty());
+
+  SECTION("keypoints falling beyond the tolerance") {
+    const auto changes = compare_to_baseline(run_with(940, 800, 500, 400), baseline, {});
+    REQUIRE(changes.size() == 1);
+    CHECK(changes[0].metric == "keypoints");
+    CHECK(changes[0].problem == "fell");
+    CHECK(changes[0].baseline == 1000.0);
+    CHECK(changes[0].current == 940.0);
+    CHECK(changes[0].allowed == Approx(950.0));
+  }
+  SECTION("right keypoints rising beyond the tolerance: the detector changed too") {
+    const auto changes = compare_to_baseline(run_with(1000, 850, 500, 400), baseline, {});
+    REQUIRE(changes.size() == 1);
+    CHECK(changes[0].metric == "keypoints_right");
+    CHECK(changes[0].problem == "rose");
+    CHECK(changes[0].allowed == Approx(840.0));
+  }
+  SECTION("matches moving either way") {
+    const auto more = compare_to_baseline(run_with(1000, 800, 530, 400), baseline, {});
+    REQUIRE(more.size() == 1);
+    CHECK(more[0].metric == "matches");
+    CHECK(more[0].problem == "rose");
+    CHECK(more[0].allowed == Approx(525.0));
+    const auto fewer = compare_to_baseline(run_with(1000, 800, 470, 400), baseline, {});
+    REQUIRE(fewer.size() == 1);
+    CHECK(fewer[0].metric == "matches");
+    CHECK(fewer[0].problem == "fell");
+  }
+  SECTION("inliers dropping is worse") {
+    const auto changes = compare_to_baseline(run_with(1000, 800, 500, 379), baseline, {});
+    REQUIRE(changes.size() == 1);
+    CHECK(changes[0].metric == "correct_matches");
+    CHECK(changes[0].problem == "worse");
+    CHECK(changes[0].allowed == Approx(380.0));
+    CHECK_THAT(format_changes(changes), Contains("correct_matches") && Contains("380.0000") && Contains("worse"));
+  }
+  SECTION("the tolerance is the caller's") {
+    BaselineTolerances loose;
+    loose.count_rel = 0.2;
+    CHECK(compare_to_baseline(run_with(850, 900, 420, 330), baseline, loose).empty());
+  }
+  SECTION("a count the baseline has must be in the run") {
+    Json run = run_with(1000, 800, 500, 400);
+    run["results"][0]["metrics"].erase("matches");
+    const auto changes = compare_to_baseline(run, baseline, {});
+    REQUIRE(changes.size() == 1);
+    CHECK(changes[0].metric == "matches");
+    CHECK(changes[0].problem == "missing from the run");
   }
 }
 

@@ -20,6 +20,7 @@
 #include "core/thermal.h"
 #include "datasets/asl_dataset.h"
 #include "bench/cnn_patch_export.h"
+#include "features/frame_preparation.h"
 #include "datasets/sim/simulator.h"
 #include "tests/feature_fixtures.h"
 #include "tests/tests_support.h"
@@ -226,16 +227,8 @@ TEST_CASE("cnn: matching a simulator pair beats random assignment", "[cnn]") {
   REQUIRE(dataset.calibration());
   const Rectification rect = build_rectification(*dataset.calibration(), 0.2);
   const StereoGroundTruth truth(dir.path() / "seq", *dataset.calibration(), rect);
-  StereoFrame pair = dataset.load_pair(0);
-  FrozenFrameDetector frozen_left, frozen_right;
-  preprocess_frame(pair.left, ThermalParams{}, frozen_left);
-  preprocess_frame(pair.right, ThermalParams{}, frozen_right);
-  for (Frame* f : {&pair.left, &pair.right}) {
-    const bool left = f == &pair.left;
-    f->img8 = left ? rect.rectify_left(f->img8) : rect.rectify_right(f->img8);
-    f->raw16 = left ? rect.rectify_left(f->raw16) : rect.rectify_right(f->raw16);
-    f->mask = left ? rect.rectify_left(f->mask, true) : rect.rectify_right(f->mask, true);
-  }
+  FramePreparation preparation(ThermalParams{}, rect);  // the benchmark's view of the pair
+  StereoFrame pair = preparation.load(dataset, 0);
   const cv::Mat depth = truth.depth_for(pair.t_ns);
   REQUIRE_FALSE(depth.empty());
 
@@ -273,7 +266,9 @@ TEST_CASE("cnn: matching a simulator pair beats random assignment", "[cnn]") {
                   << "), true precision " << cnn_precision << ", random " << random_precision);
   CHECK(cnn_precision > random_precision + 0.3);
   CHECK(cnn_precision > 5 * random_precision);
-  // The model card: true precision 0.82 on this pair (cnn32_d128; 0.90 after a
-  // later simulator noise change); band +-0.12.
-  CHECK(cnn_precision == Approx(0.82).margin(0.12));
+  // The model card (cnn/models/README.md): true precision 0.898 on this pair
+  // with cnn32_d128, 761 matches. The band of +-0.05 absorbs small changes of
+  // the ORB keypoints or float rounding, not a model or patch path that loses
+  // one correct match in ten (0.81).
+  CHECK(cnn_precision == Approx(0.90).margin(0.05));
 }

@@ -15,6 +15,7 @@
 #include "features/features.h"
 #include "core/registry.h"
 #include "tests/feature_fixtures.h"
+#include "tests/reference_data.h"
 
 using namespace firebot;
 using namespace firebot::testing;
@@ -23,14 +24,6 @@ namespace {
 
 std::unique_ptr<Extractor> harris_laplace(const Json& params = Json::object()) {
   return Registry<Extractor>::instance().create("harris_laplace", params);
-}
-
-std::filesystem::path reference_dir() {
-  for (const std::filesystem::path& dir : {std::filesystem::path(FIREBOT_SOURCE_DIR "/../shared/reference/opencv-contrib-4.6"),
-                                          std::filesystem::path("/work/shared/reference/opencv-contrib-4.6")})
-    if (std::filesystem::exists(dir / "harris_laplace_kps.csv") && std::filesystem::exists(dir / "synth_640x512.png"))
-      return dir;
-  return {};
 }
 
 std::vector<cv::KeyPoint> read_reference_keypoints(const std::filesystem::path& csv) {
@@ -157,12 +150,9 @@ TEST_CASE("Harris-Laplace rejects bad input") {
   CHECK(harris_laplace()->detect(make_frame(cv::Mat(64, 64, CV_8UC1, cv::Scalar(7)))).empty());
 }
 
-TEST_CASE("Harris-Laplace reproduces most OpenCV-contrib 4.6 keypoints on the reference image") {
-  const auto dir = reference_dir();
-  if (dir.empty()) {
-    WARN("reference folder opencv-contrib-4.6 not found: comparison skipped");
-    return;
-  }
+TEST_CASE("Harris-Laplace reproduces most OpenCV-contrib 4.6 keypoints on the reference image", "[reference]") {
+  const auto dir = reference_data("opencv-contrib-4.6", {"synth_640x512.png", "harris_laplace_kps.csv"});
+  if (dir.empty()) return;
   const cv::Mat image = cv::imread((dir / "synth_640x512.png").string(), cv::IMREAD_GRAYSCALE);
   REQUIRE_FALSE(image.empty());
   const auto reference = read_reference_keypoints(dir / "harris_laplace_kps.csv");

@@ -259,28 +259,7 @@ TEST_CASE("brisk descriptor on brisk keypoints matching score and rotation invar
   check_matching_score(kBriskBrisk, {0.38, 0.38, 0.31, 0.19, 0.24, 0.57, 0.43});
 }
 
-TEST_CASE("extractors find no keypoint where the mask is 0", "[opencv]") {
-  Frame frame = make_frame(base_image());
-  frame.mask = cv::Mat(kSize, CV_8UC1, cv::Scalar(255));
-  cv::rectangle(frame.mask, cv::Rect(100, 80, 220, 200), cv::Scalar(0), cv::FILLED);  // a hot region
-  cv::circle(frame.mask, cv::Point(480, 380), 60, cv::Scalar(0), cv::FILLED);           // a flame
-  for (const char* extractor : {"sift", "orb", "gftt", "brisk", "fast"}) {
-    const auto keypoints = Registry<Extractor>::instance().create(extractor)->detect(frame);
-    const auto unmasked = Registry<Extractor>::instance().create(extractor)->detect(make_frame(base_image()));
-    std::size_t in_masked = 0, unmasked_in_region = 0;
-    // Same rounding as OpenCV's KeyPointsFilter::runByPixelsMask.
-    const auto masked_at = [&](const cv::KeyPoint& kp) {
-      return frame.mask.at<uchar>(static_cast<int>(kp.pt.y + 0.5f), static_cast<int>(kp.pt.x + 0.5f)) == 0;
-    };
-    for (const auto& kp : keypoints) in_masked += masked_at(kp) ? 1 : 0;
-    for (const auto& kp : unmasked) unmasked_in_region += masked_at(kp) ? 1 : 0;
-    INFO(extractor << ": " << keypoints.size() << " keypoints, " << in_masked << " in the masked region (without the mask "
-                   << unmasked_in_region << ")");
-    CHECK(unmasked_in_region > 20);  // the test is meaningful: the region has features
-    CHECK(in_masked == 0);
-    CHECK(keypoints.size() > 100);  // and the rest of the image still does
-  }
-}
+// Masks, budgets and bad frames: tests/test_plugin_contracts.cpp, for every registered plugin.
 
 TEST_CASE("gftt finds the four corners of a square computed by hand", "[opencv][gftt]") {
   // A white 100x80 square on black, corners at (200,150), (299,150), (200,229),
@@ -435,34 +414,8 @@ TEST_CASE("defaults are the thesis settings of sec. 4.4.1", "[opencv]") {
   CHECK(extractors.resolve("orb", {{"fastThreshold", 2.0}})["fastThreshold"] == 2);
 }
 
-TEST_CASE("bad input to the OpenCV wrappers is a typed error", "[opencv]") {
-  const cv::Mat image = base_image();
-  Frame empty;  // no images at all
-  Frame wrong_type = make_frame(image);
-  wrong_type.img8 = textured_image16(kSize, 1);  // a CV_16UC1 image where img8 is read
-  Frame wrong_mask = make_frame(image);
-  wrong_mask.mask = cv::Mat(cv::Size(320, 256), CV_8UC1, cv::Scalar(255));
-
-  for (const char* name : {"sift", "orb", "gftt", "brisk"}) {
-    INFO("extractor " << name);
-    const auto extractor = Registry<Extractor>::instance().create(name);
-    CHECK(extractor->input_depth() == InputDepth::Bits8);
-    CHECK_THROWS_AS(extractor->detect(empty), ConfigError);
-    CHECK_THROWS_AS(extractor->detect(wrong_type), ConfigError);
-    CHECK_THROWS_AS(extractor->detect(wrong_mask), ConfigError);
-    CHECK_THROWS_WITH(Registry<Extractor>::instance().create(name, {{"bogus", 1}}),
-                      Catch::Contains("unknown parameter 'bogus'"));
-    CHECK_THROWS_AS(Registry<Extractor>::instance().create(name, {{"bogus", 1}}), ConfigError);
-  }
-  for (const char* name : {"sift", "brisk"}) {
-    INFO("descriptor " << name);
-    const auto descriptor = Registry<Descriptor>::instance().create(name);
-    std::vector<cv::KeyPoint> keypoints = {cv::KeyPoint(320.f, 256.f, 12.f)};
-    CHECK(descriptor->input_depth() == InputDepth::Bits8);
-    CHECK_THROWS_AS(descriptor->compute(empty, keypoints), ConfigError);
-    CHECK_THROWS_AS(descriptor->compute(wrong_type, keypoints), ConfigError);
-    CHECK_THROWS_AS(Registry<Descriptor>::instance().create(name, {{"bogus", 1}}), ConfigError);
-  }
+TEST_CASE("bad parameters of the OpenCV wrappers are typed errors", "[opencv]") {
+  // Bad frames and unknown parameters: tests/test_plugin_contracts.cpp, for every plugin.
   // Ill-typed and out-of-range values, and combinations OpenCV would assert on.
   CHECK_THROWS_AS(Registry<Extractor>::instance().create("sift", {{"nFeatures", "many"}}), ConfigError);
   CHECK_THROWS_AS(Registry<Extractor>::instance().create("orb", {{"scaleFactor", 1.0}}), ConfigError);

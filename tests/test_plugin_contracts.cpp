@@ -114,16 +114,51 @@ TEST_CASE("every extractor honours the frame's mask and the caller's mask", "[co
     INFO("extractor " << name);
     const auto extractor = Registry<Extractor>::instance().create(name);
     const std::vector<cv::KeyPoint> keypoints = extractor->detect(frame, options);
-    CHECK(!keypoints.empty());
-    for (const cv::KeyPoint& kp : keypoints) {
-      CHECK(usable_at(frame.mask, kp.pt));
-      CHECK(usable_at(options.mask, kp.pt));
-    }
+    std::size_t masked_without_mask = 0;
+    for (const cv::KeyPoint& kp : extractor->detect(contract_frame()))
+      masked_without_mask += !usable_at(frame.mask, kp.pt) || !usable_at(options.mask, kp.pt);
+    CHECK(masked_without_mask > 10);  // meaningful: the masked part has features
+    CHECK(keypoints.size() > 10);     // and the usable quarter still does
+    std::size_t in_masked = 0;
+    for (const cv::KeyPoint& kp : keypoints) in_masked += !usable_at(frame.mask, kp.pt) || !usable_at(options.mask, kp.pt);
+    CHECK(in_masked == 0);
   }
   // A caller's mask of the wrong size is a clear error, not a crash.
   DetectOptions wrong;
   wrong.mask = cv::Mat(10, 10, CV_8UC1, cv::Scalar(255));
   CHECK_THROWS_AS(Registry<Extractor>::instance().create("fast")->detect(frame, wrong), ConfigError);
+}
+
+TEST_CASE("every plugin rejects a bad frame and an unknown parameter with a typed error", "[contracts]") {
+  const Frame good = contract_frame();
+  Frame empty;  // no images at all
+  Frame wrong_mask = good;
+  wrong_mask.mask = cv::Mat(cv::Size(32, 16), CV_8UC1, cv::Scalar(255));
+  // The image the plugin reads has the other depth (img8 as 16-bit, raw16 as 8-bit).
+  auto wrong_type = [&](InputDepth depth) {
+    Frame f = good;
+    (depth == InputDepth::Bits8 ? f.img8 : f.raw16) = depth == InputDepth::Bits8 ? good.raw16 : good.img8;
+    return f;
+  };
+  for (const std::string& name : extractor_names()) {
+    INFO("extractor " << name);
+    const auto extractor = Registry<Extractor>::instance().create(name);
+    CHECK_THROWS_AS(extractor->detect(empty), ConfigError);
+    CHECK_THROWS_AS(extractor->detect(wrong_mask), ConfigError);
+    CHECK_THROWS_AS(extractor->detect(wrong_type(extractor->input_depth())), ConfigError);
+    CHECK_THROWS_WITH(Registry<Extractor>::instance().create(name, {{"bogus", 1}}),
+                      Catch::Contains("unknown parameter 'bogus'"));
+    CHECK_THROWS_AS(Registry<Extractor>::instance().create(name, {{"bogus", 1}}), ConfigError);
+  }
+  for (const std::string& name : descriptor_names()) {
+    INFO("descriptor " << name);
+    const auto descriptor = Registry<Descriptor>::instance().create(name);
+    std::vector<cv::KeyPoint> keypoints = {cv::KeyPoint(160.f, 128.f, 12.f)};
+    CHECK_THROWS_AS(descriptor->compute(empty, keypoints), ConfigError);
+    keypoints = {cv::KeyPoint(160.f, 128.f, 12.f)};
+    CHECK_THROWS_AS(descriptor->compute(wrong_type(descriptor->input_depth()), keypoints), ConfigError);
+    CHECK_THROWS_AS(Registry<Descriptor>::instance().create(name, {{"bogus", 1}}), ConfigError);
+  }
 }
 
 TEST_CASE("every extractor keeps the strongest keypoints within a budget", "[contracts]") {

@@ -96,6 +96,11 @@ TEST_CASE("a built-in pipeline runs: FAST + ORB + cross-checked brute force, hon
   // A grid of bright squares: four strong corners each.
   for (int y = 10; y < 190; y += 20)
     for (int x = 10; x < 190; x += 20) cv::rectangle(frame.img8, cv::Rect(x, y, 8, 8), cv::Scalar(220), cv::FILLED);
+  // Faint noise makes the squares' descriptors differ, so matching the image
+  // with itself has one right answer per keypoint.
+  cv::Mat noise(200, 200, CV_8UC1);
+  cv::RNG(3).fill(noise, cv::RNG::UNIFORM, 0, 24);
+  frame.img8 += noise;
   // FAST finds no corners on perfectly sharp squares; a little blur, as any lens gives.
   cv::GaussianBlur(frame.img8, frame.img8, cv::Size(5, 5), 1.5);
   frame.mask = cv::Mat(200, 200, CV_8UC1, cv::Scalar(255));
@@ -113,5 +118,19 @@ TEST_CASE("a built-in pipeline runs: FAST + ORB + cross-checked brute force, hon
   const auto matcher = Registry<Matcher>::instance().create("bruteforce");
   const auto matches = matcher->match(left, left);  // an image matched with itself
   REQUIRE(!matches.empty());
-  for (const auto& m : matches) CHECK(m.distance == 0.0f);
+  for (const auto& m : matches) {
+    INFO("match " << m.queryIdx << " -> " << m.trainIdx);
+    CHECK(m.queryIdx == m.trainIdx);  // each keypoint found itself, not a look-alike
+    CHECK(m.distance == 0.0f);
+  }
+  // Cross-check with ties going to the lower index keeps one match per
+  // distinct descriptor (any that still repeat match only their first copy).
+  int distinct = 0;
+  for (int i = 0; i < left.descriptors.rows; ++i) {
+    bool first = true;
+    for (int j = 0; j < i && first; ++j) first = cv::norm(left.descriptors.row(i), left.descriptors.row(j), cv::NORM_HAMMING) > 0;
+    distinct += first;
+  }
+  INFO(left.descriptors.rows << " descriptors, " << distinct << " distinct");
+  CHECK(static_cast<int>(matches.size()) == distinct);
 }

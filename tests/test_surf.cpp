@@ -16,6 +16,7 @@
 #include "core/registry.h"
 #include "plugins/common/surf_core.h"
 #include "tests/feature_fixtures.h"
+#include "tests/reference_data.h"
 
 using namespace firebot;
 using namespace firebot::testing;
@@ -60,14 +61,6 @@ cv::Mat gaussian_blob(int side, double sigma, double amplitude) {
 double angle_difference_deg(double a, double b) {
   const double d = std::fmod(std::abs(a - b), 360.0);
   return std::min(d, 360.0 - d);
-}
-
-std::filesystem::path reference_dir() {
-  for (const std::filesystem::path& candidate :
-       {std::filesystem::path(FIREBOT_SOURCE_DIR "/../shared/reference/opencv-contrib-4.6"),
-        std::filesystem::path("/work/shared/reference/opencv-contrib-4.6")})
-    if (std::filesystem::exists(candidate / "surf_kps.csv")) return candidate;
-  return {};
 }
 
 // Rows of a CSV file of numbers, the header line skipped when `header`.
@@ -281,11 +274,9 @@ TEST_CASE("surf keypoints are repeatable under scale, blur, noise and a homograp
 }
 
 TEST_CASE("surf reproduces OpenCV-contrib 4.6 SURF on the reference image", "[surf][reference]") {
-  const std::filesystem::path dir = reference_dir();
-  if (dir.empty()) {
-    WARN("reference folder opencv-contrib-4.6 not found: skipped");
-    return;
-  }
+  const std::filesystem::path dir =
+      reference_data("opencv-contrib-4.6", {"synth_640x512.png", "surf_kps.csv", "surf_desc.csv"});
+  if (dir.empty()) return;
   const cv::Mat image = cv::imread((dir / "synth_640x512.png").string(), cv::IMREAD_GRAYSCALE);
   REQUIRE(!image.empty());
   const auto reference = read_csv(dir / "surf_kps.csv", true);

@@ -4,8 +4,10 @@
 //   (keypoints detected once, outside the timed loop; some are dropped near
 //   the border, the counter `described` says how many remain);
 // - cross-checked brute-force matching of 1500 x 1500 64-byte descriptors,
-//   with the project's "bruteforce" matcher (OpenCV BFMatcher) and with the
-//   popcount matcher of features/hamming.h.
+//   through the project's "bruteforce" matcher plugin and by calling the
+//   popcount matcher of features/hamming.h directly. The plugin hands Hamming
+//   descriptors to that same popcount matcher, so the two differ only by the
+//   plugin's checks and dispatch; neither is OpenCV's BFMatcher.
 
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
