@@ -122,7 +122,7 @@ int run(const BenchArgs& args) {
   if (!baseline.is_null()) {
     const auto changes = compare_to_baseline(run, baseline, args.tolerances);
     if (!changes.empty()) {
-      std::cerr << "bench: " << changes.size() << " metric(s) worse than the baseline " << args.baseline << ":\n"
+      std::cerr << "bench: " << changes.size() << " metric(s) outside the tolerances of the baseline " << args.baseline << ":\n"
                 << format_changes(changes);
       return 3;
     }
@@ -144,6 +144,9 @@ void add_bench_command(CLI::App& app, Action& action) {
   cmd->add_option("--tolerance", args->tolerances.rate_abs, "Allowed absolute drop of rates and precisions")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--entropy-tolerance", args->tolerances.entropy_rel, "Allowed relative rise of entropy")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--count-tolerance", args->tolerances.count_rel,
+                  "Allowed relative change of keypoint and match counts (either way) and drop of inliers")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   cmd->add_option("--speed-tolerance", args->tolerances.speed_ratio_rel,
                   "Allowed relative rise of the time ratio to the reference pipeline")
