@@ -49,5 +49,9 @@ add_test(NAME "bench: thesis config on tiny vs baseline"
 set_tests_properties("bench: thesis config on tiny vs baseline" PROPERTIES TIMEOUT 900)
 
 # The layers are enforced by the build: an upward include does not compile.
-add_test(NAME "layers: an upward include does not compile" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layers_test.sh ${CMAKE_BINARY_DIR})
-set_tests_properties("layers: an upward include does not compile" PROPERTIES TIMEOUT 300)
+# Include paths do not depend on the sanitizers, so one configuration checks it.
+if(NOT FIREBOT_SANITIZE)
+  add_test(NAME "layers: an upward include does not compile"
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layers_test.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties("layers: an upward include does not compile" PROPERTIES TIMEOUT 300)
+endif()
