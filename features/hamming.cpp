@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
+#include <string>
 
+#include "core/cpu_features.h"
+#include "features/nearest_rows.h"
 #include "core/error.h"
 
 namespace firebot::binary {
@@ -90,7 +93,7 @@ __attribute__((target("popcnt,avx2"))) void scan_all_pairs_fast(const cv::Mat& q
                                                                 std::vector<Best>& best_query) {
   scan_all_pairs(query, train, best_train, best_query);
 }
-bool cpu_has_fast_path() { return __builtin_cpu_supports("popcnt") && __builtin_cpu_supports("avx2"); }
+bool cpu_has_fast_path() { return cpu_has_popcnt() && cpu_has_avx2(); }
 #else
 void scan_all_pairs_fast(const cv::Mat& query, const cv::Mat& train, std::vector<Best>& best_train,
                          std::vector<Best>& best_query) {
@@ -99,14 +102,71 @@ void scan_all_pairs_fast(const cv::Mat& query, const cv::Mat& train, std::vector
 bool cpu_has_fast_path() { return false; }
 #endif
 
+using Nearest = NearestRows<int>;
+
+// Offers rows 0..n-1 in order. Once k rows are kept, most chunks hold none
+// nearer: their minimum (a vectorised loop) rules them out at once.
+[[gnu::always_inline]] inline void offer_in_order(const std::int32_t* d, int n, Nearest& nearest) {
+  constexpr int kChunk = 16;
+  for (int t0 = 0; t0 < n; t0 += kChunk) {
+    const int end = std::min(n, t0 + kChunk);
+    std::int32_t chunk_min = std::numeric_limits<std::int32_t>::max();
+    for (int t = t0; t < end; ++t) chunk_min = std::min(chunk_min, d[t]);
+    if (chunk_min >= nearest.limit()) continue;
+    for (int t = t0; t < end; ++t) nearest.offer(d[t], t);
+  }
+}
+
+[[gnu::always_inline]] inline void knn_rows(const cv::Mat& query, const cv::Mat& train, int k,
+                                            const CandidateRows& candidates,
+                                            std::vector<std::vector<cv::DMatch>>& result) {
+  Nearest nearest(k);
+  std::vector<std::int32_t> distances(candidates ? 0 : static_cast<std::size_t>(train.rows));
+  std::vector<int> rows;
+  for (int q = 0; q < query.rows; ++q) {
+    nearest.clear();
+    const std::uint8_t* query_row = query.ptr<std::uint8_t>(q);
+    if (!candidates) {
+      distances_to_all(query_row, train, distances.data());
+      offer_in_order(distances.data(), train.rows, nearest);
+    } else {
+      rows.clear();
+      candidates(q, rows);
+      for (const int t : rows) {
+        if (t < 0 || t >= train.rows) throw Error("knn_hamming: candidate train row out of range");
+        nearest.offer(row_distance(query_row, train.ptr<std::uint8_t>(t), train.cols), t);
+      }
+    }
+    nearest.emit(q, result[static_cast<std::size_t>(q)]);
+  }
+}
+
+// The same code with the popcount instruction, as for scan_all_pairs.
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target("popcnt,avx2"))) void knn_rows_fast(const cv::Mat& query, const cv::Mat& train, int k,
+                                                          const CandidateRows& candidates,
+                                                          std::vector<std::vector<cv::DMatch>>& result) {
+  knn_rows(query, train, k, candidates, result);
+}
+#else
+void knn_rows_fast(const cv::Mat& query, const cv::Mat& train, int k, const CandidateRows& candidates,
+                   std::vector<std::vector<cv::DMatch>>& result) {
+  knn_rows(query, train, k, candidates, result);
+}
+#endif
+
+void check_rows(const cv::Mat& query, const cv::Mat& train, const char* who) {
+  if (query.type() != CV_8UC1 || train.type() != CV_8UC1 || query.cols != train.cols)
+    throw Error(std::string(who) + ": descriptors must be CV_8UC1 rows of equal width");
+}
+
 }  // namespace
 
 int hamming_distance(const std::uint8_t* a, const std::uint8_t* b, int bytes) { return row_distance(a, b, bytes); }
 
 std::vector<cv::DMatch> match_hamming(const cv::Mat& query, const cv::Mat& train, bool cross_check) {
   if (query.empty() || train.empty()) return {};
-  if (query.type() != CV_8UC1 || train.type() != CV_8UC1 || query.cols != train.cols)
-    throw Error("match_hamming: descriptors must be CV_8UC1 rows of equal width");
+  check_rows(query, train, "match_hamming");
   std::vector<Best> best_train(static_cast<std::size_t>(query.rows));
   std::vector<Best> best_query(static_cast<std::size_t>(train.rows));
   static const bool fast = cpu_has_fast_path();
@@ -123,6 +183,21 @@ std::vector<cv::DMatch> match_hamming(const cv::Mat& query, const cv::Mat& train
     matches.emplace_back(q, best.index, static_cast<float>(best.distance));
   }
   return matches;
+}
+
+std::vector<std::vector<cv::DMatch>> knn_hamming(const cv::Mat& query, const cv::Mat& train, int k,
+                                                 const CandidateRows& candidates) {
+  if (k < 1) throw Error("knn_hamming: k must be at least 1");
+  std::vector<std::vector<cv::DMatch>> result(static_cast<std::size_t>(std::max(query.rows, 0)));
+  if (query.empty() || train.empty()) return result;
+  check_rows(query, train, "knn_hamming");
+  k = std::min(k, train.rows);  // no more can be found, and the buffer is sized by k
+  static const bool fast = cpu_has_fast_path();
+  if (fast)
+    knn_rows_fast(query, train, k, candidates, result);
+  else
+    knn_rows(query, train, k, candidates, result);
+  return result;
 }
 
 }  // namespace firebot::binary

@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 #endif
 
+#include "core/cpu_features.h"
+#include "features/nearest_rows.h"
 #include "core/error.h"
 
 namespace firebot::l2 {
@@ -94,8 +97,7 @@ __attribute__((target("avx2"))) void block_distances_avx2(const float* const* q,
 }
 
 void block_distances(const float* const* q, const cv::Mat& train, float* out) {
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2)
+  if (cpu_has_avx2())
     block_distances_avx2(q, train, out);
   else
     block_distances_sse2(q, train, out);
@@ -128,8 +130,8 @@ struct Best {
 // One pass over all (query, train) pairs, keeping the best train row of each
 // query row and the best query row of each train row; ties keep the first
 // index, as OpenCV does. The bookkeeping loops are branch-free (vectorised).
-void scan_all_pairs(const cv::Mat& query, const cv::Mat& train,
-                                                  std::vector<Best>& best_train, std::vector<Best>& best_query) {
+void scan_all_pairs(const cv::Mat& query, const cv::Mat& train, std::vector<Best>& best_train,
+                    std::vector<Best>& best_query) {
   const int n = train.rows;
   std::vector<float> distances(static_cast<std::size_t>(kBlock) * n);
   std::vector<float> column_best(static_cast<std::size_t>(n), std::numeric_limits<float>::infinity());
@@ -159,14 +161,42 @@ void scan_all_pairs(const cv::Mat& query, const cv::Mat& train,
   for (int t = 0; t < n; ++t) best_query[static_cast<std::size_t>(t)] = {cb[t], ca[t]};
 }
 
+using Nearest = NearestRows<float>;  // distances offered must not be NaN
+
+// Ordering and output use the Euclidean distance itself: two different
+// squared sums can round to the same float root, and then the lower row must
+// come first, as the interface promises for equal distances.
+void offer_squared(Nearest& nearest, float squared, int row) {
+  const float distance = std::sqrt(squared);
+  if (std::isfinite(distance)) nearest.offer(distance, row);
+}
+
+// Offers rows 0..n-1 of squared distances in order. Once k rows are kept,
+// most chunks hold none nearer: their smallest root (sqrt is monotonic, the
+// minimum loop vectorises and skips NaN) rules them out at once.
+void offer_in_order(const float* squared, int n, Nearest& nearest) {
+  constexpr int kChunk = 16;
+  for (int t0 = 0; t0 < n; t0 += kChunk) {
+    const int end = std::min(n, t0 + kChunk);
+    float chunk_min = std::numeric_limits<float>::infinity();
+    for (int t = t0; t < end; ++t) chunk_min = std::min(chunk_min, squared[t]);
+    if (std::sqrt(chunk_min) >= nearest.limit()) continue;
+    for (int t = t0; t < end; ++t) offer_squared(nearest, squared[t], t);
+  }
+}
+
+void check_rows(const cv::Mat& query, const cv::Mat& train, const char* who) {
+  if (query.type() != CV_32FC1 || train.type() != CV_32FC1 || query.cols != train.cols)
+    throw Error(std::string(who) + ": descriptors must be CV_32FC1 rows of equal width");
+}
+
 }  // namespace
 
 float squared_distance(const float* a, const float* b, int size) { return ssd(a, b, size); }
 
 std::vector<cv::DMatch> match_l2(const cv::Mat& query, const cv::Mat& train, bool cross_check) {
   if (query.empty() || train.empty()) return {};
-  if (query.type() != CV_32FC1 || train.type() != CV_32FC1 || query.cols != train.cols)
-    throw Error("match_l2: descriptors must be CV_32FC1 rows of equal width");
+  check_rows(query, train, "match_l2");
   std::vector<Best> best_train(static_cast<std::size_t>(query.rows));
   std::vector<Best> best_query(static_cast<std::size_t>(train.rows));
   scan_all_pairs(query, train, best_train, best_query);
@@ -180,6 +210,47 @@ std::vector<cv::DMatch> match_l2(const cv::Mat& query, const cv::Mat& train, boo
     matches.emplace_back(q, best.index, std::sqrt(best.distance));
   }
   return matches;
+}
+
+std::vector<std::vector<cv::DMatch>> knn_l2(const cv::Mat& query, const cv::Mat& train, int k,
+                                            const CandidateRows& candidates) {
+  if (k < 1) throw Error("knn_l2: k must be at least 1");
+  std::vector<std::vector<cv::DMatch>> result(static_cast<std::size_t>(std::max(query.rows, 0)));
+  if (query.empty() || train.empty()) return result;
+  check_rows(query, train, "knn_l2");
+  Nearest nearest(std::min(k, train.rows));  // no more can be found, and the buffer is sized by k
+  const int n = train.rows;
+  if (!candidates) {
+    // Blocks of query rows against all train rows, as match_l2 does.
+    std::vector<float> distances(static_cast<std::size_t>(kBlock) * n);
+    for (int q0 = 0; q0 < query.rows; q0 += kBlock) {
+      const int rows = std::min(kBlock, query.rows - q0);
+      const float* q[kBlock];
+      for (int r = 0; r < kBlock; ++r) q[r] = query.ptr<float>(q0 + std::min(r, rows - 1));  // pad with the last row
+      block_distances(q, train, distances.data());
+      for (int r = 0; r < rows; ++r) {
+        const float* d = distances.data() + static_cast<std::size_t>(r) * n;
+        const int row = q0 + r;
+        nearest.clear();
+        offer_in_order(d, n, nearest);
+        nearest.emit(row, result[static_cast<std::size_t>(row)]);
+      }
+    }
+    return result;
+  }
+  std::vector<int> rows;
+  for (int q = 0; q < query.rows; ++q) {
+    nearest.clear();
+    rows.clear();
+    candidates(q, rows);
+    const float* query_row = query.ptr<float>(q);
+    for (const int t : rows) {
+      if (t < 0 || t >= n) throw Error("knn_l2: candidate train row out of range");
+      offer_squared(nearest, ssd(query_row, train.ptr<float>(t), train.cols), t);
+    }
+    nearest.emit(q, result[static_cast<std::size_t>(q)]);
+  }
+  return result;
 }
 
 }  // namespace firebot::l2

@@ -55,15 +55,24 @@ FeatureSet Pipeline::features(const Frame& frame, const DetectOptions& options) 
 
 PairFeatures Pipeline::run(const Frame& left, const Frame& right) const {
   PairFeatures out;
-  FeatureSet l = features(left);
   if (matcher_->tracks()) {
+    FeatureSet l = features(left);
     out.matches = matcher_->track(l, right, out.right);
-  } else {
-    FeatureSet r = features(right);
-    out.matches = matcher_->match(l, r);
-    out.right = std::move(r.keypoints);
+    out.left = std::move(l.keypoints);
+    return out;
   }
+  // Both detections, then both descriptions (each with its own image's
+  // scratch): the order the benchmark has always timed. Interleaving them
+  // gives the same features but, measured on SIFT, ~15 % more time in page
+  // faults, as the allocator hands large pyramid buffers back and forth.
+  DetectionScratch left_scratch, right_scratch;
+  FeatureSet l{&left, extractor_->detect(left, {}, left_scratch), {}, descriptor_->norm()};
+  FeatureSet r{&right, extractor_->detect(right, {}, right_scratch), {}, descriptor_->norm()};
+  l.descriptors = descriptor_->compute(left, l.keypoints, nullptr, left_scratch);
+  r.descriptors = descriptor_->compute(right, r.keypoints, nullptr, right_scratch);
+  out.matches = matcher_->match(l, r);
   out.left = std::move(l.keypoints);
+  out.right = std::move(r.keypoints);
   return out;
 }
 

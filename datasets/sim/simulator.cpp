@@ -9,6 +9,7 @@
 #include <limits>
 #include <thread>
 
+#include "core/cpu_features.h"
 #include "core/error.h"
 #include "datasets/png_writer.h"
 #include "datasets/sim/sim_random.h"
@@ -76,11 +77,6 @@ cv::Vec2d distort(const std::vector<double>& d, double x, double y) {
   const double radial = 1 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
   return {x * radial + 2 * d[2] * x * y + d[3] * (r2 + 2 * x * x),
           y * radial + d[2] * (r2 + 2 * y * y) + 2 * d[3] * x * y};
-}
-
-bool cpu_has_avx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include <opencv2/imgproc.hpp>
 
@@ -121,8 +122,11 @@ double ncc(const cv::Mat& a, const cv::Mat& b) {
 }
 
 std::vector<TrackedPoint> track_ncc(const Frame& left, const std::vector<cv::KeyPoint>& keypoints, const Frame& right,
-                                    const NccParams& params) {
+                                    const NccParams& params, const std::vector<cv::Point2f>& starts) {
   check_params(params);
+  if (!starts.empty() && starts.size() != keypoints.size())
+    throw ConfigError("ncc: one start position per keypoint is needed (" + std::to_string(keypoints.size()) +
+                      "), got " + std::to_string(starts.size()));
   const cv::Mat left_image = tracking_image(left, params);
   const cv::Mat right_image = tracking_image(right, params);
   const int t = params.template_size, h = t / 2, r = params.search_size / 2;
@@ -154,15 +158,26 @@ std::vector<TrackedPoint> track_ncc(const Frame& left, const std::vector<cv::Key
     // Zero-mean template: sum (a - mean a)(b - mean b) = sum (a - mean a) b.
     tmpl.convertTo(centred, CV_32F, 1.0, -tmpl_stats.mean);
 
+    // Where the window sits: around the keypoint, or around its start. A
+    // start beyond any image would overflow the integer window bounds.
+    cv::Point search = centre;
+    if (!starts.empty()) {
+      const cv::Point2f& s = starts[i];
+      // 2^24 px is beyond any image; the test is false for NaN too.
+      constexpr float kFar = 16777216.0f;
+      if (!(std::abs(s.x) < kFar && std::abs(s.y) < kFar)) continue;
+      search = cv::Point(cvRound(s.x), cvRound(s.y));
+    }
     // Candidate (u, v) is scores(v - v0, u - u0); those whose template leaves
     // the right image keep kOutside.
-    const int u0 = centre.x - params.max_disparity - r;
-    const int v0 = centre.y - r;
+    const int u0 = search.x - params.max_disparity - r;
+    const int v0 = search.y - r;
     scores.setTo(kOutside);
     const int wx_begin = std::max(0, right_valid.x - u0);
     const int wx_end = std::min(window_cols, right_valid.x + right_valid.width - u0);
     const int wy_begin = std::max(0, right_valid.y - v0);
     const int wy_end = std::min(window_rows, right_valid.y + right_valid.height - v0);
+    if (wx_begin >= wx_end || wy_begin >= wy_end) continue;  // the whole window leaves the right image
     double best = kOutside;
     cv::Point best_at(-1, -1);
     for (int wy = wy_begin; wy < wy_end; ++wy) {

@@ -2,11 +2,10 @@
 // Normalised cross-correlation and the NCC template tracker of the gradient
 // method (thesis sec. 4.2 and 5.3.1).
 //
-// The tracker creates the right-image positions itself, which the Matcher
-// interface (DMatch: queryIdx -> trainIdx into right.keypoints) cannot return.
-// track_ncc() is therefore the real interface; the "ncc" Matcher wraps it and
-// can only report a tracked point when the caller supplied right keypoints
-// (one within 1 px of the tracked position), see plugins/matchers/ncc.cpp.
+// The tracker creates the right-image positions itself: the "ncc" Matcher's
+// track() returns them as right keypoints; its match(), whose DMatch must
+// point into given right keypoints, reports a tracked point only when one
+// lies within 1 px of it (plugins/matchers/ncc.cpp).
 
 #include <opencv2/core.hpp>
 #include <vector>
@@ -53,7 +52,14 @@ struct TrackedPoint {
 // both neighbours; offsets are clamped to +-0.5. The
 // keypoint's own fractional position is carried over. Keypoints whose template
 // leaves the left image, or without an accepted peak, are not returned.
+//
+// With `starts` (one per keypoint; empty = none) the window of candidates is
+// the same but placed around the rounded start instead of the keypoint's own
+// position: v in [sy - r, sy + r], u in [sx - maxDisparity - r, sx + r] (SLAM:
+// where a map point or the last disparity predicts it). The template is still
+// the left one. A keypoint whose start is not finite, or whose coordinates
+// exceed 2^24 px in size (beyond any image), is not tracked.
 std::vector<TrackedPoint> track_ncc(const Frame& left, const std::vector<cv::KeyPoint>& keypoints, const Frame& right,
-                                    const NccParams& params);
+                                    const NccParams& params, const std::vector<cv::Point2f>& starts = {});
 
 }  // namespace firebot

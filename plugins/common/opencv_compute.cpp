@@ -21,6 +21,20 @@ cv::Mat compute_with_opencv(cv::Feature2D& feature2d, const cv::Mat& image, std:
   } catch (const cv::Exception& e) {
     throw Error(who + ": OpenCV failed: " + e.what());
   }
+  // Usually the order is kept (SIFT, BRISK): restore the class ids in place,
+  // without copying the descriptors.
+  bool in_order = true;
+  for (std::size_t r = 0; r < keypoints.size() && in_order; ++r) {
+    const int index = keypoints[r].class_id;
+    in_order = index >= 0 && static_cast<std::size_t>(index) < class_ids.size() && (r == 0 || index > kept.back());
+    if (in_order) kept.push_back(index);
+  }
+  if (in_order) {
+    for (std::size_t r = 0; r < keypoints.size(); ++r)
+      keypoints[r].class_id = class_ids[static_cast<std::size_t>(kept[r])];
+    return descriptors;
+  }
+  kept.clear();
   // OpenCV may also reorder (ORB groups keypoints by pyramid level): rows go
   // back to the input order.
   std::vector<int> rows(keypoints.size());

@@ -8,6 +8,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "core/cpu_features.h"
 #include "core/error.h"
 
 #if defined(__SSE2__)
@@ -355,10 +356,6 @@ __attribute__((target("avx2"))) void det_row32_avx2(const std::uint32_t* top, in
                                                     const RowPlan& plan, int step, int first_col, int last_col,
                                                     std::uint32_t* scratch, float* out) {
   det_row32_body<kStep>(top, stride, f, plan, step, first_col, last_col, scratch, out);
-}
-bool cpu_has_avx2() {
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  return avx2;
 }
 template <int kStep>
 DetRow32 pick_det_row32() {

@@ -15,14 +15,21 @@
 //
 // Use track() (tracks() is true): it needs no right keypoints and returns the
 // tracked positions as right keypoints, as the thesis's gradient method does.
+// With predicted positions (SLAM: a map point's projection, the last
+// disparity) the same window is placed around each prediction instead of the
+// left position; the template is still the left one.
 // match() exists for pipelines that detect in both images: a DMatch can only
 // point at an existing right keypoint, so there a tracked point is
 // matched to the nearest right keypoint within 1 px; if two left points claim
 // the same right keypoint, the one with the higher NCC keeps it.
+// knn() and match_ratio() are a ConfigError: the tracker compares image
+// patches, not descriptors, so there is no distance to rank train rows by
+// (an empty answer would read as "nothing matched" and hide the mistake).
 
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <string>
 
 #include "core/error.h"
 #include "features/features.h"
@@ -80,17 +87,26 @@ class NccMatcher final : public Matcher {
 
   bool tracks() const override { return true; }
 
+  std::vector<std::vector<cv::DMatch>> knn(const FeatureSet&, const FeatureSet&, int,
+                                           const MatchWindow&) const override {
+    throw ConfigError(
+        "matcher 'ncc' tracks image patches and has no descriptors to compare: call track() (or match() with "
+        "right keypoints) instead of knn() or match_ratio()");
+  }
+
   // The thesis's use (sec. 4.2): no right detection; each tracked position
   // becomes a right keypoint with the left keypoint's size and angle.
   std::vector<cv::DMatch> track(const FeatureSet& left, const Frame& right_frame,
                                 std::vector<cv::KeyPoint>& right_keypoints,
                                 const std::vector<cv::Point2f>& predicted) const override {
-    if (!predicted.empty()) throw ConfigError("matcher 'ncc': tracking from predicted positions is not supported yet");
     if (left.frame == nullptr) throw ConfigError("matcher 'ncc': the left feature set needs its frame");
+    if (!predicted.empty() && predicted.size() != left.keypoints.size())
+      throw ConfigError("matcher 'ncc': one predicted position per left keypoint is needed (" +
+                        std::to_string(left.keypoints.size()) + "), got " + std::to_string(predicted.size()));
     right_keypoints.clear();
     std::vector<cv::DMatch> matches;
     if (left.keypoints.empty()) return matches;
-    for (const TrackedPoint& t : track_ncc(*left.frame, left.keypoints, right_frame, params_)) {
+    for (const TrackedPoint& t : track_ncc(*left.frame, left.keypoints, right_frame, params_, predicted)) {
       cv::KeyPoint k = left.keypoints[static_cast<std::size_t>(t.index)];
       k.pt = t.position;
       k.response = static_cast<float>(t.score);
