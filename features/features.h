@@ -9,7 +9,8 @@
 //             one in the benchmark and the SLAM), x right, y down.
 //   size      diameter [px] of the region the detector measured, in pixels of
 //             that image (not of a pyramid level); always > 0.
-//   angle     orientation in degrees, [0, 360), or -1 when the extractor
+//   angle     orientation in degrees, [0, 360), from +x towards +y in image
+//             coordinates (clockwise as displayed), or -1 when the extractor
 //             computes none. Descriptors that are rotation invariant compute
 //             their own unless a parameter says to reuse it.
 //   response  detector strength: larger is stronger; comparable within one

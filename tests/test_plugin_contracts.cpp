@@ -312,3 +312,41 @@ TEST_CASE("detect_and_describe equals detection then description for every same-
 }
 
 }  // namespace firebot
+
+namespace firebot {
+
+TEST_CASE("every extractor measures angles the same way round", "[contracts]") {
+  // Rotating the image by +30 degrees with cv::getRotationMatrix2D (counter-
+  // clockwise as displayed, i.e. from +x towards -y in image coordinates)
+  // must change every orientation by -30 degrees: angles run from +x towards
+  // +y, as atan2(dy, dx) in image coordinates (features/features.h).
+  // Measured: brisk, orb, sift and surf all give a median change of 328-330.
+  const cv::Size size(320, 256);
+  const cv::Mat base = testing::textured_image(size, 3);
+  const cv::Matx33d H = testing::rotation_scale_about_center(size, 30.0, 1.0);
+  const cv::Mat rotated = testing::warp(base, H);
+  std::size_t oriented_extractors = 0;
+  for (const std::string& name : extractor_names()) {
+    INFO("extractor " << name);
+    const auto extractor = Registry<Extractor>::instance().create(name);
+    const auto a = extractor->detect(testing::make_frame(base)), b = extractor->detect(testing::make_frame(rotated));
+    const bool oriented = std::any_of(a.begin(), a.end(), [](const cv::KeyPoint& k) { return k.angle >= 0.f; });
+    if (!oriented) continue;  // no orientations at all (angle -1): nothing to agree on
+    ++oriented_extractors;
+    std::vector<double> changes;
+    for (const cv::KeyPoint& ka : a) {
+      const cv::Point2f p = testing::apply(H, ka.pt);
+      for (const cv::KeyPoint& kb : b)
+        if (cv::norm(kb.pt - p) < 1.0 && std::abs(kb.size - ka.size) < 0.2 * ka.size) {
+          changes.push_back(std::fmod(kb.angle - ka.angle + 720.0, 360.0));
+          break;
+        }
+    }
+    REQUIRE(changes.size() >= 20);
+    std::nth_element(changes.begin(), changes.begin() + static_cast<std::ptrdiff_t>(changes.size() / 2), changes.end());
+    CHECK(changes[changes.size() / 2] == Approx(330.0).margin(5.0));
+  }
+  CHECK(oriented_extractors >= 4);  // brisk, orb, sift, surf
+}
+
+}  // namespace firebot
