@@ -127,37 +127,43 @@ struct Best {
   int index = -1;
 };
 
+// Squared distances of every query row to all train rows, computed for
+// kBlock query rows at a time: calls row_done(q, d) with d[t] = |query_q - train_t|^2.
+template <class RowDone>
+void for_each_distance_row(const cv::Mat& query, const cv::Mat& train, RowDone row_done) {
+  const int n = train.rows;
+  std::vector<float> distances(static_cast<std::size_t>(kBlock) * n);
+  for (int q0 = 0; q0 < query.rows; q0 += kBlock) {
+    const int rows = std::min(kBlock, query.rows - q0);
+    const float* q[kBlock];
+    for (int r = 0; r < kBlock; ++r) q[r] = query.ptr<float>(q0 + std::min(r, rows - 1));  // pad with the last row
+    block_distances(q, train, distances.data());
+    for (int r = 0; r < rows; ++r) row_done(q0 + r, distances.data() + static_cast<std::size_t>(r) * n);
+  }
+}
+
 // One pass over all (query, train) pairs, keeping the best train row of each
 // query row and the best query row of each train row; ties keep the first
 // index, as OpenCV does. The bookkeeping loops are branch-free (vectorised).
 void scan_all_pairs(const cv::Mat& query, const cv::Mat& train, std::vector<Best>& best_train,
                     std::vector<Best>& best_query) {
   const int n = train.rows;
-  std::vector<float> distances(static_cast<std::size_t>(kBlock) * n);
   std::vector<float> column_best(static_cast<std::size_t>(n), std::numeric_limits<float>::infinity());
   std::vector<int> column_arg(static_cast<std::size_t>(n), -1);
   float* cb = column_best.data();
   int* ca = column_arg.data();
-  for (int q0 = 0; q0 < query.rows; q0 += kBlock) {
-    const int rows = std::min(kBlock, query.rows - q0);
-    const float* q[kBlock];
-    for (int r = 0; r < kBlock; ++r) q[r] = query.ptr<float>(q0 + std::min(r, rows - 1));  // pad with the last row
-    block_distances(q, train, distances.data());
-    for (int r = 0; r < rows; ++r) {
-      const float* d = distances.data() + static_cast<std::size_t>(r) * n;
-      float row_min = std::numeric_limits<float>::infinity();
-      for (int t = 0; t < n; ++t) row_min = std::min(row_min, d[t]);
-      int row_arg = 0;
-      while (row_arg < n - 1 && !(d[row_arg] == row_min)) ++row_arg;  // first index of the minimum
-      best_train[static_cast<std::size_t>(q0 + r)] = {row_min, row_arg};
-      const int index = q0 + r;
-      for (int t = 0; t < n; ++t) {
-        const bool better = d[t] < cb[t];
-        cb[t] = better ? d[t] : cb[t];
-        ca[t] = better ? index : ca[t];
-      }
+  for_each_distance_row(query, train, [&](int index, const float* d) {
+    float row_min = std::numeric_limits<float>::infinity();
+    for (int t = 0; t < n; ++t) row_min = std::min(row_min, d[t]);
+    int row_arg = 0;
+    while (row_arg < n - 1 && !(d[row_arg] == row_min)) ++row_arg;  // first index of the minimum
+    best_train[static_cast<std::size_t>(index)] = {row_min, row_arg};
+    for (int t = 0; t < n; ++t) {
+      const bool better = d[t] < cb[t];
+      cb[t] = better ? d[t] : cb[t];
+      ca[t] = better ? index : ca[t];
     }
-  }
+  });
   for (int t = 0; t < n; ++t) best_query[static_cast<std::size_t>(t)] = {cb[t], ca[t]};
 }
 
@@ -222,20 +228,11 @@ std::vector<std::vector<cv::DMatch>> knn_l2(const cv::Mat& query, const cv::Mat&
   const int n = train.rows;
   if (!candidates) {
     // Blocks of query rows against all train rows, as match_l2 does.
-    std::vector<float> distances(static_cast<std::size_t>(kBlock) * n);
-    for (int q0 = 0; q0 < query.rows; q0 += kBlock) {
-      const int rows = std::min(kBlock, query.rows - q0);
-      const float* q[kBlock];
-      for (int r = 0; r < kBlock; ++r) q[r] = query.ptr<float>(q0 + std::min(r, rows - 1));  // pad with the last row
-      block_distances(q, train, distances.data());
-      for (int r = 0; r < rows; ++r) {
-        const float* d = distances.data() + static_cast<std::size_t>(r) * n;
-        const int row = q0 + r;
-        nearest.clear();
-        offer_in_order(d, n, nearest);
-        nearest.emit(row, result[static_cast<std::size_t>(row)]);
-      }
-    }
+    for_each_distance_row(query, train, [&](int row, const float* d) {
+      nearest.clear();
+      offer_in_order(d, n, nearest);
+      nearest.emit(row, result[static_cast<std::size_t>(row)]);
+    });
     return result;
   }
   std::vector<int> rows;
