@@ -77,7 +77,7 @@ target_link_libraries(firebot_datasets PUBLIC firebot_core PRIVATE ZLIB::ZLIB fi
 set_source_files_properties(datasets/sim/sim_scene_packets.cpp PROPERTIES COMPILE_OPTIONS -Wno-psabi)
 
 # features: the plugin interfaces, the pipeline, frame preparation (features/),
-# and the plugins themselves (plugins/). The plugins are an OBJECT library:
+# and the plugins themselves (features/plugins/). The plugins are an OBJECT library:
 # every plugin's object file is linked into each executable, so the static
 # registrars inside them always run (a static archive would let the linker
 # drop them because nothing references them by name). Layers above link
@@ -85,11 +85,11 @@ set_source_files_properties(datasets/sim/sim_scene_packets.cpp PROPERTIES COMPIL
 # executables link firebot_plugins.
 file(GLOB FIREBOT_FEATURES_SOURCES CONFIGURE_DEPENDS features/*.cpp)
 add_library(firebot_features STATIC ${FIREBOT_FEATURES_SOURCES})
-firebot_layer(firebot_features features features plugins)
+firebot_layer(firebot_features features features)
 target_link_libraries(firebot_features PUBLIC firebot_datasets PRIVATE firebot_warnings)
 
 file(GLOB FIREBOT_PLUGIN_SOURCES CONFIGURE_DEPENDS
-  plugins/extractors/*.cpp plugins/descriptors/*.cpp plugins/matchers/*.cpp plugins/common/*.cpp)
+  features/plugins/extractors/*.cpp features/plugins/descriptors/*.cpp features/plugins/matchers/*.cpp features/plugins/common/*.cpp)
 add_library(firebot_plugins OBJECT ${FIREBOT_PLUGIN_SOURCES})
 target_link_libraries(firebot_plugins PUBLIC firebot_features PRIVATE firebot_warnings)
 

@@ -1,6 +1,6 @@
 // `firebot train-freak`: selects FREAK's 512 test pairs from training images
-// by the paper's procedure (plugins/common/freak_training.h) and writes them
-// as a versioned pairs file (the shipped one is plugins/data/freak_pairs_v1.txt).
+// by the paper's procedure (features/plugins/common/freak_training.h) and writes them
+// as a versioned pairs file (the shipped one is features/plugins/data/freak_pairs_v1.txt).
 
 #include <algorithm>
 #include <filesystem>
@@ -12,8 +12,8 @@
 
 #include "apps/commands.h"
 #include "core/error.h"
-#include "plugins/common/binary_pattern.h"
-#include "plugins/common/freak_training.h"
+#include "features/plugins/common/binary_pattern.h"
+#include "features/plugins/common/freak_training.h"
 
 namespace firebot::cli {
 

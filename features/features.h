@@ -1,7 +1,7 @@
 #pragma once
 // The three plugin interfaces of the feature layer, used alike by the
 // benchmark and the SLAM frontend. Each implementation lives in its own file
-// under plugins/ and registers itself with Registry<T>; tests/test_contracts.cpp
+// under features/plugins/ and registers itself with Registry<T>; tests/test_contracts.cpp
 // checks every registered plugin against the promises written here.
 //
 // What every plugin's cv::KeyPoint fields mean:

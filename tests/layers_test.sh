@@ -67,8 +67,8 @@ check datasets bench/metrics.h no
 check features datasets/asl_dataset.h yes
 check features bench/metrics.h no
 check features reports/run_file.h no
-check plugins/extractors features/features.h yes
-check plugins/extractors bench/metrics.h no
+check features/plugins/extractors features/features.h yes
+check features/plugins/extractors bench/metrics.h no
 check bench features/pipeline.h yes
 check bench reports/run_file.h no
 check bench apps/commands.h no

@@ -13,7 +13,7 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/binary_pattern.h"
+#include "features/plugins/common/binary_pattern.h"
 #include "features/hamming.h"
 #include "tests/feature_fixtures.h"
 #include "tests/tests_support.h"

@@ -1,4 +1,4 @@
-// CNN descriptor (plugins/descriptors/cnn.cpp, bench/cnn_patch_export.h): the
+// CNN descriptor (features/plugins/descriptors/cnn.cpp, bench/cnn_patch_export.h): the
 // shipped models load and give unit-length descriptors of the declared size,
 // reproduce torch's numbers for the patches saved at export, are
 // deterministic and independent of batch size and thread count; the patch

@@ -15,8 +15,8 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/binary_pattern.h"
-#include "plugins/common/freak_training.h"
+#include "features/plugins/common/binary_pattern.h"
+#include "features/plugins/common/freak_training.h"
 #include "tests/feature_fixtures.h"
 #include "tests/tests_support.h"
 

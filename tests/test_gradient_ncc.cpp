@@ -9,8 +9,8 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/gradient_common.h"
-#include "plugins/common/ncc.h"
+#include "features/plugins/common/gradient_common.h"
+#include "features/plugins/common/ncc.h"
 #include "tests/feature_fixtures.h"
 
 using namespace firebot;

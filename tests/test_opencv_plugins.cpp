@@ -25,7 +25,7 @@
 
 #include "core/error.h"
 #include "features/features.h"
-#include "plugins/common/sift_octave.h"
+#include "features/plugins/common/sift_octave.h"
 #include "core/registry.h"
 #include "tests/feature_fixtures.h"
 
@@ -282,7 +282,7 @@ TEST_CASE("gftt finds the four corners of a square computed by hand", "[opencv][
 
 TEST_CASE("orb with edgeThreshold 1 measures orientation on mirrored pixels, never outside the image",
           "[opencv][orb]") {
-  // The experiment behind the choice in plugins/extractors/orb.cpp. OpenCV
+  // The experiment behind the choice in features/plugins/extractors/orb.cpp. OpenCV
   // pads each pyramid level with BORDER_REFLECT_101; the orientation of a
   // level-0 keypoint near the border must therefore equal the one OpenCV
   // computes on an explicitly reflect-101 padded copy (where the patch lies
@@ -349,7 +349,7 @@ TEST_CASE("sift descriptor on sift keypoints matches OpenCV's detect-and-compute
           "[opencv][sift]") {
   // The two plugins split one OpenCV call. The extractor turns OpenCV's
   // packed octave code into a plain level and the descriptor recovers the
-  // code from the size (plugins/common/sift_octave.h). Measured: identical
+  // code from the size (features/plugins/common/sift_octave.h). Measured: identical
   // to cv::SIFT::compute on OpenCV's own keypoints, but OpenCV's
   // compute-on-given-keypoints path differs from its detectAndCompute by
   // 5.8 % (relative L2 over all rows), an OpenCV property (it rebuilds the

@@ -1,4 +1,4 @@
-// Our SURF (plugins/common/surf_core.h, extractor and descriptor "surf"):
+// Our SURF (features/plugins/common/surf_core.h, extractor and descriptor "surf"):
 // hand-computed integral image and 9x9 box filters, the scale of a Gaussian
 // blob, rotation invariance (and its absence with upright), repeatability,
 // agreement with OpenCV-contrib 4.6's SURF, 16-bit vs 8-bit, typed errors.
@@ -14,7 +14,7 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/surf_core.h"
+#include "features/plugins/common/surf_core.h"
 #include "tests/feature_fixtures.h"
 #include "tests/reference_data.h"
 

@@ -1,4 +1,4 @@
-// The CNN descriptor (plugins/descriptors/cnn.cpp, shipped cnn32_d128 and
+// The CNN descriptor (features/plugins/descriptors/cnn.cpp, shipped cnn32_d128 and
 // cnn32_d256) on the garage-hot frame (bench_frames.h), cv::setNumThreads(1):
 // - BM_Cnn_Describe/<d>/<threads>: compute() of exactly 1200 SURF keypoints
 //   (the load: ~1200 per image; the frame's SURF keypoints, repeated

@@ -11,7 +11,7 @@
 
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/ncc.h"
+#include "features/plugins/common/ncc.h"
 #include "tests/feature_fixtures.h"
 
 namespace {

@@ -1,4 +1,4 @@
-// Our SURF (plugins/common/surf_core.h), single thread, on the textured
+// Our SURF (features/plugins/common/surf_core.h), single thread, on the textured
 // image and on the garage-hot frame (bench_frames.h; its mask honoured).
 // Compare with BM_Reference_OrbDetectAndCompute of the same run and image
 // (bench_reference.cpp); target: detect + 64-d describe <= 2x that.
@@ -10,7 +10,7 @@
 #include "bench/micro/bench_frames.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/surf_core.h"
+#include "features/plugins/common/surf_core.h"
 
 namespace {
 

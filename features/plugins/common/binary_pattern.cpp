@@ -1,4 +1,4 @@
-#include "plugins/common/binary_pattern.h"
+#include "features/plugins/common/binary_pattern.h"
 
 #include <algorithm>
 #include <cmath>
@@ -182,7 +182,7 @@ BinaryPattern read_binary_pattern(const std::filesystem::path& file, const std::
 }
 
 std::filesystem::path shipped_data_file(const std::string& name) {
-  return std::filesystem::path(FIREBOT_SOURCE_DIR) / "plugins" / "data" / name;
+  return std::filesystem::path(FIREBOT_SOURCE_DIR) / "features" / "plugins" / "data" / name;
 }
 
 std::filesystem::path pattern_path(const std::string& configured, const std::string& shipped_name) {

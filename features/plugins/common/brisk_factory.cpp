@@ -1,4 +1,4 @@
-#include "plugins/common/brisk_factory.h"
+#include "features/plugins/common/brisk_factory.h"
 
 #include "core/error.h"
 

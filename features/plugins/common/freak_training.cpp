@@ -1,4 +1,4 @@
-#include "plugins/common/freak_training.h"
+#include "features/plugins/common/freak_training.h"
 
 #include <algorithm>
 #include <cmath>

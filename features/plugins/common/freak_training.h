@@ -1,7 +1,7 @@
 #pragma once
 // FREAK (Alahi, Ortiz, Vandergheynst, CVPR 2012): the retinal sampling
 // pattern, its sampling at a keypoint, and the training that selects the 512
-// test pairs. The descriptor plugin (plugins/descriptors/freak.cpp) and the
+// test pairs. The descriptor plugin (features/plugins/descriptors/freak.cpp) and the
 // `firebot train-freak` command both use this file, so the pairs are always
 // trained on exactly the intensities the descriptor compares.
 //

@@ -1,4 +1,4 @@
-#include "plugins/common/gradient_common.h"
+#include "features/plugins/common/gradient_common.h"
 
 #include <opencv2/imgproc.hpp>
 

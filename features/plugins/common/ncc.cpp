@@ -1,4 +1,4 @@
-#include "plugins/common/ncc.h"
+#include "features/plugins/common/ncc.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
-#include "plugins/common/gradient_common.h"
+#include "features/plugins/common/gradient_common.h"
 
 namespace firebot {
 namespace {

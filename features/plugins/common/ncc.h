@@ -5,7 +5,7 @@
 // The tracker creates the right-image positions itself: the "ncc" Matcher's
 // track() returns them as right keypoints; its match(), whose DMatch must
 // point into given right keypoints, reports a tracked point only when one
-// lies within 1 px of it (plugins/matchers/ncc.cpp).
+// lies within 1 px of it (features/plugins/matchers/ncc.cpp).
 
 #include <opencv2/core.hpp>
 #include <vector>

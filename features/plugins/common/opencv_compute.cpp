@@ -1,4 +1,4 @@
-#include "plugins/common/opencv_compute.h"
+#include "features/plugins/common/opencv_compute.h"
 
 #include <algorithm>
 

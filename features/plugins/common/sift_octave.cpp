@@ -1,4 +1,4 @@
-#include "plugins/common/sift_octave.h"
+#include "features/plugins/common/sift_octave.h"
 
 #include <algorithm>
 #include <cmath>

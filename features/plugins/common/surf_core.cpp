@@ -1,4 +1,4 @@
-#include "plugins/common/surf_core.h"
+#include "features/plugins/common/surf_core.h"
 
 #include <algorithm>
 #include <array>

@@ -9,7 +9,7 @@
 // - Patch S = 48 px (OpenCV's choice); the test pairs follow the paper's G II
 //   (isotropic Gaussian, sigma^2 = S^2/25), generated once by
 //   binary::generate_brief_pattern (seed 2010) and shipped as the versioned
-//   data file plugins/data/brief_pattern_v1.txt (512 pairs); 16 and 32 bytes
+//   data file features/plugins/data/brief_pattern_v1.txt (512 pairs); 16 and 32 bytes
 //   use its first 128 and 256 pairs (the pairs are drawn independently, so a
 //   prefix is itself a G II pattern).
 // - Not rotation or scale invariant: keypoint angle and size are ignored. The
@@ -23,7 +23,7 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/binary_pattern.h"
+#include "features/plugins/common/binary_pattern.h"
 
 namespace firebot {
 namespace {
@@ -117,7 +117,7 @@ const Registrar<Descriptor> kRegisterBrief({
     {
         {"descriptorSize", 64, "bytes per descriptor: 16, 32 or 64", 16.0, 64.0},
         {"depth", std::string("8"), "input image: 8-bit view or 16-bit raw counts", {}, {}, {"8", "16"}},
-        {"patternFile", std::string(""), "test pairs file; empty = the shipped plugins/data/brief_pattern_v1.txt"},
+        {"patternFile", std::string(""), "test pairs file; empty = the shipped features/plugins/data/brief_pattern_v1.txt"},
     },
     [](const Json& p) { return std::make_unique<BriefDescriptor>(p); },
 });

@@ -12,8 +12,8 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/brisk_factory.h"
-#include "plugins/common/opencv_compute.h"
+#include "features/plugins/common/brisk_factory.h"
+#include "features/plugins/common/opencv_compute.h"
 
 namespace firebot {
 namespace {
@@ -34,7 +34,7 @@ class BriskDescriptor final : public Descriptor {
   InputDepth input_depth() const override { return InputDepth::Bits8; }
 
  private:
-  // Created once (plugins/common/brisk_factory.h explains why).
+  // Created once (features/plugins/common/brisk_factory.h explains why).
   cv::Ptr<cv::BRISK> brisk_;
 };
 

@@ -4,10 +4,10 @@
 // nOctaves = 4 as OpenCV.
 //
 // The 43-point retinal pattern, the receptive-field means and the orientation
-// of eq. 3 are in plugins/common/freak_training.h (shared with the training
+// of eq. 3 are in features/plugins/common/freak_training.h (shared with the training
 // tool). The 512 pairs (64 bytes) were selected by the paper's procedure with
 // `firebot train-freak` and ship as the versioned data file
-// plugins/data/freak_pairs_v1.txt (its header says what it was trained on).
+// features/plugins/data/freak_pairs_v1.txt (its header says what it was trained on).
 // Keypoints whose pattern leaves the image, or that are larger than the
 // largest pattern scale (2^nOctaves x the smallest), are dropped. The computed
 // orientation replaces kp.angle (degrees) when orientationNormalized.
@@ -15,8 +15,8 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/binary_pattern.h"
-#include "plugins/common/freak_training.h"
+#include "features/plugins/common/binary_pattern.h"
+#include "features/plugins/common/freak_training.h"
 
 namespace firebot {
 namespace {
@@ -90,7 +90,7 @@ const Registrar<Descriptor> kRegisterFreak({
         {"patternScale", 15.0, "pattern size for the smallest keypoint (outer ring at 2/3 of it) [px]", 1.0, 200.0},
         {"nOctaves", 4, "octaves of pattern scales covered by scaleNormalized", 1.0, 8.0},
         {"depth", std::string("8"), "input image: 8-bit view or 16-bit raw counts", {}, {}, {"8", "16"}},
-        {"pairsFile", std::string(""), "test pairs file; empty = the shipped plugins/data/freak_pairs_v1.txt"},
+        {"pairsFile", std::string(""), "test pairs file; empty = the shipped features/plugins/data/freak_pairs_v1.txt"},
     },
     [](const Json& p) { return std::make_unique<FreakDescriptor>(p); },
 });

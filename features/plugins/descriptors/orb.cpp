@@ -19,7 +19,7 @@
 #include "core/error.h"
 #include "core/registry.h"
 #include "features/features.h"
-#include "plugins/common/opencv_compute.h"
+#include "features/plugins/common/opencv_compute.h"
 
 namespace firebot {
 namespace {

@@ -7,7 +7,7 @@
 // OpenCV reads the pyramid level from the keypoint's packed `octave` field
 // (octave | layer << 8). Descriptors never read `octave` (features/features.h),
 // so the code is recovered from the keypoint's size
-// (plugins/common/sift_octave.h): exactly the detector's for SIFT keypoints
+// (features/plugins/common/sift_octave.h): exactly the detector's for SIFT keypoints
 // found with the same sigma and nOctaveLayers, the level of matching blur for
 // any other extractor's.
 // Measured: identical to cv::SIFT::compute, and within 6 % (relative L2) of
@@ -18,8 +18,8 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/opencv_compute.h"
-#include "plugins/common/sift_octave.h"
+#include "features/plugins/common/opencv_compute.h"
+#include "features/plugins/common/sift_octave.h"
 
 namespace firebot {
 namespace {

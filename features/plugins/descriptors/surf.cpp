@@ -1,5 +1,5 @@
 // SURF descriptor (Bay et al., CVIU 2008), our own implementation
-// (plugins/common/surf_core.h). Thesis setting (sec. 4.4.1): extended = true
+// (features/plugins/common/surf_core.h). Thesis setting (sec. 4.4.1): extended = true
 // (128-d). Orientation (written to KeyPoint::angle, 0 when upright): by
 // default (reuseOrientation = false) the SURF orientation is computed for
 // every keypoint, as OpenCV's SURF::compute does, so keypoints of any
@@ -16,7 +16,7 @@
 
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/surf_core.h"
+#include "features/plugins/common/surf_core.h"
 
 namespace firebot {
 namespace {

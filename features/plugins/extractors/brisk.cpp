@@ -12,7 +12,7 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/brisk_factory.h"
+#include "features/plugins/common/brisk_factory.h"
 
 namespace firebot {
 namespace {
@@ -39,7 +39,7 @@ class BriskExtractor final : public Extractor {
   double scale_factor() const override { return std::sqrt(2.0); }
 
  private:
-  // Created once (plugins/common/brisk_factory.h explains why).
+  // Created once (features/plugins/common/brisk_factory.h explains why).
   cv::Ptr<cv::BRISK> brisk_;
 };
 

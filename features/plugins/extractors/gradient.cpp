@@ -6,7 +6,7 @@
 //   gradient8  - on the 8-bit image,            globalOffset 15   (sec. 4.4.1)
 //   gradient16 - on the raw 16-bit radiometric, globalOffset 1000 (sec. 4.4.1)
 // How the thesis's text is read where it leaves room is documented at
-// select_gradient_features() in plugins/common/gradient_common.h; in short:
+// select_gradient_features() in features/plugins/common/gradient_common.h; in short:
 // candidates are > (not >=) the threshold, the median is over the block's
 // usable (unmasked) pixels, block maxima are placed strongest first, the rest
 // are shuffled over the whole image ("equal chance"), and "within the disc"
@@ -14,7 +14,7 @@
 
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/gradient_common.h"
+#include "features/plugins/common/gradient_common.h"
 
 namespace firebot {
 namespace {

@@ -8,7 +8,7 @@
 // small, noise-driven blobs. That is valid for OpenCV (no assertion) and is
 // what the thesis ran, so we keep it.
 // OpenCV's packed octave/layer code is turned into a plain level
-// (plugins/common/sift_octave.h), 2^(1/nOctaveLayers) coarser per level, as
+// (features/plugins/common/sift_octave.h), 2^(1/nOctaveLayers) coarser per level, as
 // features/features.h asks; the "sift" descriptor recovers OpenCV's code
 // from the keypoint's size.
 
@@ -18,7 +18,7 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/sift_octave.h"
+#include "features/plugins/common/sift_octave.h"
 
 namespace firebot {
 namespace {

@@ -1,5 +1,5 @@
 // SURF Fast-Hessian detector (Bay et al., CVIU 2008), our own implementation
-// (plugins/common/surf_core.h): Debian's OpenCV has no xfeatures2d.
+// (features/plugins/common/surf_core.h): Debian's OpenCV has no xfeatures2d.
 // Thesis settings (sec. 4.4.1): hessianThreshold = 5.0, nOctaves = 4,
 // nOctaveLayers = 3, on the scale of OpenCV-contrib's SURF (box responses of
 // an image in 0..255 units). With depth "16" it runs directly on the raw
@@ -15,7 +15,7 @@
 
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/surf_core.h"
+#include "features/plugins/common/surf_core.h"
 
 namespace firebot {
 namespace {

@@ -1,6 +1,6 @@
 // The NCC template tracker of the gradient method (thesis sec. 4.2, 5.3.1) as
 // a Matcher: each left keypoint is tracked into the right image with
-// track_ncc() (plugins/common/ncc.h): an 11x11 template on the Sobel
+// track_ncc() (features/plugins/common/ncc.h): an 11x11 template on the Sobel
 // amplitude image, searched over a 15x15 window of centres at the same
 // position (the thesis: "search area of size 15x15 pixels along with a
 // matching template of size 11x11"), accepted at NCC >= 0.7.
@@ -34,7 +34,7 @@
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
-#include "plugins/common/ncc.h"
+#include "features/plugins/common/ncc.h"
 
 namespace firebot {
 namespace {
