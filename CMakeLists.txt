@@ -34,6 +34,7 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Ceres REQUIRED)   # slam/: pose and bundle-adjustment optimisation (libceres-dev)
 find_package(ZLIB REQUIRED)  # datasets/png_writer.cpp (zlib1g-dev, pulled in by libopencv-dev)
 
 # ---- layers ------------------------------------------------------------------
@@ -100,11 +101,19 @@ add_library(firebot_bench STATIC ${FIREBOT_BENCH_SOURCES})
 firebot_layer(firebot_bench bench bench)
 target_link_libraries(firebot_bench PUBLIC firebot_features PRIVATE firebot_warnings)
 
+# slam: stereo(-inertial) SLAM on the feature layer's pipeline and frame
+# preparation: frontend, tracking, local mapping, atlas, optimisation, the
+# trajectory/map outputs and their evaluation. Beside bench, never above it.
+file(GLOB FIREBOT_SLAM_SOURCES CONFIGURE_DEPENDS slam/*.cpp)
+add_library(firebot_slam STATIC ${FIREBOT_SLAM_SOURCES})
+firebot_layer(firebot_slam slam slam)
+target_link_libraries(firebot_slam PUBLIC firebot_features Ceres::ceres PRIVATE firebot_warnings)
+
 # reports: report generation from run files (may read bench's and slam's outputs).
 file(GLOB FIREBOT_REPORTS_SOURCES CONFIGURE_DEPENDS reports/*.cpp)
 add_library(firebot_reports STATIC ${FIREBOT_REPORTS_SOURCES})
 firebot_layer(firebot_reports reports reports)
-target_link_libraries(firebot_reports PUBLIC firebot_bench PRIVATE firebot_warnings)
+target_link_libraries(firebot_reports PUBLIC firebot_bench firebot_slam PRIVATE firebot_warnings)
 
 # apps: the subcommands (apps/cmd_<name>.cpp) and the jobs only the CLI runs,
 # as a library that tests can call; main.cpp alone is the executable.

@@ -73,6 +73,12 @@ check bench features/pipeline.h yes
 check bench reports/run_file.h no
 check bench apps/commands.h no
 check reports bench/metrics.h yes
+check slam features/pipeline.h yes
+check slam bench/metrics.h no
+check slam reports/run_file.h no
+check slam apps/commands.h no
+check bench slam/scale_levels.h no
+check reports slam/scale_levels.h yes
 check reports apps/commands.h no
 
 echo "layers: $failures failure(s)"
