@@ -391,7 +391,7 @@ cv::Mat distortion_row(const CameraModel& camera) {
 
 // Remaps one image or mask with the maps of one camera.
 cv::Mat remap_with(const cv::Mat& image, bool is_mask, const cv::Mat& map1, const cv::Mat& map2,
-                   const cv::Size& size, const std::string& side) {
+                   const cv::Mat& mask_x, const cv::Mat& mask_y, const cv::Size& size, const std::string& side) {
   if (map1.empty()) invalid("rectification", "maps are empty; call build_rectification first");
   if (image.size() != size) {
     invalid("rectify " + side, "image is " + size_text(image.size()) +
@@ -405,9 +405,13 @@ cv::Mat remap_with(const cv::Mat& image, bool is_mask, const cv::Mat& map1, cons
   // Nearest neighbour is not reliable on fixed-point (CV_16SC2 + table)
   // maps, so masks go through float maps, which round to the nearest pixel.
   // Border 0: a rectified pixel with no source pixel is unusable.
-  cv::Mat map_x, map_y;
-  cv::convertMaps(map1, map2, map_x, map_y, CV_32FC1);
-  cv::remap(image, out, map_x, map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  if (mask_x.empty()) {
+    cv::Mat map_x, map_y;
+    cv::convertMaps(map1, map2, map_x, map_y, CV_32FC1);
+    cv::remap(image, out, map_x, map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  } else {
+    cv::remap(image, out, mask_x, mask_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  }
   return out;
 }
 
@@ -647,15 +651,17 @@ Rectification build_rectification(const StereoCalibration& stereo, double alpha)
   cv::initUndistortRectifyMap(K1, D1, R1, P1, rect.size, CV_16SC2, rect.map1_left, rect.map2_left);
   cv::initUndistortRectifyMap(K2, D2, R2, P2, rect.size, CV_16SC2, rect.map1_right,
                               rect.map2_right);
+  cv::convertMaps(rect.map1_left, rect.map2_left, rect.mask_x_left, rect.mask_y_left, CV_32FC1);
+  cv::convertMaps(rect.map1_right, rect.map2_right, rect.mask_x_right, rect.mask_y_right, CV_32FC1);
   return rect;
 }
 
 cv::Mat Rectification::rectify_left(const cv::Mat& image, bool is_mask) const {
-  return remap_with(image, is_mask, map1_left, map2_left, size, "left");
+  return remap_with(image, is_mask, map1_left, map2_left, mask_x_left, mask_y_left, size, "left");
 }
 
 cv::Mat Rectification::rectify_right(const cv::Mat& image, bool is_mask) const {
-  return remap_with(image, is_mask, map1_right, map2_right, size, "right");
+  return remap_with(image, is_mask, map1_right, map2_right, mask_x_right, mask_y_right, size, "right");
 }
 
 void write_rectification(const std::filesystem::path& file, const Rectification& rect) {

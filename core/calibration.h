@@ -77,6 +77,9 @@ struct Rectification {
   cv::Matx44d Q;         // disparity-to-depth
   double baseline = 0.0; // metres, = -P2(0,3) / P2(0,0)
   cv::Mat map1_left, map2_left, map1_right, map2_right;  // cv::remap maps
+  // The same maps in float, made once for the nearest-neighbour remap of
+  // masks (converting per call cost as much as the remap itself).
+  cv::Mat mask_x_left, mask_y_left, mask_x_right, mask_y_right;
   // Rectifies one image of either camera. Images use linear interpolation;
   // masks (CV_8UC1, `is_mask`) use nearest neighbour with 0 outside the
   // source so pixels with no source are marked unusable.

@@ -105,5 +105,46 @@ echo '{"schema": "firebot.bench/1", "results": [' >"$work/broken_run.json"
 expect_error "report: malformed run file names the file" "broken_run.json" "$firebot" report "$work/broken_run.json" --out "$work/report_bad"
 expect_error "bench: --update-baseline needs --baseline" "needs --baseline" "$firebot" bench --dataset "$work/sim" --update-baseline --out "$work/r.json"
 
+# firebot eval / eval-map: trajectory and map accuracy against the simulated sequence's ground truth.
+expect_ok "eval --help" "$firebot" eval --help
+expect_ok "eval-map --help" "$firebot" eval-map --help
+mkdir -p "$work/est"
+# The ground truth moved by 1 m in x with alternating +-1 cm in z: SE3 takes the metre, ATE keeps (about) the centimetre.
+awk '!/^#/ && NF==8 {z = (n++ % 2) ? $4 - 0.01 : $4 + 0.01; printf "%s %.9f %s %.9f %s %s %s %s\n", $1, $2 + 1, $3, z, $5, $6, $7, $8}' \
+  "$work/sim/groundtruth.tum" >"$work/est/est.tum"
+expect_ok "eval against the dataset folder" "$firebot" eval "$work/est/est.tum" "$work/sim"
+grep -q "ATE   rmse" "$work/out" && pass "eval prints the ATE" || fail "eval prints the ATE: $(cat "$work/out")"
+json_check "$work/est/eval.json" "d['schema']=='firebot.eval/1' and d['associated']==12 and 0.004<=d['ate']['rmse']<=0.0101 and d['scene_file'].endswith('scene.json') and d['lateral_spread_m']<0.25 and set(d['rpe'])=={'1m','1s'}" \
+  && pass "eval.json next to the estimate: 12 poses, ATE ~1 cm, scene found, short drive flagged" || fail "eval.json content: $(cat "$work/est/eval.json")"
+python3 -c "import sys,xml.etree.ElementTree as E; r=E.parse(sys.argv[1]).getroot(); s=open(sys.argv[1]).read(); sys.exit(0 if r.tag.endswith('svg') and 'polyline' in s and 'pillar' in s else 1)" "$work/est/eval.svg" \
+  && pass "eval.svg is well-formed with paths and the floor plan" || fail "eval.svg"
+expect_ok "eval sim3, one delta, another folder" "$firebot" eval "$work/est/est.tum" "$work/sim/mav0/state_groundtruth_estimate0/data.csv" --align sim3 --delta 0.2s --out "$work/eval_sim3" --quiet
+json_check "$work/eval_sim3/eval.json" "d['alignment']['type']=='sim3' and list(d['rpe'])==['0.2s'] and d['rpe']['0.2s']['pairs']>0" \
+  && pass "eval: sim3 and --delta recorded" || fail "eval sim3 content"
+expect_error "eval: missing estimate names it" "error: .*nothere.tum: cannot open" "$firebot" eval "$work/nothere.tum" "$work/sim"
+{ echo "# t x y z qx qy qz qw"; echo "1.0 0 0 0 0 0 0 1"; echo "2.0 0 0 0 0 0 1"; } >"$work/est/bad.tum"
+expect_error "eval: malformed line names file and line" "bad.tum:3: expected 8" "$firebot" eval "$work/est/bad.tum" "$work/sim"
+awk '!/^#/ {printf "%.9f %s %s %s %s %s %s %s\n", $1 + 100, $2, $3, $4, $5, $6, $7, $8}' "$work/sim/groundtruth.tum" >"$work/est/late.tum"
+expect_error "eval: no association names both files" "late.tum: only 0 of its 12 poses.*groundtruth" "$firebot" eval "$work/est/late.tum" "$work/sim"
+expect_error "eval: unknown alignment" "se3, sim3, none" "$firebot" eval "$work/est/est.tum" "$work/sim" --align se2
+expect_error "eval: bad delta" "delta \"1km\"" "$firebot" eval "$work/est/est.tum" "$work/sim" --delta 1km
+expect_error "eval: folder without ground truth" "no ground truth" "$firebot" eval "$work/est/est.tum" "$work/est"
+# A map in the ground-truth frame (the trajectory is the ground truth itself): points 1..4 and 20 cm above the floor.
+python3 - "$work/est/map.ply" <<'PY'
+import struct, sys
+pts = [(10, 4.5, z) for z in (0.01, 0.02, 0.03, 0.04, 0.2)]
+with open(sys.argv[1], 'wb') as f:
+    f.write(b'ply\nformat binary_little_endian 1.0\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\n'
+            b'property float intensity\nproperty uint observations\nproperty uint map_id\nend_header\n')
+    for p in pts: f.write(struct.pack('<4f2I', *p, 0.5, 2, 1))
+PY
+expect_ok "eval-map with the dataset's scene" "$firebot" eval-map "$work/est/map.ply" --trajectory "$work/sim/groundtruth.tum" --gt "$work/sim"
+json_check "$work/est/eval_map.json" "d['schema']=='firebot.eval_map/1' and d['points']==5 and abs(d['distance_m']['median']-0.03)<1e-4 and abs(d['within_5cm']-0.8)<1e-9 and d['outside_room']==0" \
+  && pass "eval_map.json: median 3 cm, 80 % within 5 cm" || fail "eval_map.json content: $(cat "$work/est/eval_map.json")"
+echo "plx" >"$work/est/broken.ply"
+expect_error "eval-map: malformed PLY names the file" "broken.ply: not a PLY" "$firebot" eval-map "$work/est/broken.ply" --trajectory "$work/sim/groundtruth.tum" --gt "$work/sim"
+cp "$work/sim/groundtruth.tum" "$work/est/gt_alone.tum"
+expect_error "eval-map: no scene asks for --scene" "give the simulator's scene with --scene" "$firebot" eval-map "$work/est/map.ply" --trajectory "$work/sim/groundtruth.tum" --gt "$work/est/gt_alone.tum"
+
 echo "$passes passed, $failures failed"
 [[ $failures -eq 0 ]]

@@ -1,0 +1,206 @@
+// `firebot slam`: the stereo SLAM over one ASL sequence (slam/slam_system.h),
+// its outputs in --out, then `firebot eval` against the ground truth when
+// the dataset has one, optionally checked against a stored baseline.
+//
+// Exit codes: 0 done (and no regression), 1 error (outputs still written,
+// "completed": false), 3 regression against the baseline (table on stderr),
+// 128 + signal when SIGINT/SIGTERM stopped it (outputs written).
+
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+
+#include "apps/commands.h"
+#include "core/error.h"
+#include "slam/evaluation.h"
+#include "slam/slam_baseline.h"
+#include "slam/slam_system.h"
+
+namespace firebot::cli {
+namespace {
+
+struct SlamArgs {
+  std::string dataset;
+  std::string out = "out/slam";
+  std::string config;
+  std::string pipeline_config;
+  std::string pipeline;
+  bool imu = false;
+  bool deterministic = false;
+  bool realtime = false;
+  bool no_eval = false;
+  std::size_t first = 0, frames = 0, stride = 1;
+  std::string baseline;
+  bool update_baseline = false;
+  bool quiet = false;
+};
+
+std::atomic<int> g_stop_signal{0};
+extern "C" void on_stop_signal(int signal) { g_stop_signal.store(signal); }
+
+// Installs the handlers for the run and restores the previous ones after.
+class StopSignals {
+ public:
+  StopSignals() {
+    g_stop_signal.store(0);
+    struct sigaction action {};
+    action.sa_handler = on_stop_signal;
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGINT, &action, &old_int_);
+    sigaction(SIGTERM, &action, &old_term_);
+  }
+  ~StopSignals() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
+
+slam::SlamConfig resolve_config(const SlamArgs& args) {
+  const std::string default_config = std::string(FIREBOT_SOURCE_DIR) + "/configs/slam/default.json";
+  const std::string file = args.config.empty() ? default_config : args.config;
+  Json json = read_json_file(file);
+  if (!args.pipeline_config.empty() || !args.pipeline.empty()) {
+    if (args.pipeline_config.empty() || args.pipeline.empty())
+      throw ConfigError("--pipeline-config and --pipeline go together (a benchmark config and one of its rows)");
+    if (!json.is_object()) throw ConfigError(file + ": a SLAM config must be a JSON object");
+    json.erase("pipeline");
+    json["pipeline_config"] = args.pipeline_config;
+    json["pipeline_name"] = args.pipeline;
+  }
+  return slam::slam_config_from_json(json, file);
+}
+
+// The number at `path`, or null when the run has none (a short run has no
+// 1 m RPE pairs): a baseline skips nulls, a table prints "-".
+Json value_at(const Json& j, std::initializer_list<const char*> path) {
+  const Json* node = &j;
+  for (const char* key : path) {
+    if (!node->is_object() || !node->contains(key)) return Json();
+    node = &(*node)[key];
+  }
+  return node->is_number() ? *node : Json();
+}
+
+double number_at(const Json& j, std::initializer_list<const char*> path) {
+  const Json v = value_at(j, path);
+  return v.is_number() ? v.get<double>() : std::nan("");
+}
+
+// The numbers a SLAM baseline compares (slam/slam_baseline.h).
+Json baseline_metrics(const Json& run, const Json& eval, const SlamArgs& args) {
+  const Json& totals = run["totals"];
+  return {{"sequence", std::filesystem::path(args.dataset).filename().string()},
+          {"pipeline", run["config"]["pipeline"].value("name", "")},
+          {"frames", totals["frames"]},
+          {"tracked_frames", totals["tracked"].get<int>() + totals["frozen"].get<int>()},
+          {"maps", totals["maps"]},
+          {"keyframes", totals["keyframes"]},
+          {"map_points", totals["map_points"]},
+          {"ate_rmse_m", value_at(eval, {"ate", "rmse"})},
+          {"rpe_1s_translation_rmse_m", value_at(eval, {"rpe", "1s", "translation_m", "rmse"})},
+          {"rpe_1m_translation_rmse_m", value_at(eval, {"rpe", "1m", "translation_m", "rmse"})},
+          {"median_ms_per_frame", value_at(run, {"timing", "median_ms_per_frame"})}};
+}
+
+void print_summary(const Json& run, const Json& eval) {
+  const Json& t = run["totals"];
+  std::printf("slam: %d frames: %d tracked, %d frozen (propagated), %d lost, %d dropped; %d map(s), %d keyframes, %d points\n",
+              t["frames"].get<int>(), t["tracked"].get<int>(), t["frozen"].get<int>(), t["lost"].get<int>(),
+              t["dropped"].get<int>(), t["maps"].get<int>(), t["keyframes"].get<int>(), t["map_points"].get<int>());
+  std::printf("slam: median %.1f ms, mean %.1f ms per frame; peak RSS %.0f MiB\n",
+              number_at(run, {"timing", "median_ms_per_frame"}), number_at(run, {"timing", "mean_ms_per_frame"}),
+              number_at(run, {"timing", "peak_rss_bytes"}) / 1048576.0);
+  if (!eval.is_null())
+    std::printf("eval: ATE RMSE %.3f m (%.2f %% of %.1f m), RPE 1 s %.3f m, RPE 1 m %.3f m\n", number_at(eval, {"ate", "rmse"}),
+                number_at(eval, {"ate_percent_of_path"}), number_at(eval, {"path_length_m"}),
+                number_at(eval, {"rpe", "1s", "translation_m", "rmse"}), number_at(eval, {"rpe", "1m", "translation_m", "rmse"}));
+}
+
+int run(const SlamArgs& args) {
+  if (args.imu)
+    throw ConfigError("--imu: the thermal-inertial mode is not built yet (stereo only for now); run without --imu");
+  slam::SlamRunOptions options;
+  options.dataset = args.dataset;
+  options.out_dir = args.out;
+  options.config = resolve_config(args);
+  options.deterministic = args.deterministic;
+  options.realtime = args.realtime;
+  options.first = args.first;
+  options.count = args.frames;
+  options.stride = args.stride;
+  options.progress = args.quiet ? 0 : -1;
+  options.stop_signal = &g_stop_signal;
+  slam::SlamRunSummary summary;
+  {
+    StopSignals signals;
+    summary = slam::run_slam(options);
+  }
+  if (summary.signal) {
+    std::cerr << "slam: stopped by signal " << summary.signal << "; partial outputs in " << args.out << "\n";
+    return 128 + summary.signal;
+  }
+  Json eval;
+  std::filesystem::path gt;
+  if (!args.no_eval) {
+    try {
+      gt = slam::find_groundtruth(args.dataset);
+    } catch (const DataError&) {
+      gt.clear();  // no ground truth: nothing to evaluate
+    }
+  }
+  if (!gt.empty()) {
+    slam::EvalOptions eo;
+    eo.estimate = std::filesystem::path(args.out) / "trajectory.tum";
+    eo.groundtruth = gt;
+    eo.out_dir = args.out;
+    eval = slam::evaluate_files(eo);
+  }
+  if (!args.quiet) print_summary(summary.run, eval);
+  if (args.baseline.empty()) return 0;
+  if (eval.is_null()) throw ConfigError("--baseline: the dataset has no ground truth to evaluate against");
+  const Json metrics = baseline_metrics(summary.run, eval, args);
+  if (args.update_baseline) {
+    slam::write_slam_baseline(args.baseline, metrics,
+                              {{"git_commit", summary.run["timing"]["environment"]["git_commit"]},
+                               {"created_utc", summary.run["timing"]["created_utc"]},
+                               {"cpu", summary.run["timing"]["environment"]["cpu"]},
+                               {"dataset", args.dataset},
+                               {"deterministic", args.deterministic}});
+    std::cout << "slam: baseline " << args.baseline << " rewritten\n";
+    return 0;
+  }
+  const slam::SlamComparison comparison = slam::compare_slam(slam::read_slam_baseline(args.baseline), metrics);
+  (comparison.regression ? std::cerr : std::cout) << slam::format_table(comparison);
+  return comparison.regression ? 3 : 0;
+}
+
+void add_slam_command(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("slam", "Stereo thermal SLAM on an ASL sequence: trajectory, map, slam.json");
+  auto args = std::make_shared<SlamArgs>();
+  cmd->add_option("--dataset", args->dataset, "ASL sequence folder (mav0/cam0, cam1 with sensor.yaml)")->required();
+  cmd->add_option("--out", args->out, "Output folder (trajectory.tum, map.ply, slam.json, ...)")->capture_default_str();
+  cmd->add_option("--config", args->config, "SLAM config JSON (default: configs/slam/default.json, SURF-BRIEF)");
+  cmd->add_option("--pipeline-config", args->pipeline_config, "A benchmark config (e.g. configs/thesis.json) ...");
+  cmd->add_option("--pipeline", args->pipeline, "... and the name of its row to use as the SLAM's features");
+  cmd->add_flag("--imu", args->imu, "Thermal-inertial mode (not built yet: refused with a clear error)");
+  cmd->add_flag("--deterministic", args->deterministic,
+                "One thread, fixed order, seeded RANSAC: the same input gives the same bytes");
+  cmd->add_flag("--realtime", args->realtime, "Play at the recording's timestamps, drop frames when behind");
+  cmd->add_option("--first", args->first, "Index of the first pair");
+  cmd->add_option("--frames", args->frames, "Number of pairs after the stride (0 = all)");
+  cmd->add_option("--stride", args->stride, "Use every N-th pair")->check(CLI::PositiveNumber);
+  cmd->add_flag("--no-eval", args->no_eval, "Do not evaluate against the dataset's ground truth");
+  cmd->add_option("--baseline", args->baseline, "Stored SLAM baseline to compare with (exit 3 on a regression)");
+  cmd->add_flag("--update-baseline", args->update_baseline, "Write this run's metrics over --baseline");
+  cmd->add_flag("--quiet", args->quiet, "No progress and no summary");
+  cmd->callback([&action, args] { action = [args] { return run(*args); }; });
+}
+
+CommandRegistrar registrar("slam", add_slam_command);
+
+}  // namespace
+}  // namespace firebot::cli

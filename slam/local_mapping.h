@@ -1,0 +1,58 @@
+#pragma once
+// Local mapping: what happens to a keyframe after tracking made it.
+//
+//   observations -> point descriptors -> cull recent points seen too rarely
+//   -> triangulate unmapped keypoints with neighbouring keyframes -> fuse
+//   neighbours' points into the keyframe -> local bundle adjustment over the
+//   covisibility window (fixed: the keyframes that only see its points) ->
+//   cull redundant keyframes
+//
+// process() is a step function; slam_system runs it in a thread or inline.
+// The map's mutex is held except while the solver runs on a copy.
+
+#include <deque>
+
+#include "slam/map.h"
+#include "slam/slam_config.h"
+
+namespace firebot::slam {
+
+struct MappingStats {
+  int keyframes = 0;
+  int points_triangulated = 0;
+  int points_fused = 0;
+  int points_culled = 0;
+  int keyframes_culled = 0;
+  int ba_runs = 0;
+  int ba_iterations = 0;
+  int ba_outliers = 0;
+};
+
+class LocalMapper {
+ public:
+  LocalMapper(const SlamConfig& config, const StereoCamera& camera, const ScaleLevels& levels, Atlas& atlas);
+  void process(Map& map, Id keyframe);
+  const MappingStats& stats() const { return stats_; }
+
+ private:
+  void cull_recent_points(Map& map, Id keyframe);
+  void triangulate(Map& map, KeyFrame& kf, const std::vector<Id>& neighbours);
+  void fuse(Map& map, KeyFrame& kf, const std::vector<Id>& neighbours);
+  void bundle_adjust(Map& map, Id keyframe);
+  void cull_keyframes(Map& map, Id keyframe);
+
+  const SlamConfig& config_;
+  StereoCamera camera_;
+  const ScaleLevels& levels_;
+  Atlas& atlas_;  // for new ids
+  double max_distance_ = 0;
+  struct Recent {
+    Id point;
+    int keyframe_seq;
+  };
+  std::deque<Recent> recent_;
+  int keyframe_seq_ = 0;
+  MappingStats stats_;
+};
+
+}  // namespace firebot::slam

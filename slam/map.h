@@ -1,0 +1,104 @@
+#pragma once
+// The SLAM's map: keyframes, map points and the atlas of maps.
+//
+// Ownership and order: a Map owns its keyframes and points in std::maps keyed
+// by increasing ids, so every loop over them runs in the same order on every
+// run (never by pointer value). Ids are unique across the atlas. One mutex
+// per map: tracking reads under it, local mapping writes under it, and the
+// heavy work (bundle adjustment) runs on copies outside it.
+//
+// Merging maps (loop closing) only needs Atlas::merge to move keyframes and
+// points between maps with a transform; each element carries its map id.
+
+#include <Eigen/Core>
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "slam/frontend.h"
+#include "slam/stereo_camera.h"
+
+namespace firebot::slam {
+
+using Id = std::uint64_t;  // 0 = none
+
+struct MapPoint {
+  Id id = 0;
+  Eigen::Vector3d position;  // world
+  cv::Mat descriptor;        // representative (medoid of the observations); never written in place
+  std::map<Id, int> observations;  // keyframe id -> keypoint index
+  Id reference_keyframe = 0;
+  int reference_level = 0;
+  double reference_depth = 0;  // distance from the reference keyframe's camera [m]
+  std::uint8_t intensity = 0;
+  int visible = 1;  // frames it projected into
+  int found = 1;    // frames it was matched in
+  Id first_keyframe = 0;
+  bool bad = false;
+};
+
+struct KeyFrame {
+  Id id = 0;
+  FrameFeatures features;
+  Pose T_cw = Pose::Identity();
+  std::vector<Id> points;  // per keypoint: the map point, or 0
+  bool bad = false;
+  Pose T_wc() const { return T_cw.inverse(); }
+};
+
+class Map {
+ public:
+  explicit Map(int id) : id_(id) {}
+  int id() const { return id_; }
+  std::mutex& mutex() const { return mutex_; }
+
+  std::map<Id, KeyFrame>& keyframes() { return keyframes_; }
+  const std::map<Id, KeyFrame>& keyframes() const { return keyframes_; }
+  std::map<Id, MapPoint>& points() { return points_; }
+  const std::map<Id, MapPoint>& points() const { return points_; }
+
+  KeyFrame* keyframe(Id id);
+  MapPoint* point(Id id);
+  const MapPoint* point(Id id) const;
+
+  // Observation bookkeeping, keeping both sides consistent.
+  void add_observation(Id point, Id keyframe, int keypoint);
+  void erase_observation(Id point, Id keyframe);
+  // Marks a point bad and removes all its observations.
+  void erase_point(Id point);
+  void erase_keyframe(Id keyframe);
+
+  // Keyframes sharing points with `keyframe`, most shared first (ties by id).
+  std::vector<std::pair<Id, int>> covisible(Id keyframe) const;
+  // The descriptor of the point closest to all its observations' descriptors.
+  void update_descriptor(Id point);
+
+  int live_points() const;
+
+ private:
+  int id_;
+  mutable std::mutex mutex_;
+  std::map<Id, KeyFrame> keyframes_;
+  std::map<Id, MapPoint> points_;
+};
+
+class Atlas {
+ public:
+  Map& current() { return *maps_.back(); }
+  const std::vector<std::unique_ptr<Map>>& maps() const { return maps_; }
+  // Keeps every map so far and starts an empty one.
+  Map& start_map();
+  bool empty() const { return maps_.empty(); }
+  // Unique across maps and threads (tracking and mapping both create points).
+  Id next_id() { return ++last_id_; }
+
+ private:
+  std::vector<std::unique_ptr<Map>> maps_;
+  std::atomic<Id> last_id_{0};
+};
+
+}  // namespace firebot::slam

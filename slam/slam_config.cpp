@@ -1,0 +1,225 @@
+#include "slam/slam_config.h"
+
+#include <fstream>
+#include <set>
+
+#include "core/error.h"
+#include "features/pipeline.h"
+
+namespace firebot::slam {
+namespace fs = std::filesystem;
+namespace {
+
+// The thesis's SURF-BRIEF (sec. 4.4.1, configs/thesis.json) with a
+// bruteforce matcher: the SLAM calls the matcher's knn, not its match().
+Json default_pipeline() {
+  return {{"name", "SURF-BRIEF"},
+          {"extractor", {{"type", "surf"}, {"params", {{"hessianThreshold", 5.0}, {"nOctaves", 4}, {"nOctaveLayers", 3}}}}},
+          {"descriptor", {{"type", "brief"}, {"params", {{"descriptorSize", 64}}}}},
+          {"matcher", {{"type", "bruteforce"}, {"params", {{"crossCheck", true}}}}}};
+}
+
+const ParamSchema& frontend_schema() {
+  static const ParamSchema s = {
+      {"max_keypoints", 1500, "keypoint budget of the left image (strongest, spread over the grid)", 50, 20000},
+      {"grid_columns", 8, "grid cells across that share the budget (ORB-SLAM's spread; the entropy metric)", 1, 64},
+      {"grid_rows", 6, "grid cells down", 1, 64},
+      {"right_max_keypoints", 2500, "keypoint budget of the right image (more, so left points find partners)", 50, 40000},
+      {"stereo_row_tolerance_px", 2.0, "row difference a stereo match may have, times the level's scale", 0.1, 20},
+      {"min_disparity_px", 0.5, "smaller disparities are treated as no stereo match", 0.0, 100},
+      {"max_depth_baselines", 80.0, "stereo depth kept up to this multiple of the baseline", 5, 1000},
+      {"hamming_max_fraction", 0.3, "largest Hamming distance of a match, as a share of the descriptor's bits", 0.01, 1},
+      {"l2_max_distance", 0.6, "largest L2 distance of a match between unit-length float descriptors", 0.01, 2},
+      {"stereo_ratio", 0.9, "best stereo candidate must be closer than this times the second", 0.1, 1},
+      {"subpixel_window", 5, "half size of the SAD window of the sub-pixel disparity refinement (0 = off)", 0, 15},
+  };
+  return s;
+}
+
+const ParamSchema& tracking_schema() {
+  static const ParamSchema s = {
+      {"motion_search_radius_px", 15.0, "search radius around the constant-velocity prediction, times level scale", 1, 200},
+      {"local_search_radius_px", 4.0, "search radius for the local map after the first pose estimate", 1, 100},
+      {"wide_search_factor", 3.0, "the motion search radius is widened by this factor once before PnP", 1, 20},
+      {"match_ratio", 0.9, "ratio test of the projection search (best / second best on neighbouring levels)", 0.1, 1},
+      {"min_inliers", 30, "fewer inliers after pose optimisation: tracking failed", 6, 1000},
+      {"optimisation_rounds", 4, "pose-only optimisation rounds that re-classify outliers", 1, 10},
+      {"local_keyframes", 20, "keyframes whose points form the local map", 1, 200},
+      {"pnp_reprojection_px", 3.0, "RANSAC inlier threshold of the PnP fallback", 0.5, 50},
+      {"pnp_iterations", 200, "RANSAC iterations of the PnP fallback", 10, 10000},
+      {"relocalisation_keyframes", 8, "latest keyframes of the map that PnP relocalisation tries", 1, 1000},
+  };
+  return s;
+}
+
+const ParamSchema& keyframe_schema() {
+  static const ParamSchema s = {
+      {"tracked_ratio", 0.75, "new keyframe when the frame tracks fewer than this share of the reference's points", 0.05, 1},
+      {"max_frames", 20, "a new keyframe at least every this many frames", 1, 10000},
+      {"min_frames", 2, "no new keyframe sooner than this many frames after the last", 0, 1000},
+      {"close_points_min", 100, "fewer tracked close (stereo) points than this -> new keyframe", 0, 10000},
+      {"min_stereo_points_new_map", 100, "stereo points a frame needs to start a map", 10, 10000},
+  };
+  return s;
+}
+
+const ParamSchema& mapping_schema() {
+  static const ParamSchema s = {
+      {"covisible_keyframes", 10, "keyframes optimised by local bundle adjustment", 1, 100},
+      {"ba_iterations", 10, "Levenberg-Marquardt iterations of local bundle adjustment", 1, 200},
+      {"cull_found_ratio", 0.25, "new points found in fewer than this share of the frames that should see them are culled", 0, 1},
+      {"cull_min_observations", 2, "new points with fewer keyframe observations after 3 keyframes are culled", 1, 10},
+      {"redundant_ratio", 0.9, "a keyframe whose points are this share redundant is culled", 0.5, 1},
+      {"redundant_min_observers", 3, "a point is redundant when this many other keyframes see it", 1, 20},
+      {"triangulate_from_neighbours", true, "match unmapped keypoints with neighbouring keyframes and triangulate"},
+      {"threaded", true, "local mapping in its own thread (--deterministic turns it off)"},
+  };
+  return s;
+}
+
+const ParamSchema& atlas_schema() {
+  static const ParamSchema s = {
+      {"lost_time_s", 1.0, "tracking lost longer than this keeps the map and starts a new one", 0, 3600},
+  };
+  return s;
+}
+
+const ParamSchema& map_filter_schema() {
+  static const ParamSchema s = {
+      {"min_height_above_floor_m", 0.05, "points lower than this above the floor are removed (thesis sec. 5.5.2)", 0, 10},
+      {"neighbour_radius_m", 0.25, "radius of the neighbour count (thesis: 25 cm)", 0.001, 10},
+      {"min_neighbours", 8, "points with fewer neighbours are removed (thesis: 8)", 0, 1000},
+      {"floor_from_trajectory", true, "floor = plane of the trajectory, camera_height_m below it"},
+      {"camera_height_m", 0.5, "height of the left camera over the floor (ground robot)", 0, 100},
+      {"floor_height_m", 0.5, "without floor_from_trajectory: floor at this distance along the first frame's +y (down)", -100, 100},
+  };
+  return s;
+}
+
+const std::set<std::string>& top_level_keys() {
+  static const std::set<std::string> keys = {"schema", "pipeline", "pipeline_config", "pipeline_name", "thermal",
+                                             "rectification_alpha", "seed", "frontend", "tracking", "keyframes",
+                                             "mapping", "atlas", "map_filter", "comment"};
+  return keys;
+}
+
+void check_top_level(const Json& json, const std::string& file) {
+  if (!json.is_object()) throw ConfigError(file + ": a SLAM config must be a JSON object");
+  std::string valid;
+  for (const auto& k : top_level_keys()) valid += (valid.empty() ? "" : ", ") + k;
+  for (const auto& [key, value] : json.items())
+    if (!top_level_keys().count(key)) throw ConfigError(file + ": unknown key \"" + key + "\" (valid: " + valid + ")");
+  if (json.contains("schema") && json["schema"] != "firebot.slam/1")
+    throw ConfigError(file + ": key \"schema\" must be \"firebot.slam/1\"");
+  if (json.contains("pipeline") && (json.contains("pipeline_config") || json.contains("pipeline_name")))
+    throw ConfigError(file + ": give either \"pipeline\" or \"pipeline_config\" + \"pipeline_name\", not both");
+  if (json.contains("pipeline_config") != json.contains("pipeline_name"))
+    throw ConfigError(file + ": \"pipeline_config\" and \"pipeline_name\" go together");
+}
+
+fs::path resolve_relative(const std::string& path, const std::string& config_file) {
+  const fs::path p(path);
+  if (p.is_absolute()) return p;
+  const fs::path beside = fs::path(config_file).parent_path() / p;
+  if (fs::exists(beside)) return beside;
+  const fs::path in_tree = fs::path(FIREBOT_SOURCE_DIR) / p;
+  if (fs::exists(in_tree)) return in_tree;
+  return p;
+}
+
+Json section(const Json& json, const char* key, const ParamSchema& schema, const std::string& file) {
+  return resolve_params(schema, json.contains(key) ? json[key] : Json::object(), file + ": \"" + key + "\"");
+}
+
+}  // namespace
+
+void check_pipeline_for_slam(const Json& pipeline, const std::string& where) {
+  const Pipeline built(pipeline, where);  // unknown plugins and parameters fail here
+  if (built.tracks() || !built.descriptor())
+    throw ConfigError(where + ": pipeline \"" + built.name() + "\" has no descriptor (matcher '" +
+                      built.matcher_type() +
+                      "' tracks patches by NCC). The SLAM needs descriptors: map points are re-found by "
+                      "descriptor distance after projection, across keyframes and for relocalisation, which "
+                      "a frame-to-frame template tracker cannot do (thesis sec. 4.5 left the gradient method "
+                      "out of ORB-SLAM3 for the same reason)");
+}
+
+Json pipeline_from_bench_config(const fs::path& bench_config, const std::string& name) {
+  const Json config = read_json_file(bench_config.string());
+  if (!config.is_object() || !config.contains("pipelines") || !config["pipelines"].is_array())
+    throw ConfigError(bench_config.string() + ": not a pipeline config (no \"pipelines\" array)");
+  std::string valid;
+  for (const Json& p : config["pipelines"]) {
+    const std::string n = p.value("name", "");
+    valid += (valid.empty() ? "" : ", ") + n;
+    if (n == name) {
+      check_pipeline_for_slam(p, bench_config.string() + " pipeline \"" + name + "\"");
+      return p;
+    }
+  }
+  throw ConfigError(bench_config.string() + ": no pipeline named \"" + name + "\" (valid: " + valid + ")");
+}
+
+SlamConfig slam_config_from_json(const Json& json_in, const std::string& file) {
+  const Json json = json_in.is_null() ? Json::object() : json_in;
+  check_top_level(json, file);
+  SlamConfig c;
+  c.file = file;
+  if (json.contains("pipeline_config")) {
+    if (!json["pipeline_config"].is_string() || !json["pipeline_name"].is_string())
+      throw ConfigError(file + ": \"pipeline_config\" and \"pipeline_name\" must be strings");
+    const fs::path bench = resolve_relative(json["pipeline_config"].get<std::string>(), file);
+    c.pipeline = pipeline_from_bench_config(bench, json["pipeline_name"].get<std::string>());
+    c.pipeline_source = bench.string() + "#" + json["pipeline_name"].get<std::string>();
+  } else {
+    c.pipeline = json.contains("pipeline") ? json["pipeline"] : default_pipeline();
+    c.pipeline_source = json.contains("pipeline") ? "embedded" : "built-in default";
+    check_pipeline_for_slam(c.pipeline, file + ": \"pipeline\"");
+  }
+  try {
+    c.thermal = thermal_params_from_json(json.contains("thermal") ? json["thermal"] : Json::object());
+  } catch (const ConfigError& e) {
+    throw ConfigError(file + ": \"thermal\": " + e.what());
+  }
+  const Json alpha = json.value("rectification_alpha", Json(0.0));
+  if (!alpha.is_number() || alpha.get<double>() < 0 || alpha.get<double>() > 1)
+    throw ConfigError(file + ": \"rectification_alpha\" must be a number in [0, 1]");
+  c.rectification_alpha = alpha.get<double>();
+  const Json seed = json.value("seed", Json(1));
+  if (!seed.is_number_integer() || seed.get<long long>() < 0) throw ConfigError(file + ": \"seed\" must be a non-negative integer");
+  c.seed = seed.get<std::uint64_t>();
+
+  const Json fe = section(json, "frontend", frontend_schema(), file);
+  c.frontend = {fe["max_keypoints"], fe["grid_columns"], fe["grid_rows"], fe["right_max_keypoints"],
+                fe["stereo_row_tolerance_px"], fe["min_disparity_px"], fe["max_depth_baselines"],
+                fe["hamming_max_fraction"], fe["l2_max_distance"], fe["stereo_ratio"], fe["subpixel_window"]};
+  const Json tr = section(json, "tracking", tracking_schema(), file);
+  c.tracking = {tr["motion_search_radius_px"], tr["local_search_radius_px"], tr["wide_search_factor"],
+                tr["match_ratio"], tr["min_inliers"], tr["optimisation_rounds"], tr["local_keyframes"],
+                tr["pnp_reprojection_px"], tr["pnp_iterations"], tr["relocalisation_keyframes"]};
+  const Json kf = section(json, "keyframes", keyframe_schema(), file);
+  c.keyframes = {kf["tracked_ratio"], kf["max_frames"], kf["min_frames"], kf["close_points_min"],
+                 kf["min_stereo_points_new_map"]};
+  const Json mp = section(json, "mapping", mapping_schema(), file);
+  c.mapping = {mp["covisible_keyframes"], mp["ba_iterations"], mp["cull_found_ratio"], mp["cull_min_observations"],
+               mp["redundant_ratio"], mp["redundant_min_observers"], mp["triangulate_from_neighbours"],
+               mp["threaded"]};
+  const Json at = section(json, "atlas", atlas_schema(), file);
+  c.atlas = {at["lost_time_s"]};
+  const Json mf = section(json, "map_filter", map_filter_schema(), file);
+  c.map_filter = {mf["min_height_above_floor_m"], mf["neighbour_radius_m"], mf["min_neighbours"],
+                  mf["camera_height_m"], mf["floor_from_trajectory"], mf["floor_height_m"]};
+
+  c.effective = {{"schema", "firebot.slam/1"}, {"file", file},          {"pipeline", c.pipeline},
+                 {"pipeline_source", c.pipeline_source},                {"thermal", to_json(c.thermal)},
+                 {"rectification_alpha", c.rectification_alpha},        {"seed", c.seed},
+                 {"frontend", fe}, {"tracking", tr}, {"keyframes", kf}, {"mapping", mp}, {"atlas", at},
+                 {"map_filter", mf}};
+  return c;
+}
+
+SlamConfig load_slam_config(const fs::path& file) {
+  return slam_config_from_json(read_json_file(file.string()), file.string());
+}
+
+}  // namespace firebot::slam

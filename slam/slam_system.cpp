@@ -1,0 +1,213 @@
+#include "slam/slam_system.h"
+
+#include <algorithm>
+#include <chrono>
+#include <future>
+
+#include "core/error.h"
+#include "core/progress.h"
+#include "core/run_environment.h"
+#include "datasets/asl_dataset.h"
+#include "features/frame_preparation.h"
+#include "slam/slam_outputs.h"
+
+namespace firebot::slam {
+namespace fs = std::filesystem;
+
+// ---- the system ---------------------------------------------------------------------
+
+SlamSystem::SlamSystem(const SlamConfig& config, const StereoCamera& camera, bool deterministic)
+    : config_(config),
+      camera_(camera),
+      deterministic_(deterministic || !config.mapping.threaded),
+      pipeline_(std::make_unique<Pipeline>(config.pipeline, config.file + ": pipeline")),
+      frontend_(std::make_unique<StereoFrontend>(*pipeline_, camera_, config_.frontend)),
+      tracker_(config_, camera_, frontend_->levels(), atlas_),
+      mapper_(config_, camera_, frontend_->levels(), atlas_) {
+  if (!deterministic_) {
+    // The right image gets its own plugin instances: plugins are not
+    // required to be safe for concurrent calls on one object.
+    right_pipeline_ = std::make_unique<Pipeline>(config.pipeline, config.file + ": pipeline");
+    right_frontend_ = std::make_unique<StereoFrontend>(*right_pipeline_, camera_, config_.frontend);
+    mapping_thread_ = std::thread([this] { mapping_loop(); });
+  }
+}
+
+SlamSystem::~SlamSystem() {
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    stop_ = true;
+  }
+  queue_cv_.notify_all();
+  if (mapping_thread_.joinable()) mapping_thread_.join();
+}
+
+void SlamSystem::mapping_loop() {
+  for (;;) {
+    std::pair<Map*, Id> job;
+    {
+      std::unique_lock<std::mutex> lock(queue_mutex_);
+      queue_cv_.wait(lock, [this] { return stop_ || !queue_.empty(); });
+      if (queue_.empty()) return;  // stop_ with nothing left
+      job = queue_.front();
+      queue_.pop_front();
+      busy_ = true;
+    }
+    try {
+      mapper_.process(*job.first, job.second);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      if (!mapping_error_) mapping_error_ = std::current_exception();
+    }
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      busy_ = false;
+    }
+    idle_cv_.notify_all();
+  }
+}
+
+bool SlamSystem::mapping_idle() {
+  if (deterministic_) return true;
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  if (mapping_error_) std::rethrow_exception(mapping_error_);
+  return queue_.empty() && !busy_;
+}
+
+void SlamSystem::hand_to_mapping(Map& map, Id keyframe) {
+  if (deterministic_) {
+    mapper_.process(map, keyframe);
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    queue_.emplace_back(&map, keyframe);
+  }
+  queue_cv_.notify_one();
+}
+
+void SlamSystem::finish() {
+  if (deterministic_) return;
+  std::unique_lock<std::mutex> lock(queue_mutex_);
+  idle_cv_.wait(lock, [this] { return queue_.empty() && !busy_; });
+  if (mapping_error_) std::rethrow_exception(mapping_error_);
+}
+
+FrameFeatures SlamSystem::features(const StereoFrame& pair) {
+  if (deterministic_) return frontend_->process(pair);
+  // Right image beside the left one; the stereo search needs both.
+  auto right_future = std::async(std::launch::async, [&] { return right_frontend_->describe_only(pair.right, pair.index, false); });
+  FrameFeatures left = frontend_->describe_only(pair.left, pair.index, true);
+  const FrameFeatures right = right_future.get();
+  left.t_ns = pair.t_ns;
+  frontend_->match_stereo(left, right, pair.left, pair.right);
+  return left;
+}
+
+FrameResult SlamSystem::process(const StereoFrame& pair, bool fresh) {
+  if (!fresh) return tracker_.propagate_frozen(pair.index, pair.t_ns);
+  const auto t0 = std::chrono::steady_clock::now();
+  FrameFeatures f = features(pair);
+  const auto t1 = std::chrono::steady_clock::now();
+  const bool idle = mapping_idle();
+  FrameResult r = tracker_.track(std::move(f), idle);
+  const auto t2 = std::chrono::steady_clock::now();
+  r.frontend_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+  r.tracking_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+  if (r.new_keyframe) hand_to_mapping(atlas_.current(), r.new_keyframe);
+  return r;
+}
+
+// ---- the run ------------------------------------------------------------------------
+
+namespace {
+
+struct LoadedDataset {
+  std::unique_ptr<AslDataset> dataset;
+  Rectification rectification;
+};
+
+LoadedDataset open_dataset(const fs::path& root, double alpha) {
+  LoadedDataset d;
+  d.dataset = std::make_unique<AslDataset>(root);
+  const auto& calibration = d.dataset->calibration();
+  if (!calibration)
+    throw DataError(root / "mav0/cam0/sensor.yaml",
+                    "no stereo calibration (cam0 and cam1 sensor.yaml with intrinsics and T_BS are needed; "
+                    "`firebot calib` makes them)");
+  if (d.dataset->pairs().empty()) throw DataError(root, "no stereo pairs (cam0 and cam1 share no timestamps)");
+  d.rectification = build_rectification(*calibration, alpha);
+  return d;
+}
+
+}  // namespace
+
+SlamRunSummary run_slam(const SlamRunOptions& options) {
+  const LoadedDataset loaded = open_dataset(options.dataset, options.config.rectification_alpha);
+  const AslDataset& dataset = *loaded.dataset;
+  const StereoCamera camera = StereoCamera::from_rectification(loaded.rectification);
+  FrameSelection selection;
+  selection.first = options.first;
+  if (options.count) selection.count = options.count;
+  selection.stride = std::max<std::size_t>(1, options.stride);
+  const std::vector<std::size_t> indices = dataset.select(selection);
+
+  OutputWriter writer(options, dataset, loaded.rectification, camera);
+  SlamSystem system(options.config, camera, options.deterministic);
+  FramePreparation preparation(options.config.thermal, loaded.rectification);
+  PrefetchingReader reader(dataset, indices);
+  Progress progress("slam", indices.size(), options.progress);
+
+  SlamRunSummary summary;
+  const auto wall_start = std::chrono::steady_clock::now();
+  TimestampNs first_t = -1;
+  const double period_s = indices.size() > 1 ? ns_to_seconds(dataset.pairs()[indices.back()].t_ns - dataset.pairs()[indices.front()].t_ns) /
+                                                   static_cast<double>(indices.size() - 1)
+                                             : 0.05;
+  try {
+    while (true) {
+      if (options.stop_signal && options.stop_signal->load()) {
+        summary.signal = options.stop_signal->load();
+        break;
+      }
+      std::optional<StereoFrame> pair = reader.next();
+      if (!pair) break;
+      if (first_t < 0) first_t = pair->t_ns;
+      if (options.realtime) {
+        // Play at the recording's pace: wait for early frames, drop late ones.
+        const double due = ns_to_seconds(pair->t_ns - first_t);
+        const double now = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+        if (now > due + period_s) {
+          writer.dropped(pair->index, pair->t_ns);
+          progress.advance();
+          continue;
+        }
+        if (due > now) std::this_thread::sleep_for(std::chrono::duration<double>(due - now));
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      const bool fresh = preparation.prepare(*pair);
+      const auto t_prepared = std::chrono::steady_clock::now();
+      FrameResult result = system.process(*pair, fresh);
+      result.prepare_ms = std::chrono::duration<double, std::milli>(t_prepared - t0).count();
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      writer.frame(result, ms);
+      progress.advance();
+    }
+    system.finish();
+  } catch (const std::exception& e) {
+    progress.finish();
+    try {
+      system.finish();
+    } catch (...) {
+      // the first error is the one reported
+    }
+    writer.write(system, false, 0, e.what());
+    throw;
+  }
+  progress.finish();
+  summary.completed = summary.signal == 0;
+  summary.run = writer.write(system, summary.completed, summary.signal, "");
+  return summary;
+}
+
+}  // namespace firebot::slam

@@ -1,0 +1,96 @@
+#pragma once
+// The SLAM as one object with a step function, and the whole run of a
+// sequence (`firebot slam`) on top of it.
+//
+// SlamSystem owns the frontend, tracker, local mapper and atlas. In the
+// default mode local mapping runs in its own thread and the right image's
+// features are computed beside the left's; with `deterministic` everything
+// runs in the caller's thread in a fixed order, so the same input gives the
+// same bytes. No threads are started by a constructor that can fail, and
+// the destructor stops and joins them, also during an exception.
+
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include "core/calibration.h"
+#include "features/pipeline.h"
+#include "slam/frontend.h"
+#include "slam/local_mapping.h"
+#include "slam/map.h"
+#include "slam/slam_config.h"
+#include "slam/tracking.h"
+
+namespace firebot::slam {
+
+class SlamSystem {
+ public:
+  SlamSystem(const SlamConfig& config, const StereoCamera& camera, bool deterministic);
+  ~SlamSystem();
+  SlamSystem(const SlamSystem&) = delete;
+  SlamSystem& operator=(const SlamSystem&) = delete;
+
+  // One prepared (rectified) pair; `fresh` false when core flagged it frozen.
+  FrameResult process(const StereoFrame& pair, bool fresh);
+  // Waits until local mapping has processed every keyframe handed to it.
+  void finish();
+
+  const Atlas& atlas() const { return atlas_; }
+  Atlas& atlas() { return atlas_; }
+  const MappingStats& mapping_stats() const { return mapper_.stats(); }
+  const Pipeline& pipeline() const { return *pipeline_; }
+  const StereoCamera& camera() const { return camera_; }
+  bool deterministic() const { return deterministic_; }
+
+ private:
+  void mapping_loop();
+  void hand_to_mapping(Map& map, Id keyframe);
+  bool mapping_idle();
+  FrameFeatures features(const StereoFrame& pair);
+
+  SlamConfig config_;
+  StereoCamera camera_;
+  bool deterministic_;
+  std::unique_ptr<Pipeline> pipeline_, right_pipeline_;
+  std::unique_ptr<StereoFrontend> frontend_, right_frontend_;
+  Atlas atlas_;
+  Tracker tracker_;
+  LocalMapper mapper_;
+
+  std::mutex queue_mutex_;
+  std::condition_variable queue_cv_, idle_cv_;
+  std::deque<std::pair<Map*, Id>> queue_;
+  bool busy_ = false, stop_ = false;
+  std::exception_ptr mapping_error_;
+  std::thread mapping_thread_;
+};
+
+struct SlamRunOptions {
+  std::filesystem::path dataset;
+  std::filesystem::path out_dir;
+  SlamConfig config;
+  bool deterministic = false;
+  bool realtime = false;
+  std::size_t first = 0, count = 0, stride = 1;  // count 0 = all
+  int progress = -1;                             // Progress's enabled flag
+  const std::atomic<int>* stop_signal = nullptr; // nonzero: stop, write outputs (the signal number)
+};
+
+struct SlamRunSummary {
+  bool completed = false;
+  int signal = 0;  // the signal that stopped the run, 0 if none
+  Json run;        // what slam.json holds
+};
+
+// Runs the SLAM over the dataset and writes trajectory.tum,
+// trajectory_body.tum, keyframes.tum, map.ply, map_filtered.ply and slam.json
+// (and timing.json in deterministic mode) into out_dir. The outputs are also
+// written, with "completed": false, when an error stops the run (then the
+// error propagates) or a stop signal arrives.
+SlamRunSummary run_slam(const SlamRunOptions& options);
+
+}  // namespace firebot::slam

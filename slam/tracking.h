@@ -1,0 +1,97 @@
+#pragma once
+// Tracking: the pose of every frame against the current map of the atlas.
+//
+//   constant-velocity prediction -> projection search of the last frame's
+//   points (widened once) -> pose-only optimisation -> projection search of
+//   the local map (points of the keyframes that see the tracked points and
+//   their covisible ones) -> pose-only optimisation -> keyframe decision
+//
+// When the prediction fails: PnP RANSAC against the map's latest keyframes.
+// Frozen frames (FFC/NUC) are not tracked: their pose is propagated with the
+// motion model and the frame is marked. Lost longer than atlas.lost_time_s:
+// the map is kept and a new one starts, at the propagated pose so that the
+// trajectory stays in one frame.
+//
+// track() is a step function: the caller decides the threads (slam_system).
+
+#include <functional>
+#include <optional>
+
+#include "slam/frontend.h"
+#include "slam/map.h"
+#include "slam/slam_config.h"
+
+namespace firebot::slam {
+
+enum class FrameState { NotInitialised, Tracking, Relocalised, Lost, Frozen, NewMap };
+const char* to_string(FrameState state);
+
+struct FrameResult {
+  std::size_t index = 0;
+  TimestampNs t_ns = 0;
+  FrameState state = FrameState::NotInitialised;
+  bool has_pose = false;   // Tracking, Relocalised, NewMap, Frozen (propagated)
+  Pose T_cw = Pose::Identity();
+  Id reference_keyframe = 0;           // the pose is kept relative to it
+  Pose T_c_ref = Pose::Identity();     // so that bundle adjustment moves it along
+  int map_id = -1;
+  int tracked = 0;         // inlier map points
+  int keypoints = 0, stereo = 0;
+  Id new_keyframe = 0;     // 0 when none
+  // Wall-clock time of the stages [ms] (not written in deterministic mode).
+  double prepare_ms = 0, frontend_ms = 0, tracking_ms = 0;
+};
+
+class Tracker {
+ public:
+  // `mapping_idle` says whether local mapping could take a keyframe now
+  // (always true in deterministic mode).
+  Tracker(const SlamConfig& config, const StereoCamera& camera, const ScaleLevels& levels, Atlas& atlas);
+
+  FrameResult track(FrameFeatures&& frame, bool mapping_idle);
+  FrameResult propagate_frozen(std::size_t index, TimestampNs t_ns);
+  int maps_started() const { return static_cast<int>(atlas_.maps().size()); }
+
+ private:
+  struct Match {
+    int keypoint;
+    Id point;
+  };
+  bool initialise(FrameFeatures& frame, FrameResult& result);
+  bool track_with_motion(const FrameFeatures& frame, Pose& T, std::vector<Match>& matches);
+  bool relocalise(const FrameFeatures& frame, Pose& T, std::vector<Match>& matches);
+  int track_local_map(const FrameFeatures& frame, Pose& T, std::vector<Match>& matches);
+  int search_by_projection(const FrameFeatures& frame, const KeypointGrid& grid, const Pose& T,
+                           const std::vector<Id>& points, double radius, std::vector<Match>& matches,
+                           std::vector<char>& used) const;
+  int optimise(const FrameFeatures& frame, Pose& T, std::vector<Match>& matches) const;
+  bool need_keyframe(const FrameFeatures& frame, const std::vector<Match>& matches, bool mapping_idle) const;
+  Id create_keyframe(FrameFeatures&& frame, const Pose& T, const std::vector<Match>& matches);
+  void create_stereo_points(KeyFrame& kf, Map& map);
+  std::vector<Id> local_keyframes(const std::vector<Match>& matches) const;
+  Pose predicted() const;
+  void lost(FrameResult& result, double t_s);
+
+  const SlamConfig& config_;
+  StereoCamera camera_;
+  const ScaleLevels& levels_;
+  Atlas& atlas_;
+  double max_distance_ = 0;  // descriptor distance limit, set on the first frame
+
+  // Motion model and the last frame.
+  bool have_last_ = false;
+  Pose last_T_ = Pose::Identity();
+  Pose velocity_ = Pose::Identity();  // T_last * T_before^-1
+  bool have_velocity_ = false;
+  std::vector<Id> last_points_;       // map points tracked in the last frame
+  std::size_t last_index_ = 0;
+  Id reference_kf_ = 0;
+  Id last_kf_ = 0;
+  std::size_t last_kf_index_ = 0;
+  int reference_tracked_ = 0;
+  // Loss bookkeeping.
+  std::optional<double> lost_since_s_;
+  bool start_new_map_ = false;
+};
+
+}  // namespace firebot::slam
