@@ -1,6 +1,7 @@
 #include "slam/frontend.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -125,33 +126,42 @@ double StereoFrontend::refine_subpixel(const cv::Mat& left, const cv::Mat& right
   (void)level;
   ok = false;
   const int w = params_.subpixel_window;
-  const int range = 5;
+  constexpr int range = 5;
   const int xl = static_cast<int>(std::lround(kp.pt.x)), yl = static_cast<int>(std::lround(kp.pt.y));
   const int xr0 = static_cast<int>(std::lround(right_u));
   if (yl - w < 0 || yl + w >= left.rows || xl - w < 0 || xl + w >= left.cols) return right_u;
   if (xr0 - range - w < 0 || xr0 + range + w >= right.cols) return right_u;
-  // SAD after removing each window's mean: robust to the two cameras' gains.
-  const cv::Rect lw(xl - w, yl - w, 2 * w + 1, 2 * w + 1);
-  const cv::Mat patch_l = left(lw);
-  const double mean_l = cv::mean(patch_l)[0];
-  std::vector<double> sad(2 * range + 1);
+  // SAD after removing each window's mean (robust to the two cameras'
+  // gains), in integers: n * SAD(a - mean_a, b - mean_b) = SAD(n a - sum_a, n b - sum_b).
+  const int side = 2 * w + 1, n = side * side;
+  auto window_sum = [&](const cv::Mat& image, int x0) {
+    int sum = 0;
+    for (int y = yl - w; y <= yl + w; ++y) {
+      const std::uint8_t* row = image.ptr<std::uint8_t>(y);
+      for (int x = x0 - w; x <= x0 + w; ++x) sum += row[x];
+    }
+    return sum;
+  };
+  const int sum_l = window_sum(left, xl);
+  std::array<long, 2 * range + 1> sad{};
   for (int d = -range; d <= range; ++d) {
-    const cv::Mat patch_r = right(cv::Rect(xr0 + d - w, yl - w, 2 * w + 1, 2 * w + 1));
-    const double mean_r = cv::mean(patch_r)[0];
-    double s = 0;
-    for (int y = 0; y < patch_l.rows; ++y) {
-      const std::uint8_t* a = patch_l.ptr<std::uint8_t>(y);
-      const std::uint8_t* b = patch_r.ptr<std::uint8_t>(y);
-      for (int x = 0; x < patch_l.cols; ++x) s += std::abs((a[x] - mean_l) - (b[x] - mean_r));
+    const int xr = xr0 + d;
+    const int sum_r = window_sum(right, xr);
+    long s = 0;
+    for (int dy = -w; dy <= w; ++dy) {
+      const std::uint8_t* a = left.ptr<std::uint8_t>(yl + dy) + xl - w;
+      const std::uint8_t* b = right.ptr<std::uint8_t>(yl + dy) + xr - w;
+      for (int x = 0; x < side; ++x) s += std::abs((n * a[x] - sum_l) - (n * b[x] - sum_r));
     }
     sad[static_cast<std::size_t>(d + range)] = s;
   }
   const auto best = std::min_element(sad.begin(), sad.end()) - sad.begin();
   if (best == 0 || best == 2 * range) return right_u;  // minimum at the edge: no reliable refinement
-  const double s0 = sad[static_cast<std::size_t>(best - 1)], s1 = sad[static_cast<std::size_t>(best)],
-               s2 = sad[static_cast<std::size_t>(best + 1)];
+  const double s0 = static_cast<double>(sad[static_cast<std::size_t>(best - 1)]);
+  const double s1 = static_cast<double>(sad[static_cast<std::size_t>(best)]);
+  const double s2 = static_cast<double>(sad[static_cast<std::size_t>(best + 1)]);
   const double denom = 2.0 * (s0 + s2 - 2.0 * s1);
-  double delta = denom > 0 ? (s0 - s2) / denom : 0.0;
+  const double delta = denom > 0 ? (s0 - s2) / denom : 0.0;
   if (delta < -1 || delta > 1) return right_u;
   ok = true;
   return xr0 + static_cast<double>(best - range) + delta;

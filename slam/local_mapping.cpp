@@ -1,6 +1,7 @@
 #include "slam/local_mapping.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -48,6 +49,12 @@ Eigen::Vector3d triangulate_dlt(const Eigen::Matrix<double, 3, 4>& P1, const Eig
 }  // namespace
 
 void LocalMapper::process(Map& map, Id keyframe_id) {
+  const auto start = std::chrono::steady_clock::now();
+  struct AddTime {
+    std::chrono::steady_clock::time_point start;
+    double& total;
+    ~AddTime() { total += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count(); }
+  } add_time{start, stats_.total_ms};
   std::unique_lock<std::mutex> lock(map.mutex());
   KeyFrame* kf = map.keyframe(keyframe_id);
   if (!kf) return;
@@ -267,7 +274,9 @@ void LocalMapper::bundle_adjust(Map& map, Id keyframe_id) {
     }
   }
   if (problem.observations.empty()) return;
+  const auto ba_start = std::chrono::steady_clock::now();
   const BaResult result = local_bundle_adjustment(camera_, problem, config_.mapping.ba_iterations);
+  stats_.ba_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - ba_start).count();
   ++stats_.ba_runs;
   stats_.ba_iterations += result.iterations;
   std::lock_guard<std::mutex> lock(map.mutex());

@@ -26,6 +26,7 @@ struct MappingStats {
   int ba_runs = 0;
   int ba_iterations = 0;
   int ba_outliers = 0;
+  double total_ms = 0, ba_ms = 0;  // wall-clock time spent (not written in deterministic mode)
 };
 
 class LocalMapper {

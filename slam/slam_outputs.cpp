@@ -202,6 +202,8 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
                  {"median_ms_per_frame", percentile(ms, 0.5)},
                  {"mean_ms_per_frame", mean_ms},
                  {"p90_ms_per_frame", percentile(ms, 0.9)},
+                 {"mapping_ms_per_keyframe", st.keyframes ? st.total_ms / st.keyframes : 0.0},
+                 {"ba_ms_per_keyframe", st.keyframes ? st.ba_ms / st.keyframes : 0.0},
                  {"median_stage_ms",
                   {{"prepare", percentile(stage_ms[0], 0.5)}, {"frontend", percentile(stage_ms[1], 0.5)},
                    {"tracking", percentile(stage_ms[2], 0.5)}}},

@@ -104,17 +104,62 @@ FrameFeatures SlamSystem::features(const StereoFrame& pair) {
   return left;
 }
 
+namespace {
+double ms_between(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+}  // namespace
+
+FrameResult SlamSystem::track(FrameFeatures&& f) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool idle = mapping_idle();
+  FrameResult r = tracker_.track(std::move(f), idle);
+  r.tracking_ms = ms_between(t0, std::chrono::steady_clock::now());
+  if (r.new_keyframe) hand_to_mapping(atlas_.current(), r.new_keyframe);
+  return r;
+}
+
 FrameResult SlamSystem::process(const StereoFrame& pair, bool fresh) {
   if (!fresh) return tracker_.propagate_frozen(pair.index, pair.t_ns);
   const auto t0 = std::chrono::steady_clock::now();
   FrameFeatures f = features(pair);
-  const auto t1 = std::chrono::steady_clock::now();
-  const bool idle = mapping_idle();
-  FrameResult r = tracker_.track(std::move(f), idle);
-  const auto t2 = std::chrono::steady_clock::now();
-  r.frontend_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
-  r.tracking_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
-  if (r.new_keyframe) hand_to_mapping(atlas_.current(), r.new_keyframe);
+  const double frontend_ms = ms_between(t0, std::chrono::steady_clock::now());
+  FrameResult r = track(std::move(f));
+  r.frontend_ms = frontend_ms;
+  return r;
+}
+
+FrameResult SlamSystem::process(StereoFrame& pair, FramePreparation& preparation) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (deterministic_) {
+    const bool fresh = preparation.prepare(pair);
+    const double prepare_ms = ms_between(t0, std::chrono::steady_clock::now());
+    FrameResult r = process(pair, fresh);
+    r.prepare_ms = prepare_ms;
+    return r;
+  }
+  // Two lanes, one per camera: preparation then detection and description.
+  // The sides share nothing but the read-only rectification and config.
+  auto right_lane = std::async(std::launch::async, [&] {
+    preparation.prepare(pair.right, Side::Right);
+    return pair.right.frozen ? FrameFeatures{} : right_frontend_->describe_only(pair.right, pair.index, false);
+  });
+  preparation.prepare(pair.left, Side::Left);
+  const double prepare_ms = ms_between(t0, std::chrono::steady_clock::now());
+  FrameFeatures left;
+  if (!pair.left.frozen) left = frontend_->describe_only(pair.left, pair.index, true);
+  const FrameFeatures right = right_lane.get();
+  if (pair.left.frozen || pair.right.frozen) {
+    FrameResult r = tracker_.propagate_frozen(pair.index, pair.t_ns);
+    r.prepare_ms = prepare_ms;
+    return r;
+  }
+  left.t_ns = pair.t_ns;
+  frontend_->match_stereo(left, right, pair.left, pair.right);
+  const double frontend_ms = ms_between(t0, std::chrono::steady_clock::now()) - prepare_ms;
+  FrameResult r = track(std::move(left));
+  r.prepare_ms = prepare_ms;
+  r.frontend_ms = frontend_ms;
   return r;
 }
 
@@ -185,10 +230,7 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
         if (due > now) std::this_thread::sleep_for(std::chrono::duration<double>(due - now));
       }
       const auto t0 = std::chrono::steady_clock::now();
-      const bool fresh = preparation.prepare(*pair);
-      const auto t_prepared = std::chrono::steady_clock::now();
-      FrameResult result = system.process(*pair, fresh);
-      result.prepare_ms = std::chrono::duration<double, std::milli>(t_prepared - t0).count();
+      const FrameResult result = system.process(*pair, preparation);
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       writer.frame(result, ms);
       progress.advance();

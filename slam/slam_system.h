@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "core/calibration.h"
+#include "features/frame_preparation.h"
 #include "features/pipeline.h"
 #include "slam/frontend.h"
 #include "slam/local_mapping.h"
@@ -36,6 +37,10 @@ class SlamSystem {
 
   // One prepared (rectified) pair; `fresh` false when core flagged it frozen.
   FrameResult process(const StereoFrame& pair, bool fresh);
+  // One loaded pair: prepared here (both sides at once in the default
+  // mode, each side's preparation beside its feature detection), then
+  // processed. `prepare_ms` of the result is the preparation's share.
+  FrameResult process(StereoFrame& pair, FramePreparation& preparation);
   // Waits until local mapping has processed every keyframe handed to it.
   void finish();
 
@@ -51,6 +56,7 @@ class SlamSystem {
   void hand_to_mapping(Map& map, Id keyframe);
   bool mapping_idle();
   FrameFeatures features(const StereoFrame& pair);
+  FrameResult track(FrameFeatures&& features);
 
   SlamConfig config_;
   StereoCamera camera_;

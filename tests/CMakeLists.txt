@@ -48,6 +48,11 @@ add_test(NAME "bench: thesis config on tiny vs baseline"
                  ${FIREBOT_BENCH_SANITIZED})
 set_tests_properties("bench: thesis config on tiny vs baseline" PROPERTIES TIMEOUT 900)
 
+# The SLAM on 150 simulated garage pairs against the stored baseline.
+add_test(NAME "slam: garage-hot 150 pairs vs baseline"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slam_baseline_test.sh $<TARGET_FILE:firebot> ${PROJECT_SOURCE_DIR})
+set_tests_properties("slam: garage-hot 150 pairs vs baseline" PROPERTIES TIMEOUT 900)
+
 # The layers are enforced by the build: an upward include does not compile.
 # Include paths do not depend on the sanitizers, so one configuration checks it.
 if(NOT FIREBOT_SANITIZE)
