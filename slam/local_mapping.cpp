@@ -72,7 +72,19 @@ void LocalMapper::process(Map& map, Id keyframe_id) {
   }
   cull_recent_points(map, keyframe_id);
   const std::vector<Id> neighbours = neighbour_ids(map, keyframe_id, config_.mapping.covisible_keyframes);
-  if (config_.mapping.triangulate_from_neighbours) triangulate(map, *kf, neighbours);
+  if (config_.mapping.triangulate_from_neighbours) {
+    // The pairwise search runs without the lock, so tracking goes on.
+    // It reads only what no other thread writes: keyframes' features are
+    // fixed once made, their point lists change only in this thread, and
+    // std::map nodes stay where they are while tracking inserts keyframes.
+    std::vector<const KeyFrame*> others;
+    for (std::size_t n = 0; n < std::min<std::size_t>(neighbours.size(), 5); ++n)
+      if (const KeyFrame* other = map.keyframe(neighbours[n])) others.push_back(other);
+    lock.unlock();
+    const std::vector<NewPoint> found = triangulate(*kf, others);
+    lock.lock();
+    add_triangulated(map, *kf, found);
+  }
   fuse(map, *kf, neighbours);
   lock.unlock();
   bundle_adjust(map, keyframe_id);
@@ -99,15 +111,15 @@ void LocalMapper::cull_recent_points(Map& map, Id keyframe) {
   recent_ = std::move(kept);
 }
 
-void LocalMapper::triangulate(Map& map, KeyFrame& kf, const std::vector<Id>& neighbours) {
+std::vector<LocalMapper::NewPoint> LocalMapper::triangulate(const KeyFrame& kf, const std::vector<const KeyFrame*>& others) const {
+  std::vector<NewPoint> found;
+  std::vector<char> done(kf.features.size(), 0);
   const FrameFeatures& f1 = kf.features;
   const Pose T1 = kf.T_cw;
   const Eigen::Vector3d C1 = T1.inverse().translation();
   const auto P1 = projection(camera_, T1);
   const double max_stereo_depth = config_.frontend.max_depth_baselines * camera_.baseline;
-  for (std::size_t n = 0; n < std::min<std::size_t>(neighbours.size(), 5); ++n) {
-    KeyFrame* other = map.keyframe(neighbours[n]);
-    if (!other) continue;
+  for (const KeyFrame* other : others) {
     const FrameFeatures& f2 = other->features;
     const Pose T2 = other->T_cw;
     const Eigen::Vector3d C2 = T2.inverse().translation();
@@ -123,7 +135,7 @@ void LocalMapper::triangulate(Map& map, KeyFrame& kf, const std::vector<Id>& nei
     const Eigen::Matrix3d F = K.inverse().transpose() * tx * T21.rotation() * K.inverse();
     std::vector<char> taken(f2.size(), 0);
     for (std::size_t i = 0; i < f1.size(); ++i) {
-      if (kf.points[i] || f1.depth[i] > 0) continue;  // mapped, or a stereo point (made at creation)
+      if (kf.points[i] || f1.depth[i] > 0 || done[i]) continue;  // mapped, a stereo point, or found already
       const Eigen::Vector3d x1(f1.keypoints[i].pt.x, f1.keypoints[i].pt.y, 1.0);
       const Eigen::Vector3d line = F * x1;
       const double line_norm = std::hypot(line.x(), line.y());
@@ -161,23 +173,37 @@ void LocalMapper::triangulate(Map& map, KeyFrame& kf, const std::vector<Id>& nei
       const double e1 = std::hypot(r1.u - f1.keypoints[i].pt.x, r1.v - f1.keypoints[i].pt.y);
       const double e2 = std::hypot(r2.u - kp2.pt.x, r2.v - kp2.pt.y);
       if (e1 > 2.0 * levels_.scale(f1.levels[i]) || e2 > 2.0 * levels_.scale(f2.levels[static_cast<std::size_t>(best_j)])) continue;
-      MapPoint p;
-      p.id = atlas_.next_id();
-      p.position = X;
-      p.descriptor = f1.descriptors.row(static_cast<int>(i));
-      p.reference_keyframe = kf.id;
-      p.first_keyframe = kf.id;
-      p.reference_level = f1.levels[i];
-      p.reference_depth = (X - C1).norm();
-      p.intensity = f1.intensity[i];
-      const Id pid = p.id;
-      map.points().emplace(pid, std::move(p));
-      map.add_observation(pid, kf.id, static_cast<int>(i));
-      map.add_observation(pid, other->id, best_j);
+      found.push_back({static_cast<int>(i), other->id, best_j, X});
+      done[i] = 1;
       taken[static_cast<std::size_t>(best_j)] = 1;
-      recent_.push_back({pid, keyframe_seq_});
-      ++stats_.points_triangulated;
     }
+  }
+  return found;
+}
+
+void LocalMapper::add_triangulated(Map& map, KeyFrame& kf, const std::vector<NewPoint>& found) {
+  const Eigen::Vector3d C1 = kf.T_cw.inverse().translation();
+  const FrameFeatures& f1 = kf.features;
+  for (const NewPoint& n : found) {
+    KeyFrame* other = map.keyframe(n.other);
+    const std::size_t i = static_cast<std::size_t>(n.keypoint);
+    // Fusing or an earlier candidate may have mapped either keypoint.
+    if (!other || kf.points[i] || other->points[static_cast<std::size_t>(n.other_keypoint)]) continue;
+    MapPoint p;
+    p.id = atlas_.next_id();
+    p.position = n.position;
+    p.descriptor = f1.descriptors.row(n.keypoint);
+    p.reference_keyframe = kf.id;
+    p.first_keyframe = kf.id;
+    p.reference_level = f1.levels[i];
+    p.reference_depth = (n.position - C1).norm();
+    p.intensity = f1.intensity[i];
+    const Id pid = p.id;
+    map.points().emplace(pid, std::move(p));
+    map.add_observation(pid, kf.id, n.keypoint);
+    map.add_observation(pid, other->id, n.other_keypoint);
+    recent_.push_back({pid, keyframe_seq_});
+    ++stats_.points_triangulated;
   }
 }
 

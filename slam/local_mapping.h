@@ -37,7 +37,16 @@ class LocalMapper {
 
  private:
   void cull_recent_points(Map& map, Id keyframe);
-  void triangulate(Map& map, KeyFrame& kf, const std::vector<Id>& neighbours);
+  // A keypoint of the new keyframe matched with one of a neighbour and
+  // triangulated from the two views.
+  struct NewPoint {
+    int keypoint;
+    Id other;
+    int other_keypoint;
+    Eigen::Vector3d position;
+  };
+  std::vector<NewPoint> triangulate(const KeyFrame& kf, const std::vector<const KeyFrame*>& others) const;
+  void add_triangulated(Map& map, KeyFrame& kf, const std::vector<NewPoint>& found);
   void fuse(Map& map, KeyFrame& kf, const std::vector<Id>& neighbours);
   void bundle_adjust(Map& map, Id keyframe);
   void cull_keyframes(Map& map, Id keyframe);
