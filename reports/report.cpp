@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <initializer_list>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -25,7 +26,7 @@ struct Table {
 };
 
 struct Block {
-  enum class Kind { Heading, Paragraph, Note, List, Table, Chart, Code };
+  enum class Kind { Heading, Paragraph, Note, List, Table, Chart, Code, Svg };
   Kind kind = Kind::Paragraph;
   int level = 2;   // headings
   std::string id;  // heading anchor
@@ -33,6 +34,8 @@ struct Block {
   std::vector<std::string> items;
   Table table;
   BarChart chart;
+  std::string svg;   // Svg: one <svg> element, inline in the HTML ...
+  std::string file;  // ... and written beside report.md under this name
 };
 
 using Document = std::vector<Block>;
@@ -331,13 +334,12 @@ std::vector<std::string> run_warnings(const std::vector<RunFile>& runs) {
   return notes;
 }
 
-Document build_document(const std::vector<RunFile>& runs, const MergedRuns& m) {
+void add_bench_sections(Document& doc, const std::vector<RunFile>& runs, const MergedRuns& m) {
   const std::vector<Candidate> top = rank_candidates(m, 6);
   std::set<std::string> top_names;
   for (const Candidate& c : top) top_names.insert(c.pipeline);
   if (top_names.size() == m.pipelines.size()) top_names.clear();  // bold only means something when some are left out
 
-  Document doc;
   std::string files;
   for (const RunFile& run : runs) files += (files.empty() ? "" : ", ") + run.path.string();
   std::string datasets;
@@ -398,7 +400,236 @@ Document build_document(const std::vector<RunFile>& runs, const MergedRuns& m) {
   doc.push_back(table_block(ranking_table(top)));
   doc.push_back(text_block(Block::Kind::Paragraph, "Scores of all combinations, by the same rule:"));
   doc.push_back(table_block(ranking_table(rank_candidates(m, m.pipelines.size()))));
+}
 
+// ---- SLAM runs ---------------------------------------------------------------
+
+// The number at `path` in `j`, or none (missing, null or not a number).
+std::optional<double> number_at(const Json& j, std::initializer_list<const char*> path) {
+  const Json* node = &j;
+  for (const char* key : path) {
+    if (!node->is_object() || !node->contains(key)) return std::nullopt;
+    node = &node->at(key);
+  }
+  if (!node->is_number()) return std::nullopt;
+  return node->get<double>();
+}
+
+std::optional<double> scaled(std::optional<double> v, double factor) {
+  if (v) return *v * factor;
+  return v;
+}
+
+std::string string_at(const Json& j, std::initializer_list<const char*> path, const std::string& fallback = "-") {
+  const Json* node = &j;
+  for (const char* key : path) {
+    if (!node->is_object() || !node->contains(key)) return fallback;
+    node = &node->at(key);
+  }
+  return node->is_string() ? node->get<std::string>() : fallback;
+}
+
+// A run's name in the tables: its folder as given.
+std::string slam_label(const SlamRun& run) { return run.dir.string(); }
+
+// Keys of the object at `key` of each json, in order of first appearance.
+std::vector<std::string> union_keys(const std::vector<const Json*>& jsons, const char* key) {
+  std::vector<std::string> keys;
+  for (const Json* j : jsons)
+    if (j->is_object() && j->contains(key) && j->at(key).is_object())
+      for (const auto& [k, v] : j->at(key).items())
+        if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
+  return keys;
+}
+
+Table slam_frames_table(const std::vector<SlamRun>& runs) {
+  Table t;
+  t.header = {"Run",      "Pipeline", "Dataset",   "Frames",     "Tracked",   "Relocalised",
+              "Frozen",   "Lost",     "Dropped",   "Maps",       "Keyframes", "Map points",
+              "Filtered points"};
+  t.text_columns = 3;
+  for (const SlamRun& r : runs) {
+    const Json& s = r.slam;
+    const auto total = [&](const char* key) { return format_number(number_at(s, {"totals", key}), 0); };
+    t.rows.push_back({slam_label(r), string_at(s, {"config", "pipeline", "name"}), string_at(s, {"dataset", "path"}),
+                      total("frames"), total("tracked"), total("relocalised"), total("frozen"), total("lost"),
+                      total("dropped"), total("maps"), total("keyframes"), total("map_points"),
+                      total("map_points_filtered")});
+    t.bold.push_back(false);
+  }
+  return t;
+}
+
+Table slam_accuracy_table(const std::vector<SlamRun>& runs) {
+  std::vector<const Json*> evals;
+  for (const SlamRun& r : runs) evals.push_back(&r.eval);
+  const std::vector<std::string> deltas = union_keys(evals, "rpe");
+  Table t;
+  t.header = {"Run", "Alignment", "Associated", "Path [m]", "ATE RMSE [m]", "ATE [% of path]", "ATE median [m]",
+              "ATE max [m]"};
+  t.text_columns = 2;
+  for (const std::string& d : deltas) {
+    t.header.push_back("RPE " + d + " translation RMSE [m]");
+    t.header.push_back("RPE " + d + " rotation RMSE [deg]");
+  }
+  for (const SlamRun& r : runs) {
+    const Json& e = r.eval;
+    std::vector<std::string> row = {slam_label(r),
+                                    e.is_null() ? "no eval.json" : string_at(e, {"alignment", "type"}),
+                                    format_number(number_at(e, {"associated"}), 0),
+                                    format_number(number_at(e, {"path_length_m"}), 1),
+                                    format_number(number_at(e, {"ate", "rmse"}), 3),
+                                    format_number(number_at(e, {"ate_percent_of_path"}), 2),
+                                    format_number(number_at(e, {"ate", "median"}), 3),
+                                    format_number(number_at(e, {"ate", "max"}), 3)};
+    for (const std::string& d : deltas) {
+      const Json rpe = e.is_object() && e.contains("rpe") && e.at("rpe").is_object() && e.at("rpe").contains(d)
+                           ? e.at("rpe").at(d)
+                           : Json();
+      row.push_back(format_number(number_at(rpe, {"translation_m", "rmse"}), 3));
+      row.push_back(format_number(number_at(rpe, {"rotation_deg", "rmse"}), 2));
+    }
+    t.rows.push_back(std::move(row));
+    t.bold.push_back(false);
+  }
+  return t;
+}
+
+Table slam_map_table(const std::vector<SlamRun>& runs) {
+  Table t;
+  t.header = {"Run",         "Alignment from", "Points",      "Median [m]",   "p90 [m]",
+              "Mean [m]",    "Within 5 cm",    "Within 10 cm", "Within 25 cm", "Outside room"};
+  t.text_columns = 2;
+  for (const SlamRun& r : runs) {
+    const Json& e = r.eval_map;
+    const auto share = [&](const char* key) {
+      const std::string text = format_number(scaled(number_at(e, {key}), 100.0), 1);
+      return text == "-" ? text : text + "%";
+    };
+    t.rows.push_back({slam_label(r), e.is_null() ? "no eval_map.json" : string_at(e, {"alignment", "from"}),
+                      format_number(number_at(e, {"points"}), 0), format_number(number_at(e, {"distance_m", "median"}), 3),
+                      format_number(number_at(e, {"distance_m", "p90"}), 3),
+                      format_number(number_at(e, {"distance_m", "mean"}), 3), share("within_5cm"), share("within_10cm"),
+                      share("within_25cm"), format_number(number_at(e, {"outside_room"}), 0)});
+    t.bold.push_back(false);
+  }
+  return t;
+}
+
+Table slam_timing_table(const std::vector<SlamRun>& runs) {
+  std::vector<const Json*> timings;
+  for (const SlamRun& r : runs) timings.push_back(&r.timing);
+  // The stages in the order a frame passes them, then any others (JSON keys are sorted).
+  std::vector<std::string> stages;
+  const std::vector<std::string> recorded = union_keys(timings, "median_stage_ms");
+  for (const char* known : {"prepare", "frontend", "tracking", "mapping"})
+    if (std::find(recorded.begin(), recorded.end(), known) != recorded.end()) stages.push_back(known);
+  for (const std::string& k : recorded)
+    if (std::find(stages.begin(), stages.end(), k) == stages.end()) stages.push_back(k);
+  Table t;
+  t.header = {"Run", "Mode", "Median [ms/frame]", "Mean [ms/frame]", "p90 [ms/frame]", "Max [ms/frame]"};
+  t.text_columns = 2;
+  for (const std::string& s : stages) t.header.push_back(s + " median [ms]");
+  t.header.push_back("Peak RSS [MiB]");
+  for (const SlamRun& r : runs) {
+    const Json& tm = r.timing;
+    std::string mode = r.slam.value("mode", Json::object()).value("deterministic", false) ? "deterministic" : "threaded";
+    if (r.slam.value("mode", Json::object()).value("realtime", false)) mode += ", realtime";
+    std::vector<std::string> row = {slam_label(r), mode, format_number(number_at(tm, {"median_ms_per_frame"}), 1),
+                                    format_number(number_at(tm, {"mean_ms_per_frame"}), 1),
+                                    format_number(number_at(tm, {"p90_ms_per_frame"}), 1),
+                                    format_number(number_at(tm, {"max_ms_per_frame"}), 1)};
+    for (const std::string& s : stages) {
+      const Json stage = tm.is_object() && tm.contains("median_stage_ms") && tm.at("median_stage_ms").is_object() &&
+                                 tm.at("median_stage_ms").contains(s)
+                             ? tm.at("median_stage_ms").at(s)
+                             : Json();
+      row.push_back(format_number(stage.is_number() ? std::optional<double>(stage.get<double>()) : std::nullopt, 1));
+    }
+    row.push_back(format_number(scaled(number_at(tm, {"peak_rss_bytes"}), 1.0 / 1048576.0), 0));
+    t.rows.push_back(std::move(row));
+    t.bold.push_back(false);
+  }
+  return t;
+}
+
+// eval.svg's <svg> element (anything before it, such as an XML prolog,
+// dropped); empty when there is none or it could run code.
+std::string inline_svg(const std::string& text) {
+  const std::size_t begin = text.find("<svg");
+  const std::size_t end = text.rfind("</svg>");
+  if (begin == std::string::npos || end == std::string::npos || end < begin) return "";
+  std::string svg = text.substr(begin, end + 6 - begin);
+  for (const char* bad : {"<script", "<foreignObject", "javascript:", "href=\"http"})
+    if (svg.find(bad) != std::string::npos) return "";
+  return svg;
+}
+
+void add_slam_section(Document& doc, const std::vector<SlamRun>& runs) {
+  doc.push_back(heading(2, "slam", "SLAM runs"));
+  doc.push_back(text_block(
+      Block::Kind::Paragraph,
+      "Outputs of firebot slam (slam.json), with its trajectory evaluation against the ground truth (eval.json: ATE "
+      "after the alignment shown, RPE per delta of path or time) and the map evaluation of firebot eval-map "
+      "(eval_map.json: distance of every map point to the nearest true surface after the trajectory's alignment). "
+      "Tracked frames exclude frozen ones (FFC/NUC: their pose is propagated); \"-\" means not recorded."));
+  for (const SlamRun& r : runs)
+    if (!r.slam.at("completed").get<bool>()) {
+      const Json& error = r.slam.contains("error") ? r.slam.at("error") : Json();
+      doc.push_back(text_block(Block::Kind::Note, slam_label(r) + " did not complete (" +
+                                                      (error.is_string() ? error.get<std::string>() : "stopped") +
+                                                      "): its numbers cover the frames before it stopped."));
+    }
+  doc.push_back(heading(3, "slam-frames", "Frames, maps and points"));
+  doc.push_back(table_block(slam_frames_table(runs)));
+  doc.push_back(heading(3, "slam-accuracy", "Trajectory accuracy (ATE, RPE)"));
+  doc.push_back(table_block(slam_accuracy_table(runs)));
+  doc.push_back(heading(3, "slam-map", "Map accuracy"));
+  if (std::none_of(runs.begin(), runs.end(), [](const SlamRun& r) { return r.eval_map.is_object(); }))
+    doc.push_back(text_block(Block::Kind::Paragraph,
+                             "No run has eval_map.json (firebot eval-map DIR/map.ply --trajectory DIR/trajectory.tum "
+                             "--gt DATASET writes it)."));
+  else
+    doc.push_back(table_block(slam_map_table(runs)));
+  doc.push_back(heading(3, "slam-timing", "Time per frame"));
+  doc.push_back(text_block(Block::Kind::Paragraph,
+                           "Wall-clock time per frame from reading the pair to the tracked pose (local mapping runs "
+                           "beside it unless deterministic); stage medians as slam.json records them."));
+  doc.push_back(table_block(slam_timing_table(runs)));
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const std::string n = std::to_string(i + 1);
+    doc.push_back(heading(3, "slam-trajectory-" + n, "Trajectory " + n + ": " + slam_label(runs[i])));
+    const std::string svg = inline_svg(runs[i].eval_svg);
+    if (svg.empty()) {
+      doc.push_back(text_block(Block::Kind::Paragraph, runs[i].eval_svg.empty()
+                                                           ? "No eval.svg in " + runs[i].dir.string() + "."
+                                                           : "eval.svg of " + runs[i].dir.string() +
+                                                                 " holds no plain <svg> element: not shown."));
+      continue;
+    }
+    Block b;
+    b.kind = Block::Kind::Svg;
+    b.id = "fig-slam-trajectory-" + n;
+    b.text = "Estimated trajectory (aligned) over the ground truth: " + runs[i].dir.string() + "/eval.svg";
+    b.svg = svg;
+    b.file = "slam-" + n + "-trajectory.svg";
+    doc.push_back(std::move(b));
+  }
+}
+
+Document build_document(const std::vector<RunFile>& runs, const MergedRuns& m, const std::vector<SlamRun>& slam_runs) {
+  Document doc;
+  if (runs.empty()) {
+    std::string dirs;
+    for (const SlamRun& run : slam_runs) dirs += (dirs.empty() ? "" : ", ") + run.dir.string();
+    doc.push_back(text_block(Block::Kind::Paragraph, "Generated by firebot report from " +
+                                                         std::to_string(slam_runs.size()) +
+                                                         " SLAM output folder(s): " + dirs + "."));
+    add_slam_section(doc, slam_runs);
+    return doc;
+  }
+  add_bench_sections(doc, runs, m);
+  if (!slam_runs.empty()) add_slam_section(doc, slam_runs);
   doc.push_back(heading(2, "runs", "Runs: environment and protocol"));
   for (std::size_t r = 0; r < runs.size(); ++r) add_run_section(doc, runs[r], r);
   doc.push_back(heading(3, "merge", "Merged results"));
@@ -479,6 +710,10 @@ std::string render_html(const Document& doc) {
       case Block::Kind::Code:
         out << "<pre>" << xml_escape(b.text) << "</pre>\n";
         break;
+      case Block::Kind::Svg:
+        out << "<figure id=\"" << b.id << "\">\n<div class=\"plot\">\n"
+            << b.svg << "\n</div>\n<figcaption>" << xml_escape(b.text) << ".</figcaption>\n</figure>\n";
+        break;
     }
   }
   out << "</body>\n</html>\n";
@@ -531,6 +766,9 @@ std::string render_markdown(const Document& doc) {
       case Block::Kind::Code:
         out << "```json\n" << b.text << "\n```\n\n";
         break;
+      case Block::Kind::Svg:
+        out << "![" << b.text << "](" << b.file << ")\n\n";
+        break;
     }
   }
   return out.str();
@@ -546,10 +784,15 @@ void write_file(const std::filesystem::path& path, const std::string& text) {
 }  // namespace
 
 ReportFiles write_report(const std::vector<RunFile>& runs, const std::filesystem::path& out_dir) {
-  if (runs.empty()) throw ConfigError("report: no run files given");
+  return write_report(runs, {}, out_dir);
+}
+
+ReportFiles write_report(const std::vector<RunFile>& runs, const std::vector<SlamRun>& slam_runs,
+                         const std::filesystem::path& out_dir) {
+  if (runs.empty() && slam_runs.empty()) throw ConfigError("report: no run files given");
   for (const RunFile& run : runs) validate_run(run);
   const MergedRuns merged = merge_runs(runs);
-  const Document doc = build_document(runs, merged);
+  const Document doc = build_document(runs, merged, slam_runs);
 
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
@@ -557,6 +800,8 @@ ReportFiles write_report(const std::vector<RunFile>& runs, const std::filesystem
   ReportFiles files{out_dir / "report.md", out_dir / "report.html"};
   write_file(files.markdown, render_markdown(doc));
   write_file(files.html, render_html(doc));
+  for (const Block& b : doc)
+    if (b.kind == Block::Kind::Svg) write_file(out_dir / b.file, b.svg + "\n");
   return files;
 }
 

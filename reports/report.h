@@ -8,11 +8,21 @@
 // top candidates (tables 13-14, rule in reports/scoring.h), followed by the
 // environment and protocol of every run. Both files hold the same tables; the
 // Markdown gives each plot's numbers as a table.
+//
+// SLAM output folders (reports/slam_run.h) add a section "SLAM runs" before
+// the runs' environment: frames tracked / frozen / lost, maps, keyframes and
+// points, trajectory accuracy (ATE, RPE per delta of eval.json), map
+// accuracy (eval_map.json), time per frame (median, mean, p90, max, stage
+// medians, peak RSS) and each run's trajectory plot (eval.svg inline in the
+// HTML, copied beside report.md as slam-<n>-trajectory.svg). Without SLAM
+// runs the report is exactly the benchmark report; without run files it
+// holds the SLAM section only.
 
 #include <filesystem>
 #include <vector>
 
 #include "reports/run_file.h"
+#include "reports/slam_run.h"
 
 namespace firebot::report {
 
@@ -25,5 +35,9 @@ struct ReportFiles {
 // pipeline). Creates out_dir. ConfigError when `runs` is empty; DataError when
 // a run is invalid (see validate_run) or a file cannot be written.
 ReportFiles write_report(const std::vector<RunFile>& runs, const std::filesystem::path& out_dir);
+// The same with SLAM runs, in the order given; ConfigError when both lists
+// are empty.
+ReportFiles write_report(const std::vector<RunFile>& runs, const std::vector<SlamRun>& slam_runs,
+                         const std::filesystem::path& out_dir);
 
 }  // namespace firebot::report

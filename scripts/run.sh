@@ -2,8 +2,10 @@
 # The main job on the built-in default data: the simulated garage with the
 # hot preset (TSC 3-like), first 200 pairs with ground-truth depth on every
 # 5th, simulated once into data/; then the thermal preprocessing (AGC, hot
-# mask, frozen frames) and the thesis feature benchmark (all pipelines of
-# configs/thesis.json) over it, and the report.
+# mask, frozen frames), the thesis feature benchmark (all pipelines of
+# configs/thesis.json), the stereo SLAM with the default pipeline
+# (SURF-BRIEF, configs/slam/default.json) and its evaluation against the
+# ground truth (trajectory and map accuracy), and the report of both.
 #   FRAMES=0 simulates the whole drive (2325 pairs, under a minute; the
 #   benchmark over it takes far longer).
 #   JOBS=2 runs pipelines in parallel (faster; timings then under load).
@@ -24,5 +26,10 @@ if [[ ! -d "$data/mav0" ]]; then
 fi
 "$firebot" agc --dataset "$data" --out "$out/agc"
 "$firebot" bench --dataset "$data" --jobs "$jobs" --out "$out/bench.json"
-"$firebot" report "$out/bench.json" --out "$out/report"
-echo "run: AGC previews in $out/agc/cam0/preview, benchmark in $out/bench.json, report in $out/report/report.html"
+# `firebot slam` evaluates its trajectory itself when the dataset has ground
+# truth (eval.json, eval.svg); eval-map measures the map against the scene.
+"$firebot" slam --dataset "$data" --out "$out/slam"
+"$firebot" eval-map "$out/slam/map.ply" --trajectory "$out/slam/trajectory.tum" --gt "$data"
+"$firebot" report "$out/bench.json" "$out/slam" --out "$out/report"
+echo "run: AGC previews in $out/agc/cam0/preview, benchmark in $out/bench.json, SLAM in $out/slam" \
+  "(trajectory.tum, map.ply, slam.json, eval.json), report in $out/report/report.html"

@@ -157,6 +157,7 @@ int optimise_pose(const StereoCamera& camera, Pose& T_cw, std::vector<PoseObserv
   pose_to_array(T_cw, x);
   for (auto& o : observations) o.outlier = false;
   int inliers = 0;
+  std::vector<char> previous(observations.size(), 0);
   for (int round = 0; round < rounds; ++round) {
     ceres::Problem::Options problem_options;
     problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -172,8 +173,9 @@ int optimise_pose(const StereoCamera& camera, Pose& T_cw, std::vector<PoseObserv
     }
     if (used < 3) break;
     ceres::Solver::Options options;
-    options.linear_solver_type = ceres::DENSE_QR;
-    options.max_num_iterations = 10;
+    // Six unknowns: the normal equations are the cheapest exact solve.
+    options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    options.max_num_iterations = round == 0 ? 10 : 5;  // later rounds start next to the optimum
     options.num_threads = 1;
     options.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
@@ -187,6 +189,14 @@ int optimise_pose(const StereoCamera& camera, Pose& T_cw, std::vector<PoseObserv
       if (!o.outlier) ++inliers;
     }
     if (inliers < 3) break;
+    // The same outliers as after the last round: another round would solve
+    // the same problem from its optimum, so the result is final.
+    bool changed = round == 0;
+    for (std::size_t i = 0; i < observations.size(); ++i) {
+      changed = changed || previous[i] != static_cast<char>(observations[i].outlier);
+      previous[i] = static_cast<char>(observations[i].outlier);
+    }
+    if (!changed) break;
   }
   T_cw = pose_from_array(x);
   return inliers;
@@ -216,7 +226,9 @@ BaResult local_bundle_adjustment(const StereoCamera& camera, BaProblem& problem,
                         &poses[static_cast<std::size_t>(o.pose) * 7], &points[static_cast<std::size_t>(o.point) * 3]);
   }
   ceres::Solver::Options options;
-  options.linear_solver_type = ceres::SPARSE_SCHUR;
+  // A window of about ten keyframes: the reduced camera system (60 x 60)
+  // is small enough that the dense Schur complement is the fastest.
+  options.linear_solver_type = ceres::DENSE_SCHUR;
   options.max_num_iterations = iterations;
   options.num_threads = 1;
   options.logging_type = ceres::SILENT;

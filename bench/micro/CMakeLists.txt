@@ -7,5 +7,7 @@ if(FIREBOT_MICRO_SOURCES)
   add_executable(firebot_micro ${FIREBOT_MICRO_SOURCES} ${CMAKE_SOURCE_DIR}/tests/feature_fixtures.cpp)
   # The benchmarks share the tests' fixtures (tests/feature_fixtures.h).
   firebot_layer(firebot_micro micro tests)
-  target_link_libraries(firebot_micro PRIVATE firebot_bench firebot_plugins benchmark::benchmark_main firebot_warnings)
+  # firebot_slam: the SLAM's stages (bench_slam.cpp).
+  target_link_libraries(firebot_micro PRIVATE firebot_bench firebot_slam firebot_plugins benchmark::benchmark_main
+                                              firebot_warnings)
 endif()
