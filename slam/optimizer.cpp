@@ -1,5 +1,7 @@
 #include "slam/optimizer.h"
 
+#include "slam/ceres_factors.h"
+
 #include <cmath>
 
 namespace firebot::slam {

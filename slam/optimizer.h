@@ -1,6 +1,7 @@
 #pragma once
 // Ceres problems of the SLAM: the pose-only optimisation of tracking and the
-// local bundle adjustment of mapping, over one stereo reprojection factor.
+// local bundle adjustment of mapping, over one stereo reprojection factor
+// (slam/ceres_factors.h; this header keeps Ceres and glog out of its users).
 //
 // Parameter blocks: a pose T_cw as 7 doubles [tx ty tz qx qy qz qw] on the
 // manifold of left increments T <- Exp(delta) T with delta = [rho, phi]
@@ -10,48 +11,11 @@
 // Jacobian holds the 6 tangent columns and a zero column, and the manifold's
 // PlusJacobian is [I6; 0], so Ceres's product is the tangent Jacobian.)
 
-#include <ceres/ceres.h>
-
 #include <vector>
 
 #include "slam/stereo_camera.h"
 
 namespace firebot::slam {
-
-// Residual = sqrt(information) * (observed - projected): [u, v, right_u]
-// for a stereo observation, [u, v] for a monocular one.
-class StereoReprojectionFactor : public ceres::CostFunction {
- public:
-  StereoReprojectionFactor(const StereoCamera& camera, const StereoObservation& obs, double information);
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
-
- private:
-  StereoCamera camera_;
-  StereoObservation obs_;
-  double sqrt_info_;
-};
-
-// The same factor with the point held fixed (tracking): one pose block.
-class PoseOnlyFactor : public ceres::CostFunction {
- public:
-  PoseOnlyFactor(const StereoCamera& camera, const StereoObservation& obs, const Eigen::Vector3d& point,
-                 double information);
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
-
- private:
-  StereoReprojectionFactor factor_;
-  double point_[3];
-};
-
-class PoseManifold : public ceres::Manifold {
- public:
-  int AmbientSize() const override { return 7; }
-  int TangentSize() const override { return 6; }
-  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override;
-  bool PlusJacobian(const double* x, double* jacobian) const override;
-  bool Minus(const double* y, const double* x, double* y_minus_x) const override;
-  bool MinusJacobian(const double* x, double* jacobian) const override;
-};
 
 void pose_to_array(const Pose& T, double* out);
 Pose pose_from_array(const double* x);

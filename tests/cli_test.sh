@@ -146,5 +146,56 @@ expect_error "eval-map: malformed PLY names the file" "broken.ply: not a PLY" "$
 cp "$work/sim/groundtruth.tum" "$work/est/gt_alone.tum"
 expect_error "eval-map: no scene asks for --scene" "give the simulator's scene with --scene" "$firebot" eval-map "$work/est/map.ply" --trajectory "$work/sim/groundtruth.tum" --gt "$work/est/gt_alone.tum"
 
+# firebot slam: 20 frames of garage-hot (what scripts/run.sh FRAMES=20 puts in data/garage-hot-20,
+# simulated here as data/ is not in git), the pipeline rows, what it refuses, a real SIGINT.
+src=$(cd "$(dirname "$0")/.." && pwd)
+expect_ok "slam --help" "$firebot" slam --help
+grep -q -- "--deterministic" "$work/out" && pass "slam --help lists --deterministic" || fail "slam --help lists --deterministic"
+expect_ok "simulate garage-hot, 20 pairs" "$firebot" simulate --preset garage-hot --frames 20 --out "$work/garage-hot-20" --quiet
+expect_ok "slam on garage-hot-20, deterministic" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/slam20" --deterministic --quiet
+for f in trajectory.tum trajectory_body.tum keyframes.tum map.ply map_filtered.ply slam.json timing.json eval.json; do
+  [[ -s "$work/slam20/$f" ]] || fail "slam output $f missing"
+done
+json_check "$work/slam20/slam.json" "d['schema']=='firebot.slam-run/1' and d['completed'] and d['totals']['frames']==20 and d['totals']['tracked']+d['totals']['frozen']==20 and d['totals']['maps']==1 and d['mode']['deterministic'] and 'timing' not in d" \
+  && pass "slam.json: 20 frames tracked, one map, no timings in deterministic mode" || fail "slam.json content: $(head -c 600 "$work/slam20/slam.json")"
+[[ $(grep -vc '^#' "$work/slam20/trajectory.tum") -eq 20 ]] && pass "trajectory.tum has 20 poses" || fail "trajectory.tum poses"
+json_check "$work/slam20/eval.json" "d['associated']==20 and d['ate']['rmse']<0.008" && pass "eval.json: 20 poses, ATE < 8 mm (measured 6.4 mm)" || fail "eval.json: $(head -c 400 "$work/slam20/eval.json")"
+expect_ok "slam with --pipeline-config thesis.json --pipeline ORB-BRIEF" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/slam_orb" --pipeline-config "$src/configs/thesis.json" --pipeline ORB-BRIEF --frames 10 --quiet
+json_check "$work/slam_orb/slam.json" "d['completed'] and d['config']['pipeline']['name']=='ORB-BRIEF' and d['totals']['frames']==10" \
+  && pass "slam.json records the ORB-BRIEF row" || fail "slam ORB-BRIEF slam.json"
+expect_error "slam: the gradient pipeline is refused with the reason" "has no descriptor.*SLAM needs descriptors" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/slam_grad" --pipeline-config "$src/configs/thesis.json" --pipeline "Gradient-based (8-bit)"
+[[ $(wc -l <"$work/err") -eq 1 ]] && grep -q "^error: " "$work/err" && pass "slam: the refusal is one error line" || fail "slam error format: $(cat "$work/err")"
+expect_error "slam: --pipeline without --pipeline-config" "go together" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --pipeline ORB-BRIEF
+expect_error "slam: --imu is refused clearly" "--imu: the thermal-inertial mode is not built yet" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --imu
+expect_error "slam: missing dataset folder names it" "error: .*/no_such_seq: sequence folder not found" "$firebot" slam --dataset "$work/no_such_seq" --out "$work/x"
+echo '{"tracking": {"min_inlier": 20}}' >"$work/slam_typo.json"
+expect_error "slam: config typo names the file and key" "slam_typo.json.*min_inlier" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --config "$work/slam_typo.json"
+rc_of() { "$@" >/dev/null 2>&1; echo $?; }
+[[ $(rc_of "$firebot" slam --dataset "$work/no_such_seq" --out "$work/x") -eq 1 ]] && pass "slam: a bad input exits 1" || fail "slam: bad input exit code"
+
+# SIGINT in the middle of a run: exit 130, outputs written with "completed": false.
+# --realtime plays the 150 frames at 20 fps (7.5 s), so 1 s after the handler is
+# installed (SigCgt in /proc) the run is certainly in the middle.
+echo '{"width": 320, "height": 256, "fx": 204, "fy": 205, "cx_left": 163, "cy_left": 129, "cx_right": 157.5, "cy_right": 126.5}' >"$work/half.json"
+expect_ok "simulate garage-hot, 150 pairs at 320 x 256" "$firebot" simulate --preset garage-hot --frames 150 --config "$work/half.json" --out "$work/sim150" --quiet
+"$firebot" slam --dataset "$work/sim150" --out "$work/slam_int" --realtime --quiet >"$work/int_out" 2>"$work/int_err" &
+slam_pid=$!
+for _ in $(seq 200); do
+  mask=$(awk '/^SigCgt:/ {print $2}' "/proc/$slam_pid/status" 2>/dev/null)
+  [[ -n "$mask" ]] && (( (16#$mask & 2) != 0 )) && break
+  sleep 0.05
+done
+sleep 1
+kill -INT "$slam_pid" 2>/dev/null
+wait "$slam_pid"
+slam_rc=$?
+[[ $slam_rc -eq 130 ]] && pass "slam: SIGINT exits 130" || fail "slam: SIGINT exit $slam_rc: $(cat "$work/int_err")"
+grep -q "stopped by signal 2" "$work/int_err" && pass "slam: SIGINT says so on stderr" || fail "slam: SIGINT stderr: $(cat "$work/int_err")"
+json_check "$work/slam_int/slam.json" "d['completed']==False and d['interrupted_by_signal']==2 and 0<d['totals']['frames']<150 and d['error'] is None" \
+  && pass "slam: partial slam.json after SIGINT" || fail "slam: slam.json after SIGINT: $(head -c 400 "$work/slam_int/slam.json" 2>/dev/null)"
+[[ $(grep -vc '^#' "$work/slam_int/trajectory.tum") -gt 0 ]] && head -c 4 "$work/slam_int/map.ply" | grep -q ply \
+  && pass "slam: trajectory and map written after SIGINT" || fail "slam: outputs after SIGINT"
+ls "$work/slam_int" | grep -q '\.tmp-' && fail "slam: temporaries left after SIGINT" || pass "slam: no temporaries left after SIGINT"
+
 echo "$passes passed, $failures failed"
 [[ $failures -eq 0 ]]

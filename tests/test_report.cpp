@@ -385,3 +385,175 @@ TEST_CASE("report: SVG bar chart draws negative values, missing values and escap
   CHECK(bar_chart_markdown(chart) == "| Group | s<1> | s2 |\n|---|---:|---:|\n| g1 | 2.0 | - |\n| g2 | -1.0 | 3.5 |\n");
   CHECK(format_number(-0.0001, 2) == "0.00");
 }
+
+namespace {
+
+// A SLAM output folder as `firebot slam` + `firebot eval-map` leave it
+// (slam/slam_outputs.h, slam/evaluation.h, slam/map_evaluation.h), by hand.
+Json slam_json(bool completed, bool with_timing) {
+  Json j = {{"schema", "firebot.slam-run/1"},
+            {"completed", completed},
+            {"interrupted_by_signal", 0},
+            {"error", completed ? Json() : Json("stopped by the test")},
+            {"dataset", {{"path", "data/garage-hot-120"}, {"pairs", 120}}},
+            {"mode", {{"deterministic", !with_timing}, {"realtime", false}, {"threads", with_timing ? 3 : 1}}},
+            {"config", {{"pipeline", {{"name", with_timing ? "SURF-BRIEF" : "ORB"}}}}},
+            {"totals",
+             {{"frames", 120}, {"tracked", 110}, {"frozen", 6}, {"lost", 4}, {"not_initialised", 0}, {"relocalised", 1},
+              {"dropped", 0}, {"maps", 2}, {"keyframes", 15}, {"map_points", 4321}, {"map_points_filtered", 3000}}},
+            {"frames", Json::array()}};
+  const Json timing = {{"median_ms_per_frame", 48.3},
+                       {"mean_ms_per_frame", 51.5},
+                       {"p90_ms_per_frame", 70.0},
+                       {"max_ms_per_frame", 120.0},
+                       {"median_stage_ms", {{"prepare", 3.2}, {"frontend", 30.4}, {"tracking", 12.1}}},
+                       {"peak_rss_bytes", 268435456}};
+  if (with_timing) j["timing"] = timing;
+  return j;
+}
+
+Json eval_json() {
+  const auto stats = [](double rmse) { return Json{{"rmse", rmse}, {"mean", rmse}, {"median", rmse}, {"max", rmse}}; };
+  return {{"schema", "firebot.eval/1"},
+          {"alignment", {{"type", "se3"}}},
+          {"associated", 110},
+          {"path_length_m", 25.5},
+          {"ate", {{"rmse", 0.123}, {"mean", 0.11}, {"median", 0.1}, {"max", 0.3}, {"std", 0.05}}},
+          {"ate_percent_of_path", 0.482},
+          {"rpe",
+           {{"1m", {{"pairs", 90}, {"translation_m", stats(0.045)}, {"rotation_deg", stats(0.8)}}},
+            {"1s", {{"pairs", 100}, {"translation_m", stats(0.032)}, {"rotation_deg", stats(0.51)}}}}}};
+}
+
+Json eval_map_json() {
+  return {{"schema", "firebot.eval_map/1"},
+          {"alignment", {{"type", "se3"}, {"from", "positions"}}},
+          {"points", 4321},
+          {"outside_room", 12},
+          {"distance_m", {{"median", 0.062}, {"p90", 0.2}, {"mean", 0.09}, {"rmse", 0.12}, {"max", 1.5}}},
+          {"within_5cm", 0.4},
+          {"within_10cm", 0.65},
+          {"within_25cm", 0.9}};
+}
+
+constexpr const char* kEvalSvg =
+    "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"200\" "
+    "height=\"100\"><polyline points=\"0,0 10,10\" fill=\"none\" stroke=\"#000\"/><text x=\"5\" y=\"50\">ground "
+    "truth &amp; estimate</text></svg>\n";
+
+// The first run: everything; the second: deterministic (timing.json), stopped, no evaluation.
+void write_slam_outputs(const std::filesystem::path& full, const std::filesystem::path& bare) {
+  write_text(full / "slam.json", slam_json(true, true).dump(1));
+  write_text(full / "eval.json", eval_json().dump(1));
+  write_text(full / "eval_map.json", eval_map_json().dump(1));
+  write_text(full / "eval.svg", kEvalSvg);
+  write_text(bare / "slam.json", slam_json(false, false).dump(1));
+  write_text(bare / "timing.json", Json{{"median_ms_per_frame", 61.0}, {"mean_ms_per_frame", 66.0}}.dump(1));
+}
+
+}  // namespace
+
+TEST_CASE("report: SLAM outputs add a section with the trajectory plot, accuracy, map and timing tables") {
+  TempDir dir("firebot-report");
+  const auto full = dir.path() / "slam-full", bare = dir.path() / "slam-bare";
+  write_slam_outputs(full, bare);
+  CHECK(is_slam_output(full));
+  CHECK(is_slam_output(bare / "slam.json"));
+  CHECK_FALSE(is_slam_output(dir.path()));
+  const RunFile run = write_run(dir, "run.json", synthetic_run());
+  CHECK_FALSE(is_slam_output(run.path));
+
+  const std::vector<SlamRun> slam = {load_slam_run(full), load_slam_run(bare / "slam.json")};
+  CHECK(slam[0].eval.is_object());
+  CHECK(slam[1].eval.is_null());
+  CHECK(slam[1].dir == bare);
+  CHECK(slam[1].timing.at("median_ms_per_frame") == 61.0);  // from timing.json
+
+  const ReportFiles files = write_report({run}, slam, dir.path() / "out");
+  const std::string html = read_text(files.html);
+  const std::string md = read_text(files.markdown);
+  if (const char* keep = std::getenv("FIREBOT_KEEP_REPORT")) {
+    std::filesystem::create_directories(keep);
+    for (const auto& f : {files.html, files.markdown, dir.path() / "out" / "slam-1-trajectory.svg"})
+      std::filesystem::copy_file(f, std::filesystem::path(keep) / ("slam-" + f.filename().string()),
+                                 std::filesystem::copy_options::overwrite_existing);
+  }
+  INFO("tag balance: " << check_tag_balance(html));
+  CHECK(check_tag_balance(html).empty());
+  // The benchmark's 6 plots and the one trajectory, inline; no prolog, no script.
+  CHECK(count(html, "<svg ") == 7);
+  CHECK(count(html, "id=\"fig-slam-trajectory-1\"") == 1);
+  CHECK(count(html, "<?xml") == 0);
+  CHECK(count(html, "<script") == 0);
+  CHECK(count(html, "ground truth &amp; estimate") == 1);
+  CHECK(count(html, "<a href=\"#slam\">SLAM runs</a>") == 1);
+  // The section sits before the runs' environment.
+  CHECK(html.find("id=\"slam\"") < html.find("id=\"runs\""));
+  // Markdown: the plot as a copied file.
+  CHECK(count(md, "](slam-1-trajectory.svg)") == 1);
+  CHECK(read_text(dir.path() / "out" / "slam-1-trajectory.svg").rfind("<svg ", 0) == 0);
+  CHECK_FALSE(std::filesystem::exists(dir.path() / "out" / "slam-2-trajectory.svg"));
+  CHECK(count(md, "No eval.svg in " + bare.string()) == 1);
+
+  // Frames, maps, points.
+  CHECK(count(md, "| SURF-BRIEF | data/garage-hot-120 | 120 | 110 | 1 | 6 | 4 | 0 | 2 | 15 | 4321 | 3000 |") == 1);
+  // ATE and RPE (deltas in eval.json's key order).
+  CHECK(count(md, "| Run | Alignment | Associated | Path [m] | ATE RMSE [m] | ATE [% of path] | ATE median [m] | "
+                  "ATE max [m] | RPE 1m translation RMSE [m] | RPE 1m rotation RMSE [deg] | RPE 1s translation "
+                  "RMSE [m] | RPE 1s rotation RMSE [deg] |") == 1);
+  CHECK(count(md, "| se3 | 110 | 25.5 | 0.123 | 0.48 | 0.100 | 0.300 | 0.045 | 0.80 | 0.032 | 0.51 |") == 1);
+  CHECK(count(md, "| no eval.json | - | - | - | - | - | - | - | - | - | - |") == 1);
+  // Map accuracy.
+  CHECK(count(md, "| positions | 4321 | 0.062 | 0.200 | 0.090 | 40.0% | 65.0% | 90.0% | 12 |") == 1);
+  CHECK(count(md, "| no eval_map.json | - | - | - | - | - | - | - | - |") == 1);
+  // Time per frame: stage medians, peak RSS in MiB; timing.json of the deterministic run.
+  CHECK(count(md, "| prepare median [ms] | frontend median [ms] | tracking median [ms] | Peak RSS [MiB] |") == 1);
+  CHECK(count(md, "| threaded | 48.3 | 51.5 | 70.0 | 120.0 | 3.2 | 30.4 | 12.1 | 256 |") == 1);
+  CHECK(count(md, "| deterministic | 61.0 | 66.0 | - | - | - | - | - | - |") == 1);
+  CHECK(count(html, "did not complete (stopped by the test)") == 1);
+
+  // SLAM outputs alone: the SLAM section only.
+  const ReportFiles alone = write_report({}, {slam[0]}, dir.path() / "alone");
+  const std::string alone_html = read_text(alone.html);
+  CHECK(check_tag_balance(alone_html).empty());
+  CHECK(count(alone_html, "<svg ") == 1);
+  CHECK(count(alone_html, "id=\"runs\"") == 0);
+  CHECK(count(alone_html, "1 SLAM output folder(s)") == 1);
+}
+
+TEST_CASE("report: without SLAM outputs the report is the benchmark report") {
+  TempDir dir("firebot-report");
+  const RunFile run = write_run(dir, "run.json", synthetic_run());
+  const ReportFiles a = write_report({run}, dir.path() / "a");
+  const ReportFiles b = write_report({run}, {}, dir.path() / "b");
+  CHECK(read_text(a.html) == read_text(b.html));
+  CHECK(read_text(a.markdown) == read_text(b.markdown));
+  CHECK(count(read_text(a.html), "SLAM") == 0);
+  CHECK_THROWS_AS(write_report({}, {}, dir.path() / "c"), firebot::ConfigError);
+}
+
+TEST_CASE("report: bad SLAM outputs give a DataError naming the file and the field") {
+  TempDir dir("firebot-report");
+  const auto message_of = [](const std::filesystem::path& path) -> std::string {
+    try {
+      load_slam_run(path);
+    } catch (const firebot::DataError& e) {
+      return e.what();
+    }
+    return "no error";
+  };
+  CHECK_THAT(message_of(dir.path() / "none"), Contains("slam.json") && Contains("not found"));
+  write_text(dir.path() / "text" / "slam.json", "not json");
+  CHECK_THAT(message_of(dir.path() / "text"), Contains("slam.json") && Contains("not valid JSON"));
+  Json j = slam_json(true, true);
+  j["schema"] = "firebot.bench/1";
+  write_text(dir.path() / "schema" / "slam.json", j.dump());
+  CHECK_THAT(message_of(dir.path() / "schema"), Contains("schema") && Contains("firebot.slam-run/1"));
+  j = slam_json(true, true);
+  j["totals"].erase("tracked");
+  write_text(dir.path() / "field" / "slam.json", j.dump());
+  CHECK_THAT(message_of(dir.path() / "field"), Contains("totals.tracked: missing"));
+  write_text(dir.path() / "eval" / "slam.json", slam_json(true, true).dump());
+  write_text(dir.path() / "eval" / "eval.json", "{");
+  CHECK_THAT(message_of(dir.path() / "eval"), Contains("eval.json") && Contains("not valid JSON"));
+}
