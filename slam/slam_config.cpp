@@ -80,6 +80,9 @@ const ParamSchema& mapping_schema() {
 const ParamSchema& atlas_schema() {
   static const ParamSchema s = {
       {"lost_time_s", 1.0, "tracking lost longer than this keeps the map and starts a new one", 0, 3600},
+      {"interpolate_frozen", true,
+       "in the written trajectory, frozen (FFC) frames get poses interpolated between the tracked frames around "
+       "the freeze instead of the motion model's (slam.json still marks them frozen)"},
   };
   return s;
 }
@@ -205,7 +208,7 @@ SlamConfig slam_config_from_json(const Json& json_in, const std::string& file) {
                mp["redundant_ratio"], mp["redundant_min_observers"], mp["triangulate_from_neighbours"],
                mp["threaded"]};
   const Json at = section(json, "atlas", atlas_schema(), file);
-  c.atlas = {at["lost_time_s"]};
+  c.atlas = {at["lost_time_s"], at["interpolate_frozen"]};
   const Json mf = section(json, "map_filter", map_filter_schema(), file);
   c.map_filter = {mf["min_height_above_floor_m"], mf["neighbour_radius_m"], mf["min_neighbours"],
                   mf["camera_height_m"], mf["floor_from_trajectory"], mf["floor_height_m"]};

@@ -69,6 +69,7 @@ struct MappingParams {
 
 struct AtlasParams {
   double lost_time_s = 0;  // tracking lost longer than this -> new map
+  bool interpolate_frozen = true;  // outputs: frozen frames' poses interpolated between the tracked ones
 };
 
 struct MapFilterConfig {

@@ -61,6 +61,37 @@ void OutputWriter::dropped(std::size_t index, TimestampNs t_ns) {
   records_.push_back(r);
 }
 
+void OutputWriter::interpolate_frozen(const std::vector<std::size_t>& posed, std::vector<Pose>& poses) const {
+  auto frozen = [&](std::size_t k) { return records_[posed[k]].result.state == FrameState::Frozen; };
+  std::size_t k = 0;
+  while (k < posed.size()) {
+    if (!frozen(k)) {
+      ++k;
+      continue;
+    }
+    std::size_t end = k;
+    while (end < posed.size() && frozen(end)) ++end;
+    // Only a freeze with tracked poses on both sides, in the same map, is
+    // filled in; one at the end of the run keeps the motion model's poses.
+    if (k > 0 && end < posed.size() &&
+        records_[posed[k - 1]].result.map_id == records_[posed[end]].result.map_id) {
+      const Pose& A = poses[k - 1];
+      const Pose& B = poses[end];
+      const double ta = static_cast<double>(records_[posed[k - 1]].result.t_ns);
+      const double tb = static_cast<double>(records_[posed[end]].result.t_ns);
+      const Eigen::Quaterniond qa(A.rotation()), qb(B.rotation());
+      for (std::size_t j = k; j < end; ++j) {
+        const double f = tb > ta ? (static_cast<double>(records_[posed[j]].result.t_ns) - ta) / (tb - ta) : 0.0;
+        Pose T = Pose::Identity();
+        T.linear() = qa.slerp(f, qb).toRotationMatrix();
+        T.translation() = (1.0 - f) * A.translation() + f * B.translation();
+        poses[j] = T;
+      }
+    }
+    k = end;
+  }
+}
+
 Pose OutputWriter::to_output_frame(const Pose& T_w_rect) const {
   Pose S = Pose::Identity();  // physical camera -> rectified camera
   S.linear() = R1_;
@@ -79,19 +110,28 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
     return nullptr;
   };
 
-  // Trajectories.
-  std::vector<StampedPose> camera_poses, body_poses;
-  std::vector<Eigen::Vector3d> positions;
-  std::vector<Eigen::Matrix3d> rotations;
-  const Pose T_SB = T_BS_.inverse();
-  for (const Record& r : records_) {
+  // Trajectories: every pose as it stands after the last bundle adjustment.
+  std::vector<std::size_t> posed;  // indices into records_
+  std::vector<Pose> world_poses;   // T_wc in the output frame, one per posed record
+  for (std::size_t i = 0; i < records_.size(); ++i) {
+    const Record& r = records_[i];
     if (r.dropped || !r.result.has_pose) continue;
     Pose T_cw = r.result.T_cw;
     if (const KeyFrame* ref = r.result.reference_keyframe ? find_keyframe(r.result.reference_keyframe) : nullptr)
       T_cw = r.result.T_c_ref * ref->T_cw;
-    const Pose T_wc = to_output_frame(T_cw.inverse());
-    camera_poses.push_back(stamped(r.result.t_ns, T_wc));
-    body_poses.push_back(stamped(r.result.t_ns, T_BS_ * T_wc * T_SB));
+    posed.push_back(i);
+    world_poses.push_back(to_output_frame(T_cw.inverse()));
+  }
+  if (options_.config.atlas.interpolate_frozen) interpolate_frozen(posed, world_poses);
+  std::vector<StampedPose> camera_poses, body_poses;
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<Eigen::Matrix3d> rotations;
+  const Pose T_SB = T_BS_.inverse();
+  for (std::size_t k = 0; k < posed.size(); ++k) {
+    const TimestampNs t = records_[posed[k]].result.t_ns;
+    const Pose& T_wc = world_poses[k];
+    camera_poses.push_back(stamped(t, T_wc));
+    body_poses.push_back(stamped(t, T_BS_ * T_wc * T_SB));
     positions.push_back(T_wc.translation());
     rotations.push_back(T_wc.rotation());
   }

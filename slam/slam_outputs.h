@@ -2,7 +2,8 @@
 // What `firebot slam` writes into --out, and how:
 //
 //   trajectory.tum       every frame with a pose (tracked, relocalised, new
-//                        map, frozen = propagated), left camera, seconds
+//                        map, frozen = interpolated between the tracked poses
+//                        around the freeze), left camera, seconds
 //   trajectory_body.tum  the same through cam0's T_BS, in the first body frame
 //   keyframes.tum        the keyframes of every map, left camera
 //   map.ply              binary little-endian: x y z, intensity, observations, map id
@@ -45,6 +46,10 @@ class OutputWriter {
     bool dropped = false;
   };
   Pose to_output_frame(const Pose& T_w_rect) const;
+  // Frozen frames between two tracked ones get the poses interpolated in
+  // time between them (slerp + linear): the camera moved during the freeze,
+  // and the frames after it say where to.
+  void interpolate_frozen(const std::vector<std::size_t>& posed, std::vector<Pose>& poses) const;
 
   const SlamRunOptions& options_;
   std::string dataset_path_;
