@@ -58,7 +58,7 @@ const ParamSchema& keyframe_schema() {
       {"max_frames", 20, "a new keyframe at least every this many frames", 1, 10000},
       {"min_frames", 2, "no new keyframe sooner than this many frames after the last", 0, 1000},
       {"close_points_min", 100, "fewer tracked close (stereo) points than this -> new keyframe", 0, 10000},
-      {"min_stereo_points_new_map", 100, "stereo points a frame needs to start a map", 10, 10000},
+      {"min_stereo_points_new_map", 50, "stereo points a frame needs to start a map (SIFT and ORB-FREAK/-BRISK find 60-90 on the first garage frames)", 10, 10000},
   };
   return s;
 }
