@@ -10,6 +10,7 @@
 #include <csignal>
 #include <cstdio>
 #include <iostream>
+#include <string>
 
 #include "apps/commands.h"
 #include "core/error.h"
@@ -108,16 +109,23 @@ Json baseline_metrics(const Json& run, const Json& eval, const SlamArgs& args) {
 
 void print_summary(const Json& run, const Json& eval) {
   const Json& t = run["totals"];
-  std::printf("slam: %d frames: %d tracked, %d frozen (propagated), %d lost, %d dropped; %d map(s), %d keyframes, %d points\n",
+  std::printf("slam: %d frames: %d tracked, %d frozen (FFC), %d lost, %d dropped; %d map(s), %d keyframes, %d points\n",
               t["frames"].get<int>(), t["tracked"].get<int>(), t["frozen"].get<int>(), t["lost"].get<int>(),
               t["dropped"].get<int>(), t["maps"].get<int>(), t["keyframes"].get<int>(), t["map_points"].get<int>());
   std::printf("slam: median %.1f ms, mean %.1f ms per frame; peak RSS %.0f MiB\n",
               number_at(run, {"timing", "median_ms_per_frame"}), number_at(run, {"timing", "mean_ms_per_frame"}),
               number_at(run, {"timing", "peak_rss_bytes"}) / 1048576.0);
+  // "-" where the run has no value (a drive shorter than 1 m has no 1 m RPE).
+  auto metres = [&](std::initializer_list<const char*> path) {
+    const double v = number_at(eval, path);
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3f m", v);
+    return std::isfinite(v) ? std::string(text) : std::string("-");
+  };
   if (!eval.is_null())
-    std::printf("eval: ATE RMSE %.3f m (%.2f %% of %.1f m), RPE 1 s %.3f m, RPE 1 m %.3f m\n", number_at(eval, {"ate", "rmse"}),
+    std::printf("eval: ATE RMSE %s (%.2f %% of %.1f m), RPE 1 s %s, RPE 1 m %s\n", metres({"ate", "rmse"}).c_str(),
                 number_at(eval, {"ate_percent_of_path"}), number_at(eval, {"path_length_m"}),
-                number_at(eval, {"rpe", "1s", "translation_m", "rmse"}), number_at(eval, {"rpe", "1m", "translation_m", "rmse"}));
+                metres({"rpe", "1s", "translation_m", "rmse"}).c_str(), metres({"rpe", "1m", "translation_m", "rmse"}).c_str());
 }
 
 int run(const SlamArgs& args) {
