@@ -122,8 +122,7 @@ FrameFeatures StereoFrontend::process(const StereoFrame& pair) {
 }
 
 double StereoFrontend::refine_subpixel(const cv::Mat& left, const cv::Mat& right, const cv::KeyPoint& kp,
-                                       double right_u, int level, bool& ok) const {
-  (void)level;
+                                       double right_u, bool& ok) const {
   ok = false;
   const int w = params_.subpixel_window;
   constexpr int range = 5;
@@ -213,7 +212,7 @@ void StereoFrontend::match_stereo(FrameFeatures& left, const FrameFeatures& righ
     double right_u = right.keypoints[static_cast<std::size_t>(best_j)].pt.x;
     if (refine) {
       bool ok = false;
-      right_u = refine_subpixel(left_frame.img8, right_frame.img8, kp, right_u, left.levels[i], ok);
+      right_u = refine_subpixel(left_frame.img8, right_frame.img8, kp, right_u, ok);
       if (!ok) continue;
     }
     const double disparity = kp.pt.x - right_u;

@@ -75,7 +75,7 @@ class StereoFrontend {
  private:
   FrameFeatures describe(const Frame& frame, int budget, std::size_t index);
   double refine_subpixel(const cv::Mat& left, const cv::Mat& right, const cv::KeyPoint& kp, double right_u,
-                         int level, bool& ok) const;
+                         bool& ok) const;
 
   const Pipeline& pipeline_;
   StereoCamera camera_;

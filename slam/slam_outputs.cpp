@@ -251,7 +251,6 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
                  {"peak_rss_bytes", peak_rss_bytes()},
                  {"bytes_per_keyframe", keyframe_count ? keyframe_bytes / keyframe_count : 0},
                  {"bytes_per_map_point", cloud.empty() ? 0 : point_bytes / cloud.size()}};
-  if (!options_.realtime) timing["per_frame_ms"] = Json();  // the per-frame values are in "frames"
 
   Json run = {{"schema", "firebot.slam-run/1"},
               {"completed", completed},
@@ -273,7 +272,6 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
               {"maps", maps},
               {"keyframes", keyframes},
               {"frames", frames}};
-  timing.erase("per_frame_ms");
   if (system.deterministic()) {
     write_text(out / "timing.json", timing.dump(1) + "\n");
   } else {

@@ -146,11 +146,12 @@ std::vector<Id> Tracker::local_keyframes(const std::vector<Match>& matches) cons
   return out;
 }
 
-int Tracker::track_local_map(const FrameFeatures& frame, Pose& T, std::vector<Match>& matches) {
+int Tracker::track_local_map(const FrameFeatures& frame, Pose& T, std::vector<Match>& matches, std::vector<Id>& local) {
   Map& map = atlas_.current();
   std::vector<Id> points;
   std::set<Id> seen;
-  for (Id kf_id : local_keyframes(matches)) {
+  local = local_keyframes(matches);
+  for (Id kf_id : local) {
     const KeyFrame* kf = map.keyframe(kf_id);
     if (!kf) continue;
     for (Id p : kf->points)
@@ -334,7 +335,8 @@ FrameResult Tracker::track(FrameFeatures&& frame, bool mapping_idle) {
   bool ok = track_with_motion(frame, T, matches);
   bool relocalised = false;
   if (!ok) ok = relocalised = relocalise(frame, T, matches);
-  int inliers = ok ? track_local_map(frame, T, matches) : 0;
+  std::vector<Id> local;  // the local map's keyframes, the first sharing the most points
+  int inliers = ok ? track_local_map(frame, T, matches, local) : 0;
   ok = ok && inliers >= config_.tracking.min_inliers;
   if (!ok) {
     lost(result, t_s);
@@ -354,7 +356,6 @@ FrameResult Tracker::track(FrameFeatures&& frame, bool mapping_idle) {
   have_last_ = true;
   last_index_ = result.index;
   // The keyframe sharing the most points is the reference of this pose.
-  const std::vector<Id> local = local_keyframes(matches);
   if (!local.empty()) reference_kf_ = local.front();
   if (need_keyframe(frame, matches, mapping_idle)) {
     result.new_keyframe = create_keyframe(std::move(frame), T, matches);

@@ -60,7 +60,8 @@ class Tracker {
   bool initialise(FrameFeatures& frame, FrameResult& result);
   bool track_with_motion(const FrameFeatures& frame, Pose& T, std::vector<Match>& matches);
   bool relocalise(const FrameFeatures& frame, Pose& T, std::vector<Match>& matches);
-  int track_local_map(const FrameFeatures& frame, Pose& T, std::vector<Match>& matches);
+  // `local` receives the local map's keyframes, most shared points first.
+  int track_local_map(const FrameFeatures& frame, Pose& T, std::vector<Match>& matches, std::vector<Id>& local);
   int search_by_projection(const FrameFeatures& frame, const KeypointGrid& grid, const Pose& T,
                            const std::vector<Id>& points, double radius, std::vector<Match>& matches,
                            std::vector<char>& used) const;

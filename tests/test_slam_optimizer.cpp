@@ -17,24 +17,13 @@
 #include <random>
 #include <vector>
 
+#include "tests/slam_fixtures.h"
+
 namespace firebot::slam {
 namespace {
 
-// The simulator's 640 x 512 camera after rectification, roughly.
-StereoCamera test_camera() {
-  StereoCamera c;
-  c.fx = 408;
-  c.fy = 410;
-  c.cx = 320;
-  c.cy = 256;
-  c.baseline = 0.08;
-  c.size = cv::Size(640, 512);
-  return c;
-}
-
-double uniform(std::mt19937_64& rng, double lo, double hi) {
-  return lo + (hi - lo) * (static_cast<double>(rng() >> 11) / 9007199254740992.0);  // 53 bits
-}
+using testing::test_camera;
+using testing::uniform;
 
 double gaussian(std::mt19937_64& rng, double sigma) {
   // Box-Muller on our own uniforms: the same numbers with every standard library.

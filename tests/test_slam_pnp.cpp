@@ -9,25 +9,15 @@
 #include <set>
 #include <vector>
 
+#include "tests/slam_fixtures.h"
+
 #include "slam/pnp_ransac.h"
 
 namespace firebot::slam {
 namespace {
 
-StereoCamera test_camera() {
-  StereoCamera c;
-  c.fx = 408;
-  c.fy = 410;
-  c.cx = 320;
-  c.cy = 256;
-  c.baseline = 0.08;
-  c.size = cv::Size(640, 512);
-  return c;
-}
-
-double uniform(std::mt19937_64& rng, double lo, double hi) {
-  return lo + (hi - lo) * (static_cast<double>(rng() >> 11) / 9007199254740992.0);
-}
+using testing::test_camera;
+using testing::uniform;
 
 double gaussian(std::mt19937_64& rng, double sigma) {
   const double u1 = std::max(uniform(rng, 0, 1), 1e-300), u2 = uniform(rng, 0, 1);
