@@ -76,6 +76,14 @@ const std::map<std::string, Bounds>& option_bounds() {
       {"ffc_freeze_min_s", {0.0, 100.0, "shortest freeze [s]"}},
       {"ffc_freeze_max_s", {0.0, 100.0, "longest freeze [s]"}},
       {"ffc_offset_jump_counts", {0.0, 10000.0, "std of the offset jump after an FFC [counts]"}},
+      {"thermal_time_constant_ms", {0.0, 100.0, "microbolometer thermal time constant [ms]: smear along the motion; 0 = none"}},
+      {"nuc_pixel_drift_counts_per_min", {0.0, 1.0e4, "per-pixel offset drift after an FFC [counts per minute], reset at each FFC"}},
+      {"nuc_column_drift_counts_per_min", {0.0, 1.0e4, "per-column offset drift after an FFC [counts per minute], reset at each FFC"}},
+      {"right_gain", {0.5, 2.0, "responsivity of the right camera relative to the left (about the 15 degC level)"}},
+      {"right_offset_counts", {-1.0e4, 1.0e4, "offset of the right camera relative to the left [counts]"}},
+      {"right_optics_blur_px", {0.0, 2.0, "sigma of the right camera's point spread function [px]"}},
+      {"right_vignetting_counts", {0.0, 10000.0, "counts the right camera loses in its image corners"}},
+      {"dead_pixels", {0.0, 10000.0, "dead or stuck pixels per camera (constant counts)"}},
       {"loop_min_separation_s", {0.0, 1.0e5, "a loop closure pairs frames at least this far apart in time [s]"}},
       {"loop_max_distance_m", {0.0, 100.0, "... and at most this far apart in space [m]"}},
       {"loop_max_heading_deg", {0.0, 180.0, "... with at most this heading difference [deg]"}},
@@ -128,6 +136,9 @@ void check_consistency(const SimOptions& o) {
       o.cy_left >= o.height || o.cy_right < 0 || o.cy_right >= o.height)
     throw ConfigError("simulate: principal points must lie inside the " + std::to_string(o.width) + "x" +
                       std::to_string(o.height) + " image");
+  if (static_cast<double>(o.dead_pixels) > 0.01 * o.width * o.height)
+    throw ConfigError("simulate: dead_pixels = " + std::to_string(o.dead_pixels) +
+                      " exceeds 1 % of the image's pixels (a camera that bad is not shipped)");
   if (o.ffc_interval_min_s > o.ffc_interval_max_s || o.ffc_freeze_min_s > o.ffc_freeze_max_s)
     throw ConfigError("simulate: ffc_*_min_s must not exceed ffc_*_max_s");
   if (o.ffc_freeze_max_s >= o.ffc_interval_min_s)
@@ -243,6 +254,14 @@ Json to_json(const SimOptions& o) {
               {"ffc_freeze_min_s", o.ffc_freeze_min_s},
               {"ffc_freeze_max_s", o.ffc_freeze_max_s},
               {"ffc_offset_jump_counts", o.ffc_offset_jump_counts},
+              {"thermal_time_constant_ms", o.thermal_time_constant_ms},
+              {"nuc_pixel_drift_counts_per_min", o.nuc_pixel_drift_counts_per_min},
+              {"nuc_column_drift_counts_per_min", o.nuc_column_drift_counts_per_min},
+              {"right_gain", o.right_gain},
+              {"right_offset_counts", o.right_offset_counts},
+              {"right_optics_blur_px", o.right_optics_blur_px},
+              {"right_vignetting_counts", o.right_vignetting_counts},
+              {"dead_pixels", o.dead_pixels},
               {"loop_min_separation_s", o.loop_min_separation_s},
               {"loop_max_distance_m", o.loop_max_distance_m},
               {"loop_max_heading_deg", o.loop_max_heading_deg},
@@ -315,6 +334,14 @@ SimOptions resolve_options(const std::string& preset, const Json& overrides) {
   o.ffc_freeze_min_s = j["ffc_freeze_min_s"].get<double>();
   o.ffc_freeze_max_s = j["ffc_freeze_max_s"].get<double>();
   o.ffc_offset_jump_counts = j["ffc_offset_jump_counts"].get<double>();
+  o.thermal_time_constant_ms = j["thermal_time_constant_ms"].get<double>();
+  o.nuc_pixel_drift_counts_per_min = j["nuc_pixel_drift_counts_per_min"].get<double>();
+  o.nuc_column_drift_counts_per_min = j["nuc_column_drift_counts_per_min"].get<double>();
+  o.right_gain = j["right_gain"].get<double>();
+  o.right_offset_counts = j["right_offset_counts"].get<double>();
+  o.right_optics_blur_px = j["right_optics_blur_px"].get<double>();
+  o.right_vignetting_counts = j["right_vignetting_counts"].get<double>();
+  o.dead_pixels = j["dead_pixels"].get<int>();
   o.loop_min_separation_s = j["loop_min_separation_s"].get<double>();
   o.loop_max_distance_m = j["loop_max_distance_m"].get<double>();
   o.loop_max_heading_deg = j["loop_max_heading_deg"].get<double>();

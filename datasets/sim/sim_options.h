@@ -97,6 +97,33 @@ struct SimOptions {
   double ffc_freeze_min_s = 0.5, ffc_freeze_max_s = 2.0;
   double ffc_offset_jump_counts = 150.0;
 
+  // Microbolometer effects beyond noise (README's simulator section):
+  // - thermal time constant: uncooled VOx / a-Si cores respond as a
+  //   first-order low-pass of 8-12 ms, so the image smears along its motion
+  //   (sim_sensor.h); 0 = an ideal, instant detector;
+  // - non-uniformity drift: after an FFC the per-pixel and per-column
+  //   offsets wander again (the housing warms, the shutter's correction ages)
+  //   until the next FFC resets them; the drift grows linearly with the time
+  //   since the FFC, with a per-pixel and a per-column pattern redrawn at
+  //   each FFC. At 10 / 6 counts per minute it reaches 1.4 / 0.9 times the
+  //   temporal noise after the longest FFC interval (60 s): visible in flat
+  //   regions before the FFC, as on real cores;
+  // - the right camera's differences from the left: responsivity (gain about
+  //   the 15 degC level), offset, optics blur and centre-edge offset
+  //   (vignetting / narcissus) — two cores of one model differ by a few
+  //   percent and a few hundred counts before any correction;
+  // - dead or stuck pixels that the camera's bad-pixel replacement missed:
+  //   per camera, at places and constant counts drawn from the seed (counts
+  //   of 10-40 degC, inside the scene's range).
+  double thermal_time_constant_ms = 10.0;
+  double nuc_pixel_drift_counts_per_min = 10.0;
+  double nuc_column_drift_counts_per_min = 6.0;
+  double right_gain = 1.04;
+  double right_offset_counts = 150.0;
+  double right_optics_blur_px = 0.6;
+  double right_vignetting_counts = 420.0;
+  int dead_pixels = 8;
+
   // Ground-truth loop closures.
   double loop_min_separation_s = 30.0;
   double loop_max_distance_m = 0.5;

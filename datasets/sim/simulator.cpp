@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "datasets/png_writer.h"
 #include "datasets/sim/sim_random.h"
+#include "datasets/sim/sim_sensor.h"
 
 namespace firebot::sim {
 namespace fs = std::filesystem;
@@ -20,6 +21,15 @@ namespace {
 
 constexpr double kGravity = 9.81;
 constexpr int kTile = 16;  // pixels per side of a culling tile
+// The time constant's smear: the motion is computed every kMotionGrid
+// pixels (it varies smoothly but for depth edges), over kMotionSpans time
+// constants (the kernel's tail beyond holds exp(-5) = 0.7 % of its weight),
+// in one tap per kPxPerTap of motion (2 to kMotionTaps); tiles that move
+// less than kStillPx over the span are left sharp.
+constexpr int kMotionGrid = 8;
+constexpr double kMotionSpans = 5.0;
+constexpr int kMotionTaps = 12;  // at most, one per kPxPerTap of motion
+constexpr float kStillPx = 0.3f, kPxPerTap = 1.0f;
 
 cv::Matx33d orthonormalise(const cv::Matx33d& M) {
   cv::Mat w, u, vt;
@@ -125,7 +135,7 @@ Simulator::Simulator(SimOptions options)
           float_rays_[cam].y[i] = static_cast<float>(r[1]);
           float_rays_[cam].length[i] = static_cast<float>(std::sqrt(r[0] * r[0] + r[1] * r[1] + 1.0));
           const double rr = std::hypot(x - c.K(0, 2), y - c.K(1, 2)) / corner;
-          vignetting_[cam][i] = static_cast<float>(o.vignetting_counts * rr * rr);
+          vignetting_[cam][i] = static_cast<float>((cam == 0 ? o.vignetting_counts : o.right_vignetting_counts) * rr * rr);
           cv::Vec4f& b = tile_bounds_[cam][static_cast<std::size_t>((y / kTile) * tiles_x + x / kTile)];
           // Rounded outwards so that float bounds still contain every ray.
           b[0] = std::min(b[0], std::nextafter(static_cast<float>(r[0]), std::numeric_limits<float>::lowest()));
@@ -136,16 +146,37 @@ Simulator::Simulator(SimOptions options)
     }
   });
   // The optics' point spread function: a normalised Gaussian of sigma
-  // optics_blur_px, applied separably (2 sigma, at most 7 px each side:
-  // beyond, the weights are below 2 % of the centre's).
-  const int radius = o.optics_blur_px > 0 ? std::min(7, static_cast<int>(std::ceil(2.0 * o.optics_blur_px))) : 0;
-  psf_.assign(static_cast<std::size_t>(2 * radius + 1), 1.0f);
-  if (radius > 0) {
+  // optics_blur_px (per camera), applied separably (2 sigma, at most 7 px
+  // each side: beyond, the weights are below 2 % of the centre's).
+  for (int cam = 0; cam < 2; ++cam) {
+    const double sigma = cam == 0 ? o.optics_blur_px : o.right_optics_blur_px;
+    const int radius = sigma > 0 ? std::min(7, static_cast<int>(std::ceil(2.0 * sigma))) : 0;
+    std::vector<float>& psf = psf_[cam];
+    psf.assign(static_cast<std::size_t>(2 * radius + 1), 1.0f);
+    if (radius == 0) continue;
     double sum = 0.0;
-    std::vector<double> w(psf_.size());
+    std::vector<double> w(psf.size());
     for (int k = -radius; k <= radius; ++k)
-      sum += w[static_cast<std::size_t>(k + radius)] = std::exp(-0.5 * k * k / (o.optics_blur_px * o.optics_blur_px));
-    for (std::size_t k = 0; k < w.size(); ++k) psf_[k] = static_cast<float>(w[k] / sum);
+      sum += w[static_cast<std::size_t>(k + radius)] = std::exp(-0.5 * k * k / (sigma * sigma));
+    for (std::size_t k = 0; k < w.size(); ++k) psf[k] = static_cast<float>(w[k] / sum);
+  }
+  if (o.nuc_pixel_drift_counts_per_min > 0) {
+    drift_pattern_.resize(2 * static_cast<std::size_t>(o.width) * o.height);
+    const std::uint64_t key = hash_key(o.seed, 0xd71f7);
+    for (std::size_t i = 0; i < drift_pattern_.size(); ++i) drift_pattern_[i] = fast_normal_from_hash(mix64(key + i));
+  }
+  // Dead and stuck pixels: distinct places, constant counts of 10-40 degC.
+  for (int cam = 0; cam < 2; ++cam) {
+    const std::size_t pixels = static_cast<std::size_t>(o.width) * o.height;
+    for (std::uint64_t k = 0; dead_[cam].size() < static_cast<std::size_t>(o.dead_pixels); ++k) {
+      const std::uint64_t h = hash_key(o.seed, 0xdead, static_cast<std::uint64_t>(cam), k);
+      const auto index = static_cast<std::size_t>(h % pixels);
+      if (std::any_of(dead_[cam].begin(), dead_[cam].end(), [&](const DeadPixel& d) { return d.index == index; }))
+        continue;
+      const double celsius = 10.0 + 30.0 * unit_from_hash(mix64(h));
+      const double counts = std::clamp(o.counts_at_15c + o.counts_per_c * (celsius - 15.0), 0.0, 65532.0);
+      dead_[cam].push_back({index, static_cast<std::uint16_t>(4 * static_cast<int>(counts / 4))});
+    }
   }
 }
 
@@ -251,11 +282,22 @@ Simulator::SensorState Simulator::sensor_state(int camera, int frame) const {
     }
   const double drift = std::sin(2 * M_PI * (t - epoch_start) / o.fpn_drift_period_s);
   const std::uint64_t key = hash_key(o.seed, static_cast<std::uint64_t>(camera), epoch, 0xf9a);
+  // The non-uniformity's drift since the last FFC (linear in time, reset by it).
+  const double minutes = (t - epoch_start) / 60.0;
+  const double column_drift = o.nuc_column_drift_counts_per_min * minutes;
+  s.pixel_drift = static_cast<float>(o.nuc_pixel_drift_counts_per_min * minutes);
+  s.drift_shift = static_cast<std::size_t>(hash_key(key, 6) % (drift_pattern_.size() / 2 + 1));
   s.column.resize(static_cast<std::size_t>(o.width));
   for (int x = 0; x < o.width; ++x) {
     const double a = normal_from_hash(hash_key(key, 1, static_cast<std::uint64_t>(x)));
     const double b = normal_from_hash(hash_key(key, 2, static_cast<std::uint64_t>(x)));
-    s.column[static_cast<std::size_t>(x)] = static_cast<float>(o.fpn_col_counts * (0.8 * a + 0.6 * b * drift));
+    double c = o.fpn_col_counts * (0.8 * a + 0.6 * b * drift);
+    if (column_drift > 0) c += column_drift * normal_from_hash(hash_key(key, 5, static_cast<std::uint64_t>(x)));
+    s.column[static_cast<std::size_t>(x)] = static_cast<float>(c);
+  }
+  if (camera == 1) {
+    s.gain = static_cast<float>(o.right_gain);
+    s.offset += o.right_offset_counts;
   }
   s.row.resize(static_cast<std::size_t>(o.height));
   for (int y = 0; y < o.height; ++y)
@@ -290,8 +332,7 @@ Simulator::FrameView Simulator::frame_view(int camera, int frame) const {
   return v;
 }
 
-void Simulator::render_scene_band(const FrameView& view, Shading shading, cv::Mat& counts, cv::Mat& blurred,
-                                  int band) const {
+void Simulator::render_scene_band(const FrameView& view, Shading shading, cv::Mat& counts, int band) const {
   const SimOptions& o = options_;
   const int camera = view.camera;
   const double t = view.t_s;
@@ -335,7 +376,41 @@ void Simulator::render_scene_band(const FrameView& view, Shading shading, cv::Ma
       for (; x < x1; ++x) per_pixel(x);
     }
   }
-  blur_band(counts, blurred, band);
+}
+
+cv::Mat Simulator::motion_field(const FrameView& view) const {
+  const SimOptions& o = options_;
+  const double span_s = kMotionSpans * o.thermal_time_constant_ms * 1e-3;
+  const int cols = (o.width - 1 + kMotionGrid - 1) / kMotionGrid + 1, rows = (o.height - 1 + kMotionGrid - 1) / kMotionGrid + 1;
+  cv::Mat grid(rows, cols, CV_32FC2);
+  cv::Matx33d R_then;
+  cv::Vec3d C_then;
+  camera_pose(view.camera, view.t_s - span_s, R_then, C_then);
+  const CameraModel& cam = view.camera == 0 ? calibration_.left : calibration_.right;
+  const int tiles_x = (o.width + kTile - 1) / kTile;
+  parallel_for(rows, o.threads, [&](int gy) {
+    std::vector<int> candidates;
+    for (int gx = 0; gx < cols; ++gx) {
+      const int x = std::min(gx * kMotionGrid, o.width - 1), y = std::min(gy * kMotionGrid, o.height - 1);
+      const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
+      const cv::Vec3d ray(rays_[view.camera][2 * i], rays_[view.camera][2 * i + 1], 1.0);
+      tile_candidates(view.camera, view.objects, (y / kTile) * tiles_x + x / kTile, candidates);
+      const Hit h = scene_.cast(view.C, view.R * ray, candidates);
+      // Where nothing is hit, the point is far: only the rotation moves it.
+      const cv::Vec3d X = h.valid ? h.point : view.C + 1e3 * (view.R * ray);
+      const cv::Vec3d p = R_then.t() * (X - C_then);
+      cv::Vec2f d(0.0f, 0.0f);
+      if (p[2] > 0.05) {
+        const cv::Vec2d q = distort(cam.distortion, p[0] / p[2], p[1] / p[2]);
+        const double u = cam.K(0, 0) * q[0] + cam.K(0, 2), v = cam.K(1, 1) * q[1] + cam.K(1, 2);
+        // What the pixel saw span_s ago is where the point seen at (u, v)
+        // then is now: to first order at (x, y) + ((x, y) - (u, v)).
+        d = cv::Vec2f(static_cast<float>(x - u), static_cast<float>(y - v));
+      }
+      grid.at<cv::Vec2f>(gy, gx) = d;
+    }
+  });
+  return grid;
 }
 
 bool Simulator::render_packet(const FrameView& view, int lanes, const std::vector<int>& candidates, std::size_t pixel,
@@ -351,8 +426,9 @@ bool Simulator::render_packet(const FrameView& view, int lanes, const std::vecto
   return true;
 }
 
-void Simulator::blur_band(const cv::Mat& in, cv::Mat& out, int band) const {
-  const int radius = static_cast<int>(psf_.size() / 2);
+void Simulator::blur_band(int camera, const cv::Mat& in, cv::Mat& out, int band) const {
+  const std::vector<float>& psf = psf_[camera];
+  const int radius = static_cast<int>(psf.size() / 2);
   const int w = in.cols;
   for (int y = band * kTile; y < std::min(in.rows, (band + 1) * kTile); ++y) {
     const float* src = in.ptr<float>(y);
@@ -360,7 +436,7 @@ void Simulator::blur_band(const cv::Mat& in, cv::Mat& out, int band) const {
     auto blurred_at = [&](int x) {  // border pixels repeat the edge
       float sum = 0.0f;
       for (int k = -radius; k <= radius; ++k)
-        sum += psf_[static_cast<std::size_t>(k + radius)] * src[std::clamp(x + k, 0, w - 1)];
+        sum += psf[static_cast<std::size_t>(k + radius)] * src[std::clamp(x + k, 0, w - 1)];
       return sum;
     };
     const int inner_end = std::max(radius, w - radius);
@@ -370,7 +446,7 @@ void Simulator::blur_band(const cv::Mat& in, cv::Mat& out, int band) const {
     // that the compiler vectorises.
     for (int x = radius; x < inner_end; ++x) dst[x] = 0.0f;
     for (int k = 0; k <= 2 * radius; ++k) {
-      const float weight = psf_[static_cast<std::size_t>(k)];
+      const float weight = psf[static_cast<std::size_t>(k)];
       const float* shifted = src + k - radius;
       for (int x = radius; x < inner_end; ++x) dst[x] += weight * shifted[x];
     }
@@ -380,7 +456,8 @@ void Simulator::blur_band(const cv::Mat& in, cv::Mat& out, int band) const {
 
 void Simulator::sensor_band(int camera, const SensorState& s, const cv::Mat& counts, cv::Mat& out, int band) const {
   const SimOptions& o = options_;
-  const int radius = static_cast<int>(psf_.size() / 2);
+  const std::vector<float>& psf = psf_[camera];
+  const int radius = static_cast<int>(psf.size() / 2);
   std::vector<float> line(static_cast<std::size_t>(o.width));
   for (int y = band * kTile; y < std::min(o.height, (band + 1) * kTile); ++y) {
     // The vertical half of the optics' blur, then the detector.
@@ -392,36 +469,58 @@ void Simulator::sensor_band(int camera, const SensorState& s, const cv::Mat& cou
     // Tap by tap across the row (vectorised; per pixel the same order of additions).
     std::fill(line.begin(), line.end(), 0.0f);
     for (int k = 0; k <= 2 * radius; ++k) {
-      const float weight = psf_[static_cast<std::size_t>(k)];
+      const float weight = psf[static_cast<std::size_t>(k)];
       const float* tap = src[k];
       for (int x = 0; x < o.width; ++x) line[static_cast<std::size_t>(x)] += weight * tap[x];
     }
+    const auto reference = static_cast<float>(o.counts_at_15c);
     for (int x = 0; x < o.width; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
       float value = line[static_cast<std::size_t>(x)];
+      if (s.gain != 1.0f) value = reference + s.gain * (value - reference);
       value += row + s.column[static_cast<std::size_t>(x)] - vignetting_[camera][i];
+      if (s.pixel_drift > 0.0f) value += s.pixel_drift * drift_pattern_[s.drift_shift + i];
       value += noise * fast_normal_from_hash(mix64(s.noise_key + i));  // SplitMix64 of a counter
       // 14-bit data shifted to 16 bits (sec. 4.1).
       const auto c14 = static_cast<int>(std::clamp(value * 0.25f + 0.5f, 0.0f, 16383.5f));  // rounded, >= 0
       dst[x] = static_cast<std::uint16_t>(c14 * 4);
     }
   }
+  const std::size_t first = static_cast<std::size_t>(band) * kTile * o.width;
+  const std::size_t end = std::min(static_cast<std::size_t>(o.height), static_cast<std::size_t>(band + 1) * kTile) *
+                          static_cast<std::size_t>(o.width);
+  for (const DeadPixel& d : dead_[camera])
+    if (d.index >= first && d.index < end) out.ptr<std::uint16_t>()[d.index] = d.value;
 }
 
 cv::Mat Simulator::render(int camera, int frame, Shading shading) const {
   const SimOptions& o = options_;
   const int bands = (o.height + kTile - 1) / kTile;
-  // Scene radiance in counts, the optics' blur (rows here, columns in the
-  // sensor pass), then the detector: three passes over bands of rows.
+  // Scene radiance in counts, the time constant's smear along the motion,
+  // the optics' blur (rows here, columns in the sensor pass), then the
+  // detector: passes over bands of rows.
   // The float images are kept per calling thread: allocating them anew
   // cost page faults on every image.
   // (References: a lambda on a worker thread naming a thread_local would get that thread's.)
-  thread_local cv::Mat counts_buffer, blurred_buffer;
-  cv::Mat &counts = counts_buffer, &blurred = blurred_buffer;
+  thread_local cv::Mat counts_buffer, blurred_buffer, smeared_buffer;
+  cv::Mat &counts = counts_buffer, &blurred = blurred_buffer, &smeared = smeared_buffer;
   counts.create(o.height, o.width, CV_32FC1);
   blurred.create(o.height, o.width, CV_32FC1);
   const FrameView view = frame_view(camera, frame);
-  parallel_for(bands, o.threads, [&](int band) { render_scene_band(view, shading, counts, blurred, band); });
+  const bool smear = o.thermal_time_constant_ms > 0.0;
+  parallel_for(bands, o.threads, [&](int band) {
+    render_scene_band(view, shading, counts, band);
+    if (!smear) blur_band(camera, counts, blurred, band);
+  });
+  if (smear) {
+    static const SmearSettings settings = smear_settings(kMotionGrid, kMotionTaps, kMotionSpans, kStillPx, kPxPerTap);
+    const cv::Mat field = motion_field(view);
+    smeared.create(o.height, o.width, CV_32FC1);
+    parallel_for(bands, o.threads, [&](int band) {
+      smear_rows(counts, field, settings, smeared, band * kTile, std::min(o.height, (band + 1) * kTile));
+      blur_band(camera, smeared, blurred, band);
+    });
+  }
   const SensorState sensor = sensor_state(camera, frame);
   cv::Mat out(o.height, o.width, CV_16UC1);
   parallel_for(bands, o.threads, [&](int band) { sensor_band(camera, sensor, blurred, out, band); });

@@ -80,6 +80,14 @@ class Simulator {
   bool frozen(int camera, int frame) const;
   const std::vector<FfcEvent>& ffc_events() const { return ffc_; }
 
+  // Dead or stuck pixels (options().dead_pixels per camera): row-major
+  // index and the constant 16-bit value they always read.
+  struct DeadPixel {
+    std::size_t index = 0;
+    std::uint16_t value = 0;
+  };
+  const std::vector<DeadPixel>& dead_pixels(int camera) const { return dead_[camera]; }
+
   ImuTruth imu_truth(double t_true_s) const;
   // IMU samples from the first to the last frame; each stamp t measures the
   // motion at t - imu_time_offset_s.
@@ -94,10 +102,15 @@ class Simulator {
 
  private:
   // What the detector adds to one image: FFC offset, fixed-pattern noise, the temporal noise's key.
+  // The right camera's responsivity and offset, the drift of the pixel
+  // offsets since the last FFC and its pattern's key.
   struct SensorState {
     double offset = 0.0;
+    float gain = 1.0f;
     std::vector<float> row, column;
     std::uint64_t noise_key = 0;
+    float pixel_drift = 0.0f;      // std of the per-pixel drift now [counts]
+    std::size_t drift_shift = 0;   // where this FFC's pattern starts in drift_pattern_
   };
   SensorState sensor_state(int camera, int frame) const;
   // What every band of one image needs: the camera's pose at the frame and
@@ -112,9 +125,13 @@ class Simulator {
     std::vector<Scene::Projection> objects;
   };
   FrameView frame_view(int camera, int frame) const;
-  // The passes of render() over one band of 16 rows: the scene with the
-  // rows' half of the blur, then the columns' half with the detector.
-  void render_scene_band(const FrameView& view, Shading shading, cv::Mat& counts, cv::Mat& blurred, int band) const;
+  // The passes of render() over one band of 16 rows: the scene, the
+  // smear of the time constant (if any), the rows' half of the blur, then
+  // the columns' half with the detector.
+  void render_scene_band(const FrameView& view, Shading shading, cv::Mat& counts, int band) const;
+  // Where what each pixel (every kMotionGrid px) saw over the time
+  // constant's span is in the frame now, relative to it (sim_sensor.h).
+  cv::Mat motion_field(const FrameView& view) const;
   void sensor_band(int camera, const SensorState& sensor, const cv::Mat& counts, cv::Mat& out, int band) const;
   // The objects (as Scene::cast() takes them) that rays of 16 x 16 tile
   // `tile_index` can hit, from the projections of the frame's objects.
@@ -125,14 +142,14 @@ class Simulator {
   // (Scene::packet_temperatures4/8); false: none written.
   bool render_packet(const FrameView& view, int lanes, const std::vector<int>& candidates, std::size_t pixel,
                      float* out) const;
-  void blur_band(const cv::Mat& in, cv::Mat& out, int band) const;
+  void blur_band(int camera, const cv::Mat& in, cv::Mat& out, int band) const;
   std::vector<double> rays_[2];  // per pixel x, y of the undistorted ray
   struct FloatRays {             // the same in float, and the length of (x, y, 1)
     std::vector<float> x, y, length;
   };
   FloatRays float_rays_[2];
   std::vector<cv::Vec4f> tile_bounds_[2];  // per 16 x 16 tile: x min, x max, y min, y max of its rays
-  std::vector<float> psf_;                 // the optics' blur kernel (applied to rows, then columns)
+  std::vector<float> psf_[2];              // per camera the optics' blur kernel (rows, then columns)
   SimOptions options_;
   Scene scene_;
   Trajectory trajectory_;
@@ -142,6 +159,11 @@ class Simulator {
   int frames_ = 0;
   std::vector<FfcEvent> ffc_;
   std::vector<float> vignetting_[2];
+  std::vector<DeadPixel> dead_[2];
+  // Standard normal values for the per-pixel drift's pattern, twice the
+  // pixel count: each FFC's pattern is a window into it (drawn once; hashing
+  // per pixel and frame cost a fifth of the detector pass).
+  std::vector<float> drift_pattern_;
 };
 
 }  // namespace firebot::sim
