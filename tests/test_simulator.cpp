@@ -408,6 +408,34 @@ TEST_CASE("simulator loop closures of the garage drive", "[simulator]") {
     const CameraState a = sim.trajectory().state(sim.frame_time_s(i)), b = sim.trajectory().state(sim.frame_time_s(j));
     CHECK(cv::norm(a.position - b.position) <= 0.5);
   }
+  // Each preset drives its own path, clear of every object (0.3 m from the
+  // camera to any footprint: the robot is about half a metre wide).
+  std::vector<Trajectory> drives;
+  for (const char* preset : {"garage-cold", "garage-warm", "garage-hot"}) {
+    const Simulator s(resolve_options(preset, Json{{"frames", 10}}));
+    drives.push_back(s.trajectory());
+    for (double t = 0; t < s.trajectory().duration(); t += 0.1) {
+      const cv::Vec3d p = s.trajectory().state(t).position;
+      for (const Box& b : s.scene().boxes()) {
+        const cv::Vec2d d(p[0] - b.center[0], p[1] - b.center[1]);
+        const double along = std::abs(b.cos_yaw * d[0] + b.sin_yaw * d[1]) - b.half[0];
+        const double across = std::abs(-b.sin_yaw * d[0] + b.cos_yaw * d[1]) - b.half[1];
+        INFO(preset << " at t = " << t << " s near " << b.name);
+        CHECK(std::hypot(std::max(along, 0.0), std::max(across, 0.0)) > 0.3);
+      }
+      for (const Cylinder& c : s.scene().cylinders()) {
+        INFO(preset << " at t = " << t << " s near " << c.name);
+        CHECK(std::hypot(p[0] - c.cx, p[1] - c.cy) - c.radius > 0.3);
+      }
+    }
+  }
+  for (std::size_t a = 0; a < drives.size(); ++a)
+    for (std::size_t b = a + 1; b < drives.size(); ++b) {
+      double apart = 0;
+      for (double t = 0; t < std::min(drives[a].duration(), drives[b].duration()); t += 1.0)
+        apart = std::max(apart, cv::norm(drives[a].state(t).position - drives[b].state(t).position));
+      CHECK(apart > 3.0);
+    }
   // Speed of a ground vehicle.
   double max_speed = 0;
   for (double t = 0; t < sim.trajectory().duration(); t += 0.1)

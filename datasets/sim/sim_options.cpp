@@ -16,6 +16,7 @@ HeatLevel heat_from_string(const std::string& s) {
 
 Drive drive_from_string(const std::string& s) {
   if (s == "reverse_exit") return Drive::ReverseExit;
+  if (s == "clockwise_reverse_exit") return Drive::ClockwiseReverseExit;
   if (s == "turn_exit") return Drive::TurnExit;
   return Drive::Tiny;
 }
@@ -56,7 +57,7 @@ const std::map<std::string, Bounds>& option_bounds() {
       {"imu_time_offset_s", {-1.0, 1.0, "IMU stamps lag the true instant by this [s] (sec. 5.2.3)"}},
       {"imu_noise", {{}, {}, "add white noise and bias random walk to the IMU"}},
       {"imu_faulty_axis", {-1.0, 2.0, "-1 or the accelerometer axis that drifts like the defective sensor of sec. 5.2.2"}},
-      {"drive", {{}, {}, "the path", {"tiny", "reverse_exit", "turn_exit"}}},
+      {"drive", {{}, {}, "the path", {"tiny", "reverse_exit", "clockwise_reverse_exit", "turn_exit"}}},
       {"speed_mps", {0.2, 0.8, "cruise speed [m/s]"}},
       {"camera_height_m", {0.1, 2.5, "camera height above the floor [m]"}},
       {"vibration_deg", {0.0, 2.0, "roll/pitch vibration amplitude [deg]"}},
@@ -164,6 +165,7 @@ std::string to_string(HeatLevel heat) {
 std::string to_string(Drive drive) {
   switch (drive) {
     case Drive::ReverseExit: return "reverse_exit";
+    case Drive::ClockwiseReverseExit: return "clockwise_reverse_exit";
     case Drive::TurnExit: return "turn_exit";
     default: return "tiny";
   }
@@ -195,8 +197,11 @@ SimOptions preset_options(const std::string& preset) {
     o.loop_min_separation_s = 2.0;
   } else if (preset == "garage-cold" || preset == "garage-warm" || preset == "garage-hot") {
     o.heat = preset == "garage-cold" ? HeatLevel::Cold : preset == "garage-warm" ? HeatLevel::Warm : HeatLevel::Hot;
-    // TSC 1-2 left in reverse along the entry path, TSC 3 turned and drove out.
-    o.drive = o.heat == HeatLevel::Hot ? Drive::TurnExit : Drive::ReverseExit;
+    // TSC 1-2 left in reverse along the entry path, TSC 3 turned and drove
+    // out; each preset drives its own loop (sim_trajectory.cpp).
+    o.drive = o.heat == HeatLevel::Hot    ? Drive::TurnExit
+              : o.heat == HeatLevel::Warm ? Drive::ClockwiseReverseExit
+                                          : Drive::ReverseExit;
     o.frames = 0;
   } else {
     std::string names;

@@ -16,7 +16,7 @@
 namespace firebot::sim {
 
 enum class HeatLevel { Cold, Warm, Hot };
-enum class Drive { Tiny, ReverseExit, TurnExit };
+enum class Drive { Tiny, ReverseExit, ClockwiseReverseExit, TurnExit };
 
 struct SimOptions {
   std::string preset = "tiny";

@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "datasets/sim/sim_random.h"
+#include "datasets/sim/sim_scene.h"
 
 namespace firebot::sim {
 namespace {
@@ -223,29 +224,35 @@ Trajectory make_drive(const SimOptions& o) {
     // 4 s: a gentle forward curve looking across the garage at the barrels and the burning car.
     w = {{4.0, 7.5, 0.0, false, 0.0}, {5.2, 6.9, v, false, 0.0}, {6.3, 6.0, 0.0, false, 0.0}};
     initial_yaw = -0.45;
+  } else if (o.drive == Drive::TurnExit) {
+    // TSC 3 (the hot run): a wider loop that passes the burning car and the
+    // pallets, back past the entry point, then a turn on the spot and out
+    // forwards (sec. 5.5.2: the final turn sees only the door and a wall).
+    w = {{1.2, 7.5, 0.0, false, 0.0},  {3.5, 7.5, v, false, 0.0},   {6.0, 7.0, v, false, 0.0},
+         {7.6, 5.0, v, false, 0.0},    {10.5, 4.9, v, false, 0.0},  {14.5, 4.7, v, false, 0.0},
+         {17.0, 6.2, v, false, 0.0},   {16.6, 9.8, v, false, 0.0},  {13.0, 11.0, v, false, 0.0},
+         {9.0, 11.2, v, false, 0.0},   {5.8, 10.4, v, false, 0.0},  {4.0, 8.9, v, false, 0.0},
+         {4.4, 7.4, v, false, 0.0},    {6.0, 7.0, v, false, 0.0},   {7.6, 5.0, v, false, 0.0},
+         {9.6, 4.6, 0.0, false, M_PI * 0.92}, {8.0, 5.1, v, false, 0.0}, {6.0, 7.3, v, false, 0.0},
+         {3.5, 7.6, v, false, 0.0},    {1.2, 7.5, 0.0, false, 0.0}};
   } else {
     // Drive in through the door (x = 0), circle the central car, return to
-    // the entry point (loop closure), then leave.
+    // the entry point (loop closure), then back out along the path just
+    // driven, camera still facing inward (TSC 1-2). The cold run circles
+    // counter-clockwise (south side first), the warm run clockwise (north
+    // side first), so that the two drives see the garage in another order.
     w = {{1.2, 7.5, 0.0, false, 0.0},  {3.5, 7.5, v, false, 0.0},   {6.0, 7.3, v, false, 0.0},
          {8.0, 4.6, v, false, 0.0},    {11.5, 4.0, v, false, 0.0},  {15.0, 5.2, v, false, 0.0},
          {15.8, 8.0, v, false, 0.0},   {14.5, 10.6, v, false, 0.0}, {11.0, 11.2, v, false, 0.0},
          {7.8, 10.6, v, false, 0.0},   {5.0, 9.9, v, false, 0.0},   {3.7, 8.6, v, false, 0.0},
          {4.4, 7.45, v, false, 0.0},   {6.0, 7.3, v, false, 0.0},   {8.0, 4.6, v, false, 0.0},
          {9.6, 4.2, 0.0, false, 0.0}};
-    if (o.drive == Drive::ReverseExit) {
-      // Back out along the path just driven, camera still facing inward.
-      w.push_back({8.0, 4.6, v * 0.8, true, 0.0});
-      w.push_back({6.0, 7.3, v * 0.8, true, 0.0});
-      w.push_back({3.5, 7.5, v * 0.8, true, 0.0});
-      w.push_back({1.2, 7.5, 0.0, true, 0.0});
-    } else {
-      // Turn on the spot and drive out forwards.
-      w.back().yaw_turn = M_PI * 0.92;
-      w.push_back({8.0, 4.9, v, false, 0.0});
-      w.push_back({6.0, 7.3, v, false, 0.0});
-      w.push_back({3.5, 7.6, v, false, 0.0});
-      w.push_back({1.2, 7.5, 0.0, false, 0.0});
-    }
+    w.push_back({8.0, 4.6, v * 0.8, true, 0.0});
+    w.push_back({6.0, 7.3, v * 0.8, true, 0.0});
+    w.push_back({3.5, 7.5, v * 0.8, true, 0.0});
+    w.push_back({1.2, 7.5, 0.0, true, 0.0});
+    if (o.drive == Drive::ClockwiseReverseExit)
+      for (Waypoint& p : w) p.y = Scene::kWidth - p.y;  // mirrored across the garage's long axis
   }
   return Trajectory(o, keys_from_waypoints(w, initial_yaw));
 }

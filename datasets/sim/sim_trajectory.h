@@ -52,7 +52,9 @@ class Trajectory {
 };
 
 // The default drives (sec. 5.5.2): drive in, circle the central cars, revisit
-// the entry point, then leave in reverse (TSC 1-2) or turn and drive out (TSC 3).
+// the entry point, then leave in reverse (TSC 1-2: counter-clockwise for the
+// cold preset, clockwise for the warm one) or, on a wider loop, turn and
+// drive out (TSC 3, the hot preset).
 Trajectory make_drive(const SimOptions& options);
 
 // Camera (vehicle) -> camera mounting rotation: columns are the camera axes in
