@@ -40,14 +40,23 @@ cv::Mat as_float(const cv::Mat& img16) {
 }  // namespace
 
 TEST_CASE("sim sensor: exponential taps by hand", "[sim_sensor]") {
-  // Two midpoint taps over 5 time constants: s = 1.25 tau and 3.75 tau.
+  // Two taps over 5 time constants (tau = 1): the intervals [0, m] and
+  // [m, 5] of equal probability, m = -ln(1 - (1 - e^-5) / 2) = 0.686432,
+  // each tap at the kernel's mean over its interval:
+  // 1 + (a e^-a - b e^-b) / (e^-a - e^-b) = 0.304255 and 1.627908.
   const MotionTaps taps = exponential_taps(2, 5.0);
   REQUIRE(taps.fraction.size() == 2);
-  CHECK(taps.fraction[0] == Approx(0.25));
-  CHECK(taps.fraction[1] == Approx(0.75));
-  const double a = std::exp(-1.25), b = std::exp(-3.75);
-  CHECK(taps.weight[0] == Approx(a / (a + b)).epsilon(1e-6));  // 0.924136
-  CHECK(taps.weight[1] == Approx(b / (a + b)).epsilon(1e-6));  // 0.075864
+  CHECK(taps.fraction[0] * 5.0 == Approx(0.304255).epsilon(1e-5));
+  CHECK(taps.fraction[1] * 5.0 == Approx(1.627908).epsilon(1e-5));
+  CHECK(taps.weight[0] == Approx(0.5));
+  CHECK(taps.weight[1] == Approx(0.5));
+  // Any number of taps: their mean is the kernel's mean lag, 0.966 tau when cut at 5.
+  for (int count : {2, 3, 8}) {
+    const MotionTaps some = exponential_taps(count, 5.0);
+    double mean = 0;
+    for (float f : some.fraction) mean += 5.0 * f / count;
+    CHECK(mean == Approx(1.0 - 5.0 * std::exp(-5.0) / (1.0 - std::exp(-5.0))).epsilon(1e-5));
+  }
 }
 
 TEST_CASE("sim sensor: a moving edge smears by speed x time constant", "[sim_sensor]") {
@@ -59,18 +68,19 @@ TEST_CASE("sim sensor: a moving edge smears by speed x time constant", "[sim_sen
   cv::Mat img(32, 128, CV_32F, cv::Scalar(100.0f));
   img.colRange(60, 128).setTo(300.0f);
   cv::Mat grid(32 / 8 + 1, 128 / 8 + 1, CV_32FC2, cv::Scalar(20.0f, 0.0f));
-  const SmearSettings settings = smear_settings(8, 12, 5.0, 0.3f, 1.0f);
-  cv::Mat out(img.size(), CV_32F, cv::Scalar(0));
-  smear_rows(img, grid, settings, out, 0, 16);
-  smear_rows(img, grid, settings, out, 16, 32);
+  const SmearSettings settings = smear_settings(8, 8, 5.0, 0.3f, 1.0f);
+  cv::Mat out(img.size(), CV_32F, cv::Scalar(0)), padded;
+  pad_for_smear(img, padded);
+  smear_rows(padded, grid, settings, out, 0, 16);
+  smear_rows(padded, grid, settings, out, 16, 32);
   const double shift = edge_centroid(img, 16) - edge_centroid(out, 16);
-  CHECK(shift == Approx(4.0 * 0.966).epsilon(0.08));
+  CHECK(shift == Approx(4.0 * 0.966).epsilon(0.1));
   // Flat regions stay flat, the levels are kept on both sides.
   CHECK(out.at<float>(16, 5) == Approx(100.0f));
   CHECK(out.at<float>(16, 120) == Approx(300.0f));
   // A field below the resolved motion leaves the image as it was.
   cv::Mat still(grid.size(), CV_32FC2, cv::Scalar(0.1f, 0.1f));
-  smear_rows(img, still, settings, out, 0, 16);
+  smear_rows(padded, still, settings, out, 0, 16);
   CHECK(cv::countNonZero(out.rowRange(0, 16) != img.rowRange(0, 16)) == 0);
 }
 

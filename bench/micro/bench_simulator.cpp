@@ -22,14 +22,17 @@
 
 namespace {
 
-firebot::sim::SimOptions warm_options(int threads) {
-  return firebot::sim::resolve_options("garage-warm", firebot::Json{{"frames", 400}, {"threads", threads}});
+firebot::sim::SimOptions warm_options(int threads, double time_constant_ms = -1) {
+  firebot::Json overrides{{"frames", 400}, {"threads", threads}};
+  if (time_constant_ms >= 0) overrides["thermal_time_constant_ms"] = time_constant_ms;
+  return firebot::sim::resolve_options("garage-warm", overrides);
 }
 
 void render_pairs(benchmark::State& state, int threads,
-                  firebot::sim::Simulator::Shading shading = firebot::sim::Simulator::Shading::Packets) {
+                  firebot::sim::Simulator::Shading shading = firebot::sim::Simulator::Shading::Packets,
+                  double time_constant_ms = -1) {
   cv::setNumThreads(1);
-  const firebot::sim::Simulator sim(warm_options(threads));
+  const firebot::sim::Simulator sim(warm_options(threads, time_constant_ms));
   int frame = 0;
   for (auto _ : state) {
     cv::Mat left = sim.render(0, frame, shading), right = sim.render(1, frame, shading);
@@ -42,6 +45,10 @@ void render_pairs(benchmark::State& state, int threads,
 
 void BM_Simulator_RenderPair640_AllCores(benchmark::State& state) { render_pairs(state, 0); }
 void BM_Simulator_RenderPair640_OneThread(benchmark::State& state) { render_pairs(state, 1); }
+// The same without the time constant's smear: its cost is the difference.
+void BM_Simulator_RenderPair640_NoSmear_OneThread(benchmark::State& state) {
+  render_pairs(state, 1, firebot::sim::Simulator::Shading::Packets, 0.0);
+}
 void BM_Simulator_RenderPair640_PerPixelReference_OneThread(benchmark::State& state) {
   render_pairs(state, 1, firebot::sim::Simulator::Shading::PerPixel);
 }
@@ -93,6 +100,7 @@ void BM_Simulator_EncodePng16_640_Ours(benchmark::State& state) {
 
 BENCHMARK(BM_Simulator_RenderPair640_AllCores)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Simulator_RenderPair640_OneThread)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Simulator_RenderPair640_NoSmear_OneThread)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Simulator_RenderPair640_PerPixelReference_OneThread)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Simulator_WriteSequence640)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 BENCHMARK(BM_Simulator_EncodePng16_640_OpenCv)->Unit(benchmark::kMillisecond);

@@ -2,23 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/core.hpp>
 
 namespace firebot::sim {
 namespace {
 
 constexpr int kTile = 16;
-
-// Bilinear sample of a CV_32F image, clamped to the border.
-inline float sample(const cv::Mat& img, float x, float y) {
-  x = std::clamp(x, 0.0f, static_cast<float>(img.cols - 1));
-  y = std::clamp(y, 0.0f, static_cast<float>(img.rows - 1));
-  const int i = std::min(static_cast<int>(x), img.cols - 2), j = std::min(static_cast<int>(y), img.rows - 2);
-  const float fx = x - static_cast<float>(i), fy = y - static_cast<float>(j);
-  const float* r0 = img.ptr<float>(j) + i;
-  const float* r1 = img.ptr<float>(j + 1) + i;
-  const float top = r0[0] + (r0[1] - r0[0]) * fx, bottom = r1[0] + (r1[1] - r1[0]) * fx;
-  return top + (bottom - top) * fy;
-}
+constexpr int kSegment = 16;  // pixels of a row that share one displacement
 
 // The displacement at pixel (x, y), bilinear between grid points.
 inline cv::Vec2f displacement(const cv::Mat& grid, int step, int x, int y) {
@@ -41,31 +31,19 @@ float tile_motion(const cv::Mat& grid, int step, int x0, int y0, int x1, int y1)
   return largest;
 }
 
-// The weighted sum of `count` samples along the motion (dx, dy) from (x, y),
-// clamped to the image.
-inline float smear_clamped(const cv::Mat& in, const MotionTaps& taps, int count, int x, int y, float dx, float dy) {
-  float value = 0.0f;
-  for (int k = 0; k < count; ++k) {
-    const float f = taps.fraction[static_cast<std::size_t>(k)];
-    value += taps.weight[static_cast<std::size_t>(k)] *
-             sample(in, static_cast<float>(x) + dx * f, static_cast<float>(y) + dy * f);
-  }
-  return value;
-}
-
 }  // namespace
 
 MotionTaps exponential_taps(int count, double spans) {
   MotionTaps taps;
-  double sum = 0.0;
-  std::vector<double> w;
+  const double kept = 1.0 - std::exp(-spans);  // the kernel's weight within the span
+  // Interval k is [a, b] in units of tau; its tap at the kernel's mean over it.
+  auto boundary = [&](int k) { return k == count ? spans : -std::log(1.0 - kept * k / count); };
   for (int k = 0; k < count; ++k) {
-    const double f = (k + 0.5) / count;  // midpoint of tap k, as a fraction of the span
-    taps.fraction.push_back(static_cast<float>(f));
-    w.push_back(std::exp(-f * spans));
-    sum += w.back();
+    const double a = boundary(k), b = boundary(k + 1);
+    const double mean = 1.0 + (a * std::exp(-a) - b * std::exp(-b)) / (std::exp(-a) - std::exp(-b));
+    taps.fraction.push_back(static_cast<float>(mean / spans));
+    taps.weight.push_back(1.0f / static_cast<float>(count));
   }
-  for (double v : w) taps.weight.push_back(static_cast<float>(v / sum));
   return taps;
 }
 
@@ -79,43 +57,47 @@ SmearSettings smear_settings(int grid_step, int largest_count, double spans, flo
   return s;
 }
 
-void smear_rows(const cv::Mat& in, const cv::Mat& grid, const SmearSettings& settings, cv::Mat& out, int y0, int y1) {
-  const int w = in.cols, h = in.rows, step = settings.grid_step;
+void pad_for_smear(const cv::Mat& in, cv::Mat& padded) {
+  cv::copyMakeBorder(in, padded, kSmearPad, kSmearPad, kSmearPad, kSmearPad, cv::BORDER_REPLICATE);
+}
+
+void smear_rows(const cv::Mat& padded, const cv::Mat& grid, const SmearSettings& settings, cv::Mat& out, int y0,
+                int y1) {
+  const int w = out.cols, step = settings.grid_step;
   const int largest = static_cast<int>(settings.taps_by_count.size()) - 1;
+  const float reach = settings.taps_by_count.back().fraction.back();
+  constexpr float kLimit = kSmearPad - 2;  // every sample (and its bilinear neighbour) inside the padding
   for (int tx = 0; tx * kTile < w; ++tx) {
     const int x0 = tx * kTile, x1 = std::min(w, x0 + kTile);
-    const float motion = tile_motion(grid, step, x0, y0, x1 - 1, y1 - 1);
+    const float motion = std::min(tile_motion(grid, step, x0, y0, x1 - 1, y1 - 1), kLimit);
     if (motion < settings.min_px) {
-      for (int y = y0; y < y1; ++y) std::copy(in.ptr<float>(y) + x0, in.ptr<float>(y) + x1, out.ptr<float>(y) + x0);
+      for (int y = y0; y < y1; ++y)
+        std::copy(padded.ptr<float>(y + kSmearPad) + kSmearPad + x0, padded.ptr<float>(y + kSmearPad) + kSmearPad + x1,
+                  out.ptr<float>(y) + x0);
       continue;
     }
-    const int count = std::clamp(static_cast<int>(std::ceil(motion / settings.px_per_tap)), 2, largest);
+    const int count = std::clamp(static_cast<int>(std::ceil(reach * motion / settings.px_per_tap)), 2, largest);
     const MotionTaps& taps = settings.taps_by_count[static_cast<std::size_t>(count)];
-    // Every sample inside the image: no clamping needed.
-    const bool inside = x0 - motion >= 0 && x1 - 1 + motion <= w - 2 && y0 - motion >= 0 && y1 - 1 + motion <= h - 2;
     for (int y = y0; y < y1; ++y) {
       float* dst = out.ptr<float>(y);
-      // Per grid cell of a row (8 px) one displacement, that of its centre
-      // (the field varies little across it): the taps' offsets and bilinear
-      // weights are then the same for its pixels, and the loop over them
-      // vectorises. Tiles near the border take the clamped path per pixel.
-      for (int xs = x0; xs < x1; xs += step) {
-        const int xe = std::min(x1, xs + step);
+      // Per kSegment pixels of a row one displacement, that of their centre
+      // (the field varies little across them): the taps' offsets and
+      // bilinear weights are then the same for its pixels, and the loop over
+      // them vectorises.
+      for (int xs = x0; xs < x1; xs += kSegment) {
+        const int xe = std::min(x1, xs + kSegment);
         const cv::Vec2f d = displacement(grid, step, (xs + xe - 1) / 2, y);
-        if (!inside) {
-          for (int x = xs; x < xe; ++x) dst[x] = smear_clamped(in, taps, count, x, y, d[0], d[1]);
-          continue;
-        }
+        const float dx = std::clamp(d[0], -kLimit, kLimit), dy = std::clamp(d[1], -kLimit, kLimit);
         std::fill(dst + xs, dst + xe, 0.0f);
         for (int k = 0; k < count; ++k) {
           const float f = taps.fraction[static_cast<std::size_t>(k)], wk = taps.weight[static_cast<std::size_t>(k)];
-          const float ox = d[0] * f, oy = d[1] * f;
+          const float ox = dx * f, oy = dy * f;
           const int ix = static_cast<int>(std::floor(ox)), iy = static_cast<int>(std::floor(oy));
           const float fx = ox - static_cast<float>(ix), fy = oy - static_cast<float>(iy);
           const float w00 = wk * (1 - fx) * (1 - fy), w01 = wk * fx * (1 - fy), w10 = wk * (1 - fx) * fy,
                       w11 = wk * fx * fy;
-          const float* r0 = in.ptr<float>(y + iy) + ix;
-          const float* r1 = in.ptr<float>(y + iy + 1) + ix;
+          const float* r0 = padded.ptr<float>(y + kSmearPad + iy) + kSmearPad + ix;
+          const float* r1 = padded.ptr<float>(y + kSmearPad + iy + 1) + kSmearPad + ix;
           for (int x = xs; x < xe; ++x) dst[x] += w00 * r0[x] + w01 * r0[x + 1] + w10 * r1[x] + w11 * r1[x + 1];
         }
       }

@@ -24,11 +24,11 @@ constexpr int kTile = 16;  // pixels per side of a culling tile
 // The time constant's smear: the motion is computed every kMotionGrid
 // pixels (it varies smoothly but for depth edges), over kMotionSpans time
 // constants (the kernel's tail beyond holds exp(-5) = 0.7 % of its weight),
-// in one tap per kPxPerTap of motion (2 to kMotionTaps); tiles that move
+// in taps about kPxPerTap apart (2 to kMotionTaps); tiles that move
 // less than kStillPx over the span are left sharp.
 constexpr int kMotionGrid = 8;
 constexpr double kMotionSpans = 5.0;
-constexpr int kMotionTaps = 12;  // at most, one per kPxPerTap of motion
+constexpr int kMotionTaps = 8;  // at most, about one per kPxPerTap of motion where the taps lie
 constexpr float kStillPx = 0.3f, kPxPerTap = 1.0f;
 
 cv::Matx33d orthonormalise(const cv::Matx33d& M) {
@@ -515,9 +515,12 @@ cv::Mat Simulator::render(int camera, int frame, Shading shading) const {
   if (smear) {
     static const SmearSettings settings = smear_settings(kMotionGrid, kMotionTaps, kMotionSpans, kStillPx, kPxPerTap);
     const cv::Mat field = motion_field(view);
+    thread_local cv::Mat padded_buffer;
+    cv::Mat& padded = padded_buffer;
+    pad_for_smear(counts, padded);
     smeared.create(o.height, o.width, CV_32FC1);
     parallel_for(bands, o.threads, [&](int band) {
-      smear_rows(counts, field, settings, smeared, band * kTile, std::min(o.height, (band + 1) * kTile));
+      smear_rows(padded, field, settings, smeared, band * kTile, std::min(o.height, (band + 1) * kTile));
       blur_band(camera, smeared, blurred, band);
     });
   }
