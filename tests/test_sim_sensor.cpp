@@ -195,3 +195,17 @@ TEST_CASE("sim sensor: dead pixels stay dead in every frame", "[sim_sensor]") {
   CHECK(sim.dead_pixels(0)[0].index != sim.dead_pixels(1)[0].index);
   CHECK_THROWS_WITH(tiny_with(Json{{"dead_pixels", 5000}}), Catch::Contains("dead_pixels"));
 }
+
+TEST_CASE("sim sensor: every effect on, any thread count gives the same bytes", "[sim_sensor]") {
+  // Smear (a turning frame of the cold drive), drifts, gains, dead pixels all at their defaults.
+  Json overrides{{"frames", 800}, {"threads", 1}};
+  const Simulator one(resolve_options("garage-cold", overrides));
+  overrides["threads"] = 2;
+  const Simulator two(resolve_options("garage-cold", overrides));
+  REQUIRE(one.options().thermal_time_constant_ms > 0);
+  REQUIRE(one.options().nuc_pixel_drift_counts_per_min > 0);
+  REQUIRE(one.options().dead_pixels > 0);
+  REQUIRE(one.options().right_gain != 1.0);
+  for (int frame : {0, 709})
+    for (int cam = 0; cam < 2; ++cam) CHECK(cv::countNonZero(one.render(cam, frame) != two.render(cam, frame)) == 0);
+}
