@@ -95,7 +95,7 @@ add_library(firebot_plugins OBJECT ${FIREBOT_PLUGIN_SOURCES})
 target_link_libraries(firebot_plugins PUBLIC firebot_features PRIVATE firebot_warnings)
 
 # bench: the benchmark runner, metrics, ground truth, baselines, keypoint
-# survey, CNN training-patch export.
+# survey, image statistics, CNN training-patch export.
 file(GLOB FIREBOT_BENCH_SOURCES CONFIGURE_DEPENDS bench/*.cpp)
 add_library(firebot_bench STATIC ${FIREBOT_BENCH_SOURCES})
 firebot_layer(firebot_bench bench bench)
@@ -109,7 +109,8 @@ add_library(firebot_slam STATIC ${FIREBOT_SLAM_SOURCES})
 firebot_layer(firebot_slam slam slam)
 target_link_libraries(firebot_slam PUBLIC firebot_features Ceres::ceres PRIVATE firebot_warnings)
 
-# reports: report generation from run files (may read bench's and slam's outputs).
+# reports: report generation from run files (may read bench's and slam's outputs),
+# the realism comparison with the thesis's tables.
 file(GLOB FIREBOT_REPORTS_SOURCES CONFIGURE_DEPENDS reports/*.cpp)
 add_library(firebot_reports STATIC ${FIREBOT_REPORTS_SOURCES})
 firebot_layer(firebot_reports reports reports)
