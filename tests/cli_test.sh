@@ -30,7 +30,7 @@ json_check() {  # json_check FILE PYTHON-EXPRESSION-ON-d
 
 expect_ok "firebot --help" "$firebot" --help
 grep -q "agc" "$work/out" && pass "--help lists agc" || fail "--help lists agc"
-for sub in plugins agc calib make-tiny simulate train-freak; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
+for sub in plugins agc calib make-tiny simulate train-freak image-stats realism; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
 expect_error "no subcommand" "subcommand" "$firebot"
 # CLI11 treats an unknown word as a missing subcommand (it does not name the word).
 expect_error "unknown subcommand" "A subcommand is required" "$firebot" frobnicate
@@ -70,6 +70,7 @@ expect_error "missing required option" "--out" "$firebot" agc --dataset "$work/t
 victim=$(ls "$work/tiny16/mav0/cam1/data" | sort | sed -n 5p)
 echo "garbage" >"$work/tiny16/mav0/cam1/data/$victim"
 expect_error "corrupt PNG names the file" "$victim" "$firebot" agc --dataset "$work/tiny16" --out "$work/agc_bad" --quiet
+expect_error "image-stats: corrupt PNG names the file" "$victim" "$firebot" image-stats --dataset "$work/tiny16" --stride 1 --quiet
 json_check "$work/agc_bad/agc.json" "not d['completed'] and len(d['frames'])==4 and '$victim' in d['error']" \
   && pass "partial agc.json kept with 4 frames and the error" || fail "partial agc.json"
 
@@ -81,6 +82,14 @@ expect_ok "simulate tiny, 12 pairs" "$firebot" simulate --preset tiny --frames 1
 expect_ok "agc on the simulated sequence" "$firebot" agc --dataset "$work/sim" --out "$work/agc_sim" --quiet --no-images
 json_check "$work/agc_sim/agc.json" "len(d['frames'])==12 and d['completed']" && pass "simulated sequence loads" || fail "simulated sequence loads"
 expect_error "unknown preset is an error" "garage-hott" "$firebot" simulate --preset garage-hott --out "$work/sim_bad"
+
+# firebot image-stats: statistics of the AGC output on the simulated sequence, then what a user can get wrong.
+expect_ok "image-stats on the simulated sequence" "$firebot" image-stats --dataset "$work/sim" --stride 3 --json "$work/stats.json" --quiet
+json_check "$work/stats.json" "d['schema']=='firebot.image-stats/1' and len(d['sequences'])==1 and d['sequences'][0]['frames']+d['sequences'][0]['frozen_skipped']==4 and d['sequences'][0]['stats']['spectrum_slope']['mean']<0 and d['sequences'][0]['stats']['temporal_noise']['n']>0 and d['sequences'][0]['stats']['temporal_noise_raw']['mean']>0" \
+  && pass "image-stats JSON: 4 frames of 12 at stride 3, a falling spectrum, temporal noise in grey levels and counts" || fail "image-stats JSON: $(head -c 600 "$work/stats.json")"
+expect_ok "image-stats prints a table with --right" "$firebot" image-stats --dataset "$work/sim" --stride 6 --right
+[[ $(grep -c "^sim " "$work/out") -eq 2 ]] && grep -q "slope" "$work/out" && pass "image-stats: one row per camera" || fail "image-stats table: $(cat "$work/out")"
+expect_error "image-stats: missing folder names the path" "error: .*/no_such_seq: sequence folder not found" "$firebot" image-stats --dataset "$work/no_such_seq"
 
 
 # firebot bench (issue 5): a small run, then what a user can get wrong.
@@ -103,6 +112,10 @@ expect_ok "report on the run file" "$firebot" report "$work/run.json" --out "$wo
   && pass "report.html with plots and report.md written" || fail "report files"
 echo '{"schema": "firebot.bench/1", "results": [' >"$work/broken_run.json"
 expect_error "report: malformed run file names the file" "broken_run.json" "$firebot" report "$work/broken_run.json" --out "$work/report_bad"
+expect_ok "realism on the run file" "$firebot" realism "$work/run.json" --image-stats "$work/stats.json" --markdown "$work/realism.md" --json "$work/realism.json" --quiet
+json_check "$work/realism.json" "d['schema']=='firebot.realism/1' and d['datasets'][0]['compared']==2 and len(d['trends'])==4 and len(d['image_stats'])==1" \
+  && grep -q "rows with recall and match rate within" "$work/realism.md" && pass "realism: two rows compared, trends, image statistics" || fail "realism output: $(head -c 600 "$work/realism.json")"
+expect_error "realism: missing run file names it" "nothere_run.json" "$firebot" realism "$work/nothere_run.json"
 expect_error "bench: --update-baseline needs --baseline" "needs --baseline" "$firebot" bench --dataset "$work/sim" --update-baseline --out "$work/r.json"
 
 # firebot eval / eval-map: trajectory and map accuracy against the simulated sequence's ground truth.

@@ -1,0 +1,77 @@
+// `firebot realism RUN.json... [--thesis FILE] [--image-stats FILE...]`:
+// the benchmark rates of simulated sequences against the thesis's tables
+// 10-12 by heat level, the thesis's trends checked on both, and the image
+// statistics beside them (reports/realism.h), as Markdown on stdout and in
+// --markdown, and as JSON in --json.
+
+#include <fstream>
+#include <iostream>
+
+#include "apps/commands.h"
+#include "core/error.h"
+#include "reports/realism_document.h"
+
+namespace firebot::cli {
+namespace {
+
+struct RealismArgs {
+  std::vector<std::string> runs;
+  std::string thesis = std::string(FIREBOT_SOURCE_DIR) + "/reports/thesis_tables.json";
+  std::vector<std::string> image_stats;
+  std::string markdown;
+  std::string json;
+  report::RealismTolerances tolerances;
+  bool quiet = false;
+};
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  if (!out) throw DataError(path, "cannot write");
+}
+
+int run(const RealismArgs& args) {
+  std::vector<report::RunFile> runs;
+  report::RealismInputs inputs;
+  for (const auto& path : args.runs) {
+    runs.push_back(report::load_run_file(path));
+    inputs.runs.emplace_back(path);
+  }
+  inputs.thesis = args.thesis;
+  const report::ThesisTables thesis = report::load_thesis_tables(args.thesis);
+  for (const auto& path : args.image_stats) inputs.image_stats.push_back(report::load_image_stats(path));
+
+  const auto comparison = report::compare_with_thesis(report::merge_runs(runs), thesis, args.tolerances);
+  const std::string markdown = report::realism_markdown(comparison, inputs);
+  if (!args.quiet) std::cout << markdown;
+  if (!args.markdown.empty()) write_text(args.markdown, markdown);
+  if (!args.json.empty()) write_text(args.json, report::realism_json(comparison, inputs).dump(1) + "\n");
+  return 0;
+}
+
+void add_realism_command(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("realism", "Benchmark runs of simulated sequences against the thesis's tables 10-12");
+  auto args = std::make_shared<RealismArgs>();
+  cmd->add_option("runs", args->runs,
+                  "Run files of `firebot bench` (each dataset is compared with the thesis table of "
+                  "its heat level: scene.json's, or cold/warm/hot in its name)")
+      ->required();
+  cmd->add_option("--thesis", args->thesis, "The thesis tables (schema firebot.thesis-tables/1)")
+      ->capture_default_str();
+  cmd->add_option("--image-stats", args->image_stats, "`firebot image-stats --json` files to add (repeatable)");
+  cmd->add_option("--markdown", args->markdown, "Write the report as Markdown");
+  cmd->add_option("--json", args->json, "Write the comparison as JSON (schema firebot.realism/1)");
+  cmd->add_option("--rate-tolerance", args->tolerances.rate_abs, "Match rate and recall: allowed absolute difference")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--keypoint-tolerance", args->tolerances.keypoints_rel, "Keypoints: allowed relative difference")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--quiet", args->quiet, "Do not print the report");
+  cmd->callback([&action, args] { action = [args] { return run(*args); }; });
+}
+
+const CommandRegistrar kRegister("realism", add_realism_command);
+
+}  // namespace
+}  // namespace firebot::cli
