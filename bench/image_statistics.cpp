@@ -108,6 +108,38 @@ double stddev(const std::vector<double>& values) {
   return std::sqrt(ss / static_cast<double>(values.size() - 1));
 }
 
+// d = offset + slope x level.
+struct Line {
+  double offset = 0.0, slope = 0.0;
+  double at(double level) const { return offset + slope * level; }
+};
+
+// Least squares of d on level, from running sums.
+struct LineFit {
+  std::size_t n = 0;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+  void add(double x, double y) {
+    ++n;
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+    syy += y * y;
+  }
+  Line line() const {
+    const double nn = static_cast<double>(n);
+    const double vxx = sxx - sx * sx / nn;
+    const double slope = vxx > 0 ? (sxy - sx * sy / nn) / vxx : 0.0;
+    return {(sy - slope * sx) / nn, slope};
+  }
+  // sqrt(sum of squared residuals / (n - 2)).
+  double residual_std(const Line& l) const {
+    const double a = l.offset, b = l.slope, nn = static_cast<double>(n);
+    const double ss = syy - 2 * a * sy - 2 * b * sxy + nn * a * a + 2 * a * b * sx + b * b * sxx;
+    return std::sqrt(std::max(0.0, ss) / (nn - 2.0));
+  }
+};
+
 // Signed frequency of DFT index k of n samples, in cycles per sample.
 double frequency(int k, int n) { return static_cast<double>(k <= n / 2 ? k : k - n) / n; }
 
@@ -272,22 +304,32 @@ double temporal_noise(const cv::Mat& a, const cv::Mat& b, const cv::Mat& pixels)
     throw Error("temporal_noise: the two frames differ in size or type");
   const cv::Mat use = usable_mask(pixels, a.size());
   const cv::Mat fa = to_double(a), fb = to_double(b);
-  std::vector<double> d;
+  std::vector<double> level, d;  // (a + b) / 2 and b - a per pixel
   for (int y = 0; y < a.rows; ++y)
     for (int x = 0; x < a.cols; ++x)
-      if (use.at<std::uint8_t>(y, x)) d.push_back(fb.at<double>(y, x) - fa.at<double>(y, x));
-  if (d.empty()) return kNaN;
-  const bool integer = is_integer_depth(a.depth());
+      if (use.at<std::uint8_t>(y, x)) {
+        level.push_back(0.5 * (fa.at<double>(y, x) + fb.at<double>(y, x)));
+        d.push_back(fb.at<double>(y, x) - fa.at<double>(y, x));
+      }
+  if (d.size() < 3) return kNaN;
   // For integer data the median of d is one of its (integer) values, so |d - m| stays integer.
   const double m = median(d);
   std::vector<double> deviation(d.size());
   for (std::size_t i = 0; i < d.size(); ++i) deviation[i] = std::abs(d[i] - m);
-  const double mad = integer ? grouped_median(std::move(deviation)) : median(std::move(deviation));
+  const double mad = is_integer_depth(a.depth()) ? grouped_median(std::move(deviation)) : median(std::move(deviation));
   const double clip = 3.5 * 1.4826 * mad;
-  std::vector<double> kept;
-  for (double v : d)
-    if (std::abs(v - m) <= clip) kept.push_back(v);
-  return kept.size() < 2 ? kNaN : stddev(kept) / std::sqrt(2.0);
+
+  Line line{m, 0.0};
+  double sigma_d = kNaN;
+  for (int pass = 0; pass < 2; ++pass) {  // the second pass clips around the fitted line
+    LineFit fit;
+    for (std::size_t i = 0; i < d.size(); ++i)
+      if (std::abs(d[i] - line.at(level[i])) <= clip) fit.add(level[i], d[i]);
+    if (fit.n < 3) return kNaN;
+    line = fit.line();
+    sigma_d = fit.residual_std(line);
+  }
+  return sigma_d / std::sqrt(2.0);
 }
 
 double column_noise(const cv::Mat& image, const cv::Mat& mask) {

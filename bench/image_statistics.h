@@ -68,17 +68,21 @@ GradientPercentiles gradient_percentiles(const cv::Mat& image, const cv::Mat& ma
 cv::Mat low_gradient_pixels(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask, double percentile = 50.0);
 
 // Temporal noise of one frame, sigma, from two consecutive frames over
-// `pixels` (non-zero = use). With d = b - a and m = median d:
-//   s = 1.4826 x median |d - m|        (robust sigma of d: MAD of a Gaussian = 0.6745 sigma)
-//   sigma = std of the d with |d - m| <= 3.5 s, divided by sqrt(2)
-// (sqrt(2): d holds two frames' noise). Subtracting m absorbs a level change
-// of the whole frame; the clip drops the pixels that motion or a moving
-// object changed, which would inflate the MAD alone (10 % of such pixels
-// raise it by about a fifth), and costs Gaussian noise 0.3 %. For integer images the median of
-// |d - m| is interpolated within its integer value (grouped median), so the
-// clip is not rounded to a whole grey level; the result includes the
-// rounding noise of the images themselves (variance 1/12 per frame). NaN
-// without pixels.
+// `pixels` (non-zero = use). With d = b - a, level = (a + b) / 2, m = median d:
+//   c = 3.5 x 1.4826 x median |d - m|   (3.5 robust sigmas: MAD of a Gaussian = 0.6745 sigma)
+//   least-squares line d = alpha + beta level over the d within c of m, refitted
+//   over the d within c of that line;
+//   sigma = rms residual of that fit / sqrt(2)
+// (sqrt(2): d holds two frames' noise). The line takes out what the AGC
+// changes between the frames: its gain moves by about 1 % from frame to
+// frame on the garage drives, which at mid-grey is a grey level, more than
+// the noise itself. The clip drops the pixels that motion or a moving object
+// changed, which would inflate any estimate (10 % of such pixels raise the
+// MAD by about a fifth), and costs Gaussian noise 0.3 %. For integer images
+// the median of |d - m| is interpolated within its integer value (grouped
+// median), so the clip does not collapse to a whole grey level; the result
+// includes the rounding noise of the images themselves (variance 1/12 per
+// frame when the noise spans several levels). NaN with fewer than 3 pixels.
 double temporal_noise(const cv::Mat& a, const cv::Mat& b, const cv::Mat& pixels = {});
 
 // Column noise amplitude: the RMS of fixed offsets of whole columns.

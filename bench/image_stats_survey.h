@@ -10,6 +10,12 @@
 // image has no temporal noise. Temporal, column and row noise leave out the
 // pixels the AGC clipped to 0 or 255 (they show no noise); the gradients,
 // spectrum and intensities take every usable pixel, as a detector does.
+// The AGC rounds twice (eq. 9, then the gain of eq. 11, about 1.6-1.9 on the
+// simulated garages), so its output levels lie about g apart: when two
+// consecutive frames' AGC parameters differ, the 8-bit temporal noise holds
+// that coarse rounding (0.5-0.7 grey levels where the sensor's noise is 0.3),
+// and when they agree the rounding repeats and hides part of the noise. The
+// raw counts' figure is the sensor's own.
 // Used by `firebot image-stats` and the simulator's realism report
 // (scripts/sim_realism.sh).
 

@@ -196,6 +196,13 @@ TEST_CASE("temporal noise of two frames with Gaussian noise sigma is sigma", "[i
     cv::Mat(scene * 50.0 + gaussian(kRows, kCols, 40.0, 17)).convertTo(b, CV_16U, 1.0, 30120.0);
     CHECK(temporal_noise(a, b) == Approx(40.0).epsilon(0.10));
   }
+  SECTION("8-bit, sigma 1, with the AGC's gain 3 % higher and 2 levels brighter in the second frame") {
+    const cv::Mat a = to_8bit(scene + gaussian(kRows, kCols, 1.0, 20));
+    cv::Mat b;
+    cv::Mat(scene + gaussian(kRows, kCols, 1.0, 21) + 128.0).convertTo(b, CV_8U, 1.03, 2.0);
+    // d spans about 0.03 x 45 (the scene's std) = 1.4 levels besides the noise.
+    CHECK(temporal_noise(a, b) == Approx(std::sqrt(1.0 + 1.0 / 12.0)).epsilon(0.10));
+  }
   SECTION("an object that moved into 10 % of the second frame is ignored") {
     const cv::Mat a = to_8bit(scene + gaussian(kRows, kCols, 3.0, 18));
     cv::Mat b = to_8bit(scene + gaussian(kRows, kCols, 3.0, 19));
