@@ -4,7 +4,10 @@
 
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -75,6 +78,68 @@ double rotation_angle_deg(const cv::Matx33d& R) {
   return std::acos(c) * 180.0 / M_PI;
 }
 
+// Welch-averaged, radially averaged power spectrum of a surface's
+// temperature: Hann-windowed N x N patches sampled every `step` metres from
+// the given corners. Returns the largest ratio of an annulus's mean power to
+// a power-law fit (a line in log-log) through the annuli from radius 2 to
+// fit_to (N = 64 samples a patch): a lattice (blocks, beams, cells of value noise) puts its power
+// into a few radii and shows as a peak there; fractal texture follows the
+// line within the estimate's scatter. `slope` gets the fit's exponent;
+// *patch_index is set to the patch being read before `field` is called.
+double spectral_peak_ratio(const std::function<double(double, double)>& field,
+                           const std::vector<cv::Point2d>& corners, double step, double& slope,
+                           std::size_t* patch_index, int fit_to) {
+  constexpr int N = 64;
+  constexpr int kRadii = N / 2;
+  std::vector<double> power(kRadii, 0.0);
+  std::vector<int> bins(kRadii, 0);
+  for (std::size_t p = 0; p < corners.size(); ++p) {
+    *patch_index = p;
+    const cv::Point2d& corner = corners[p];
+    cv::Mat patch(N, N, CV_64F);
+    double mean = 0.0;
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i < N; ++i) mean += patch.at<double>(j, i) = field(corner.x + i * step, corner.y + j * step);
+    mean /= N * N;
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i < N; ++i) {
+        const double w = (0.5 - 0.5 * std::cos(2 * M_PI * i / N)) * (0.5 - 0.5 * std::cos(2 * M_PI * j / N));
+        patch.at<double>(j, i) = (patch.at<double>(j, i) - mean) * w;
+      }
+    cv::Mat spectrum;
+    cv::dft(patch, spectrum, cv::DFT_COMPLEX_OUTPUT);
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i < N; ++i) {
+        const int fx = i <= N / 2 ? i : i - N, fy = j <= N / 2 ? j : j - N;
+        const int r = static_cast<int>(std::lround(std::hypot(fx, fy)));
+        if (r < 1 || r >= kRadii) continue;
+        const cv::Vec2d c = spectrum.at<cv::Vec2d>(j, i);
+        power[static_cast<std::size_t>(r)] += c[0] * c[0] + c[1] * c[1];
+        ++bins[static_cast<std::size_t>(r)];
+      }
+  }
+  // Least squares of log power against log radius.
+  const int r0 = 2, r1 = fit_to;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  const int n = r1 - r0 + 1;
+  for (int r = r0; r <= r1; ++r) {
+    const double x = std::log(r), y = std::log(power[r] / bins[r]);
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+  }
+  slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+  const double intercept = (sy - slope * sx) / n;
+  double worst = 0.0;
+  if (std::getenv("FIREBOT_DEBUG_SPECTRUM"))
+    for (int r = r0; r <= r1; ++r)
+      std::fprintf(stderr, "r %d power %.3g fit %.3g\n", r, power[r] / bins[r], std::exp(intercept + slope * std::log(r)));
+  for (int r = r0; r <= r1; ++r)
+    worst = std::max(worst, power[r] / bins[r] / std::exp(intercept + slope * std::log(r)));
+  return worst;
+}
+
 }  // namespace
 
 TEST_CASE("simulator value noise and samplers are deterministic and bounded", "[simulator]") {
@@ -97,6 +162,55 @@ TEST_CASE("simulator value noise and samplers are deterministic and bounded", "[
   }
   CHECK(std::abs(sum / 20000) < 0.03);
   CHECK(std::sqrt(sum2 / 20000) == Approx(1.0).epsilon(0.03));
+}
+
+TEST_CASE("simulator textures: room surfaces have no periodic peak in their spectrum", "[simulator]") {
+  // The surface temperature (texture map and per-pixel detail) of the floor,
+  // the ceiling and the walls, sampled on the texture maps' 2.5 cm grid,
+  // away from rims. Bound 2: a Welch estimate of 16 patches scatters by
+  // ~10-30 % per annulus. A replica of the former textures gave 6.4 on the
+  // walls (0.4 x 0.2 m blocks with mortar seams on value noise), 9.9 for
+  // their value noise alone (its 9 cm cells make a bump at that
+  // wavelength) and 7.6 on the ceiling (beams every 2.5 m).
+  const Scene scene(resolve_options("garage-cold", Json{{"frames", 1}}));
+  struct Surface {
+    const char* name;
+    Material material;
+    std::vector<int> faces;             // of the patches
+    std::vector<cv::Point2d> corners;  // (u, v) of the patches
+  };
+  Surface walls{"walls", Material::Wall, {}, {}}, floor{"floor", Material::Concrete, {}, {}},
+      ceiling{"ceiling", Material::Ceiling, {}, {}};
+  for (int k = 0; k < 16; ++k) {
+    walls.faces.push_back(2 + k % 4);  // x = 0, x = L, y = 0, y = W; u offset by 40 on x = L and y = W
+    walls.corners.push_back({0.5 + 0.8 * k + 40.0 * (k % 2), 0.7});
+    floor.faces.push_back(0);
+    floor.corners.push_back({0.5 + 1.1 * k, 0.5 + 0.8 * k});
+    ceiling.faces.push_back(1);
+    ceiling.corners.push_back({0.5 + 1.1 * k, 12.5 - 0.7 * k});
+  }
+  for (const Surface& s : {walls, floor, ceiling}) {
+    std::size_t patch = 0;
+    // One field per patch: spectral_peak_ratio() reads the patches in order.
+    auto field = [&](double u, double v) {
+      Hit h;
+      h.valid = true;
+      h.face = s.faces[patch];
+      h.material = s.material;
+      h.u = u;
+      h.v = v;
+      h.edge_distance = 1.0;
+      return scene.surface_temperature(h, 0.0);
+    };
+    double slope = 0.0;
+    const double ratio = spectral_peak_ratio(field, s.corners, 0.025, slope, &patch, 16);
+    INFO(s.name << ": peak ratio " << ratio << ", power-law slope " << slope);
+    CHECK(ratio < 2.0);
+    // Natural surfaces: radially averaged power falling about as f^-3 (a
+    // Brownian surface; f^-2 along a line through it).
+    CHECK(slope < -2.0);
+    CHECK(slope > -4.5);
+  }
 }
 
 TEST_CASE("simulator geometry: rendered surface points project through the written calibration", "[simulator]") {

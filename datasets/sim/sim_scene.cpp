@@ -33,28 +33,29 @@ namespace {
 // sensor's part and the measured table).
 //
 // Heat levels {smoke bottom [m], smoke [degC], LWIR absorption [1/m], haze
-// [1/m], haze [degC], fire heating, ambient rise [degC], plume}: the smoke
-// layer is largely transparent in the LWIR band (0.25-0.3 per metre: the
-// camera sees the ceiling through it, which is why thermal cameras are used
-// in smoke) at 55 / 70 / 75 degC and deepens with the heat; the plume above
-// the fires exceeds the AGC's I_max (40000 counts, about 121 degC) there, and
-// more of it in the hot run, so the masked ceiling grows (table 7). Most of
-// each image then lies between 20500 and 33000 counts with the floor near
-// 21000 and a few percent above 40000, as in the thesis's histogram (sec.
-// 5.1, fig. 5.1). An opaque layer (absorption 1.4-1.9 per metre) at 112-165
-// degC painted the upper half of every image above 40000 instead: the AGC
-// range then always reached the cap and the contrast of the rest halved.
+// [1/m], haze [degC], fire heating, ambient rise [degC], plume}, as TSC 1-3
+// (sec. 5.1, fig. 5.25): the cold run was recorded minutes after ignition,
+// with a thin warm layer at the ceiling that hardly veils it (0.08 per
+// metre at 32 degC) and a weak plume; the warm and hot runs have a deep hot
+// layer (55 / 75 degC, 0.25-0.3 per metre: largely transparent in the LWIR
+// band, the camera sees the ceiling through it, which is why thermal
+// cameras are used in smoke) whose plume above the fires exceeds the AGC's
+// I_max (40000 counts, about 121 degC), over a larger area in the hot run,
+// so that the masked ceiling grows (table 7). The layer before had 55 / 70 /
+// 75 degC at 2.62 / 2.30 / 1.95 m in all three runs: the AGC then saturated
+// 15-17 % of every image (mostly the heated ceiling) and garage-cold looked
+// like garage-hot.
 HeatProfile heat_profile(const SimOptions& o) {
   HeatProfile h{};
   switch (o.heat) {
     case HeatLevel::Cold:
-      h = {2.62, 55.0, 0.25, 0.0, 0.0, 1.0, 0.0, 1.0};
+      h = {2.75, 32.0, 0.08, 0.0, 0.0, 1.0, 0.0, 0.45};
       break;
     case HeatLevel::Warm:
-      h = {2.30, 70.0, 0.30, 0.010, 40.0, 1.6, 3.0, 1.0};
+      h = {2.30, 55.0, 0.25, 0.010, 35.0, 1.6, 2.5, 1.0};
       break;
     case HeatLevel::Hot:
-      h = {1.95, 75.0, 0.30, 0.010, 50.0, 2.4, 6.0, 1.3};
+      h = {1.90, 75.0, 0.30, 0.010, 50.0, 2.4, 6.0, 1.4};
       break;
   }
   if (!o.smoke_haze) h.haze_per_m = 0.0;
@@ -68,19 +69,89 @@ constexpr double kPlumeRise = 70.0, kPlumeSpread = 18.0;
 // the smoke's excess over 15 degC, fading out 1.5 m below the layer. Heated
 // structure, like the surroundings of the fires, shows strong and smooth
 // texture (uneven convection and thermal mass): the rise is multiplied by
-// 0.7 + n, n a value noise in [-1, 1] on a 0.25 m lattice. The thesis finds
-// the features of its fire data there, at the ceiling and around the fires
-// (sec. 5.4). The scale sets the counts: 0.2 m gave 1.4-1.9 times the
-// thesis's SIFT and FAST, 0.3 m too few FAST corners.
+// 0.7 + kHeatTextureDepth * n, n fractal noise of six octaves from a 1 m
+// lattice to 3 cm (std about 0.4; one octave's power peaks at twice its
+// lattice spacing, so this spans 2 m to 6 cm, the same f^-3 spectrum as the
+// surfaces). The thesis finds the features of its fire data there, at the
+// ceiling and around the fires (sec. 5.4). Three octaves from 0.5 m (no
+// texture below 25 cm) made a band that stood out of the spectrum.
 constexpr double kSmokeHeating = 0.5, kHeatedDepth = 1.5;
-constexpr double kHeatTextureDepth = 1.0, kHeatTextureScale = 0.25;
-// Away from the heat the surfaces are nearly isothermal: the multi-scale
-// detail is faint (0.3 of the amplitudes listed per material, i.e. 0.1-0.5
-// degC) and so is the 9 cm grain of walls, ceiling and pillars [degC]. The
-// floor has no grain: the thesis's histogram has its narrow peak there.
-// Stronger fine texture gave two to four times the thesis's SIFT counts.
-constexpr double kDetailContrast = 0.3;
-constexpr double kWallGrain = 0.36;
+constexpr double kHeatTextureDepth = 1.0, kHeatTextureLattice = 1.0;
+constexpr int kHeatTextureOctaves = 6;
+// Surface texture: fractal_noise() on lattices from kDetailLattice (3.2 m)
+// down to 5 cm (two texels of the maps; its features are 10 cm across),
+// times the material's amplitude [degC of the first octave]. Away from the
+// heat the surfaces are nearly isothermal: the fine octaves are a tenth of
+// a degree. The floor is smoothest: the thesis's histogram has its narrow
+// peak there.
+constexpr double kDetailLattice = 3.2;
+constexpr int kDetailOctaves = 7;
+double detail_amplitude(Material m) {
+  switch (m) {
+    case Material::Concrete:
+      return 0.5;
+    case Material::Wall:
+      return 0.9;
+    case Material::Ceiling:
+      return 0.9;
+    case Material::Pillar:
+      return 0.7;
+    case Material::CarBody:
+      return 0.3;
+    case Material::Tyre:
+      return 0.3;
+    case Material::Container:
+    case Material::Pallet:
+    case Material::Door:
+      return 0.35;
+    case Material::Scooter:
+      return 0.5;
+    case Material::Pipe:
+      return 1.0;
+    case Material::Tray:
+    case Material::Light:
+    case Material::Vent:
+    case Material::Sign:
+      return 0.3;
+    case Material::CarWindow:
+    case Material::Fire:
+      return 0.0;
+  }
+  return 0.0;
+}
+
+// Irregular joints (formwork panels, saw cuts, beams): lines near k * period
+// + jitter_k, jitter_k uniform in +-spread (from a hash of k), so that no
+// two gaps are alike and nothing repeats. Returns the distance to the
+// nearest line; `index` gets the index of the gap that x lies in.
+double jittered_line_distance(double x, double period, double spread, std::uint64_t seed, std::int64_t* index) {
+  auto line = [&](std::int64_t k) {
+    return period * static_cast<double>(k) + spread * (2.0 * unit_from_hash(hash_key(seed, static_cast<std::uint64_t>(k + (1 << 20)))) - 1.0);
+  };
+  const std::int64_t k0 = floor_int(x / period);
+  double best = std::numeric_limits<double>::infinity();
+  std::int64_t gap = k0;
+  for (std::int64_t k = k0 - 1; k <= k0 + 2; ++k) {
+    const double at = line(k);
+    best = std::min(best, std::abs(x - at));
+    if (x >= at) gap = k;
+  }
+  if (index) *index = gap;
+  return best;
+}
+// A joint line's profile: 1 on it, 0 beyond `width` (soft, as seam()).
+double joint(double distance, double width) { return 1.0 - smoothstep(0.5 * width, width, distance); }
+
+// Poured walls: formwork panels 2.4 m +- 0.5 m wide with a horizontal joint
+// at 0.9-1.9 m in each, joints 2 cm wide and 0.15-0.4 degC cooler (each
+// its own depth); rising damp (cooler by evaporation) up to 0.2-0.6 m and
+// run-off streaks below the ceiling, both irregular.
+constexpr double kPanelWidth = 2.4, kPanelSpread = 0.5, kJointWidth = 0.02;
+constexpr double kDampHeight = 0.4, kDampDepth = 0.6, kStreakDepth = 0.5;
+// Ceiling: downstand beams 2.5 m +- 0.6 m apart, 0.3 m wide and 0.5 degC warmer.
+constexpr double kBeamSpacing = 2.5, kBeamSpread = 0.6, kBeamWidth = 0.3, kBeamRise = 0.5;
+// Floor: saw-cut joints 6 m +- 0.8 m apart, 0.3 degC cooler.
+constexpr double kFloorJointSpacing = 6.0, kFloorJointSpread = 0.8, kFloorJointDepth = 0.3;
 
 // Surface coordinates of a point on a room face; opposite walls are offset
 // so that their textures differ.
@@ -145,24 +216,66 @@ TextureMap::TextureMap(double u0, double v0, double u1, double v1, double texel)
       values_(static_cast<std::size_t>(width_) * height_, 0.0f) {}
 
 namespace {
+// 64 unit gradients for gradient_noise() (directions (k + 0.5) 2 pi / 64).
+const std::array<cv::Vec2d, 64>& gradients() {
+  static const std::array<cv::Vec2d, 64> table = [] {
+    std::array<cv::Vec2d, 64> g;
+    for (std::size_t k = 0; k < g.size(); ++k) {
+      const double a = (static_cast<double>(k) + 0.5) * 2.0 * M_PI / static_cast<double>(g.size());
+      g[k] = {std::cos(a), std::sin(a)};
+    }
+    return g;
+  }();
+  return table;
+}
+double quintic(double t) { return t * t * t * (t * (t * 6.0 - 15.0) + 10.0); }
+}  // namespace
 
-// Multi-scale detail: octaves from 1.6 m down to 12 cm.
-double detail(double u, double v, const std::array<NoiseKey, 4>& keys, double amplitude) {
-  double sum = 0.0;
-  double scale = 1.6, amp = 1.0;
-  for (const NoiseKey& key : keys) {
-    sum += amp * noise(u / scale, v / scale, key);
-    scale *= 0.42;  // 1.6, 0.67, 0.28, 0.12 m
-    amp *= 0.62;
-  }
-  return kDetailContrast * amplitude * sum;
+double gradient_noise(double x, double y, std::uint64_t seed) {
+  const std::int64_t ix = floor_int(x), iy = floor_int(y);
+  const double fx = x - static_cast<double>(ix), fy = y - static_cast<double>(iy);
+  const auto& g = gradients();
+  auto dot = [&](std::int64_t cx, std::int64_t cy, double dx, double dy) {
+    const std::uint64_t h = mix64(seed ^ (static_cast<std::uint64_t>(cx) * 0x9e3779b97f4a7c15ULL) ^
+                                  (static_cast<std::uint64_t>(cy) * 0xc2b2ae3d27d4eb4fULL));
+    const cv::Vec2d& d = g[h >> 58];
+    return d[0] * dx + d[1] * dy;
+  };
+  const double a = dot(ix, iy, fx, fy), b = dot(ix + 1, iy, fx - 1, fy);
+  const double c = dot(ix, iy + 1, fx, fy - 1), d = dot(ix + 1, iy + 1, fx - 1, fy - 1);
+  const double sx = quintic(fx), sy = quintic(fy);
+  const double top = a + (b - a) * sx, bottom = c + (d - c) * sx;
+  // 2D gradient noise stays within +-sqrt(2) / 2: scaled to about +-1.
+  return 1.4 * (top + (bottom - top) * sy);
 }
 
-// Fine grain of concrete (aggregate, pores, dirt) on walls, ceiling and
-// pillars: one octave at 9 cm, kept in the texture maps (2.5 cm texels). It
-// would alias only where a pixel's footprint exceeds half its wavelength,
-// beyond 18 m, and is faint.
-double grain(double u, double v, const NoiseKey& key) { return kWallGrain * noise(u / 0.09, v / 0.09, key); }
+FractalKey::FractalKey(std::uint64_t seed, double longest_m, int octaves)
+    : count(std::clamp(octaves, 1, static_cast<int>(octave.size()))), frequency(1.0 / longest_m) {
+  constexpr double kGoldenAngle = 2.399963229728653;  // pi (3 - sqrt 5): no two octaves share a direction
+  const double turn = 2.0 * M_PI * unit_from_hash(hash_key(seed, 0));
+  for (int k = 0; k < count; ++k) {
+    Octave& o = octave[static_cast<std::size_t>(k)];
+    const double angle = turn + kGoldenAngle * k;
+    o.cos = std::cos(angle);
+    o.sin = std::sin(angle);
+    o.ox = 1000.0 * unit_from_hash(hash_key(seed, 1, static_cast<std::uint64_t>(k)));
+    o.oy = 1000.0 * unit_from_hash(hash_key(seed, 2, static_cast<std::uint64_t>(k)));
+    o.seed = hash_key(seed, 3, static_cast<std::uint64_t>(k));
+  }
+}
+
+double fractal_noise(double u, double v, const FractalKey& key) {
+  double sum = 0.0, amplitude = 1.0, f = key.frequency;
+  for (int k = 0; k < key.count; ++k) {
+    const FractalKey::Octave& o = key.octave[static_cast<std::size_t>(k)];
+    sum += amplitude * gradient_noise(f * (o.cos * u - o.sin * v) + o.ox, f * (o.sin * u + o.cos * v) + o.oy, o.seed);
+    f *= 2.0;
+    amplitude *= M_SQRT1_2;
+  }
+  return sum;
+}
+
+namespace {
 
 constexpr double kMapTexel = 0.025;  // texture maps [m]
 constexpr double kPlumeTexel = 0.1;  // the plume map [m]
@@ -196,6 +309,7 @@ Scene::Scene(const SimOptions& options) : heat_(heat_profile(options)), seed_(op
     fires_.push_back({{x, y, 1.0}, 1.0});
   }
   fires_.push_back({{17.6, 2.0, 1.2}, 1.8});  // the burning car
+  add_fixtures();
   for (Box& b : boxes_) {
     b.cos_yaw = std::cos(b.yaw);
     b.sin_yaw = std::sin(b.yaw);
@@ -203,13 +317,13 @@ Scene::Scene(const SimOptions& options) : heat_(heat_profile(options)), seed_(op
   for (std::size_t m = 0; m < noise_.size(); ++m) {
     MaterialNoise& n = noise_[m];
     n.seed = hash_key(seed_, 0x5ce7e, m);
-    for (std::size_t k = 0; k < n.detail.size(); ++k) n.detail[k] = NoiseKey(hash_key(n.seed, 1, k));
-    n.grain = NoiseKey(hash_key(n.seed, 2));
-    n.heat = NoiseKey(hash_key(n.seed, 3));
+    n.detail = FractalKey(hash_key(n.seed, 1), kDetailLattice, kDetailOctaves);
+    n.heat = FractalKey(hash_key(n.seed, 3), kHeatTextureLattice, kHeatTextureOctaves);
+    n.stain = FractalKey(hash_key(n.seed, 2), 0.8, 3);
     n.extra0 = NoiseKey(hash_key(n.seed, 4));
     n.extra1 = NoiseKey(hash_key(n.seed, 5));
   }
-  swirl_ = NoiseKey(hash_key(seed_, 0x5a1));
+  for (std::size_t k = 0; k < smoke_.size(); ++k) smoke_[k] = NoiseKey(hash_key(seed_, 0x5a1, k));
   build_maps();
   build_packet_boxes();
 }
@@ -237,6 +351,37 @@ void Scene::add_car(const std::string& name, double x, double y, double yaw, boo
                         yaw,
                         burning ? 45.0 : 17.0 + 0.5 * warm_c});
     }
+  // A recently parked car: the engine bay at its front and the front brakes
+  // are hot (warm_c 8: about 25 degC above the body on the hood, 15 at the
+  // brake discs), and so is the floor under the engine.
+  if (!burning && warm_c > 0.0) {
+    const cv::Vec2d engine = at(1.55, 0.0);
+    spots_.push_back({{engine[0], engine[1], 0.6}, 0.75, 3.0 * warm_c});
+    for (double across : {-0.84, 0.84}) {
+      const cv::Vec2d brake = at(1.35, across);
+      spots_.push_back({{brake[0], brake[1], 0.32}, 0.22, 2.0 * warm_c});
+    }
+  }
+}
+
+// Fittings of the garage (sec. 4.1.5): light fittings under the ceiling,
+// which warm it around them; ventilation grilles (one blowing warm air, one
+// drawing in cold); cable trays; signs; floor drains (wet, cold by
+// evaporation). Irregularly placed, few (each object costs culling).
+void Scene::add_fixtures() {
+  for (auto [x, y] : {std::pair{4.6, 5.3}, {9.7, 10.4}, {14.4, 4.6}, {15.6, 11.1}}) {
+    boxes_.push_back({"light", Material::Light, {x, y, kHeight - 0.035}, {0.6, 0.08, 0.035}, 0.0, 34.0});
+    spots_.push_back({{x, y, kHeight}, 0.6, 4.0});
+  }
+  boxes_.push_back({"vent_warm", Material::Vent, {6.2, kWidth - 0.03, 2.3}, {0.35, 0.03, 0.2}, 0.0, 21.0});
+  spots_.push_back({{6.2, kWidth, 2.6}, 0.7, 2.5});
+  boxes_.push_back({"vent_cold", Material::Vent, {kLength - 0.03, 11.6, 2.45}, {0.03, 0.3, 0.25}, 0.0, 10.0});
+  spots_.push_back({{kLength, 11.6, 2.0}, 0.6, -1.5});
+  boxes_.push_back({"tray_x", Material::Tray, {10.5, 4.3, kHeight - 0.22}, {8.0, 0.15, 0.025}, 0.0, 16.0});
+  boxes_.push_back({"tray_y", Material::Tray, {8.4, 8.2, kHeight - 0.3}, {5.8, 0.12, 0.025}, M_PI / 2, 16.0});
+  boxes_.push_back({"sign_exit", Material::Sign, {0.012, 10.9, 1.95}, {0.012, 0.35, 0.2}, 0.0, 13.0});
+  boxes_.push_back({"sign_bay", Material::Sign, {13.6, 0.012, 2.05}, {0.45, 0.012, 0.18}, 0.0, 13.5});
+  for (auto [x, y] : {std::pair{7.7, 7.1}, {14.3, 10.6}, {4.9, 3.6}}) spots_.push_back({{x, y, 0.0}, 0.45, -1.8});
 }
 
 Hit Scene::cast_room(const cv::Vec3d& o, const cv::Vec3d& d) const {
@@ -519,82 +664,89 @@ double Scene::fire_heating(const cv::Vec3d& p) const {
   return heat_.fire_heating * heating;
 }
 
+double Scene::spot_heating(const cv::Vec3d& p) const {
+  double T = 0.0;
+  for (const ThermalSpot& spot : spots_) {
+    const cv::Vec3d d = p - spot.centre;
+    const double q = d.dot(d) / (spot.radius * spot.radius);
+    if (q < 9.0) T += spot.rise_c * std::exp(-q);
+  }
+  return T;
+}
+
 double Scene::smooth_temperature(Material m, const cv::Vec3d& p, double u, double v, double base_c) const {
   const MaterialNoise& n = noise_[static_cast<std::size_t>(m)];
-  double T = base_c + heat_.ambient_rise_c;
+  double T = base_c + heat_.ambient_rise_c + detail_amplitude(m) * fractal_noise(u, v, n.detail);
   switch (m) {
     case Material::Fire:
       break;  // see surface_temperature()
-    case Material::Concrete:
-      T += detail(u, v, n.detail, 0.55);
-      // Painted bay lines (lower emissivity).
+    case Material::Concrete: {
+      // Painted bay lines (lower emissivity) and saw-cut joints.
       T -= 0.9 * (seam(v - 0.4, 2.8, 0.10) + seam(u, 5.0, 0.10) * (v < 3.2 || v > 11.8 ? 1.0 : 0.0));
+      const double du = jittered_line_distance(u, kFloorJointSpacing, kFloorJointSpread, n.seed, nullptr);
+      const double dv = jittered_line_distance(v, kFloorJointSpacing, kFloorJointSpread, n.seed + 1, nullptr);
+      T -= kFloorJointDepth * std::max(joint(du, kJointWidth), joint(dv, kJointWidth));
       break;
-    case Material::Wall:
-      T += detail(u, v, n.detail, 0.45) + grain(u, v, n.grain);
+    }
+    case Material::Wall: {
+      std::int64_t panel = 0;
+      const double d_vertical = jittered_line_distance(u, kPanelWidth, kPanelSpread, n.seed, &panel);
+      const std::uint64_t h = hash_key(n.seed, 7, static_cast<std::uint64_t>(panel + (1 << 20)));
+      const double joint_height = 0.9 + 1.0 * unit_from_hash(h);
+      const double depth = 0.15 + 0.25 * unit_from_hash(mix64(h));
+      T -= depth * std::max(joint(d_vertical, kJointWidth), joint(std::abs(v - joint_height), kJointWidth));
+      // Rising damp up to an irregular line, run-off streaks from the ceiling.
+      const double damp_top = kDampHeight * (1.0 + 0.5 * fractal_noise(u, 0.0, n.stain));
+      T -= kDampDepth * (1.0 - smoothstep(0.5 * damp_top, damp_top, v));
+      T -= kStreakDepth * std::max(0.0, fractal_noise(u, 0.15 * v, n.stain)) * smoothstep(0.5, kHeight, v);
       break;
+    }
     case Material::Ceiling:
-      T += detail(u, v, n.detail, 0.5) + grain(u, v, n.grain) +
-           0.9 * (1.0 - smoothstep(0.15, 0.3, seam_distance(u, 2.5)));
-      break;
-    case Material::Pillar:
-      T += detail(u, v, n.detail, 0.4) + grain(u, v, n.grain);
-      break;
-    case Material::CarBody:
-      T += detail(u, v, n.detail, 0.5);
+      T += kBeamRise * joint(jittered_line_distance(u, kBeamSpacing, kBeamSpread, n.seed, nullptr), kBeamWidth);
       break;
     case Material::CarWindow:
       // Glass reflects the (cold) ceiling: smooth reflections.
       T += 1.2 * noise(u * 0.8, v * 2.0, n.extra0);
       break;
-    case Material::Tyre:
-      T += detail(u, v, n.detail, 0.4);
-      break;
     case Material::Container:
       // Corrugated steel: ribs every 0.3 m.
-      T += detail(u, v, n.detail, 0.5) + 0.7 * std::sin(2 * M_PI * u / 0.3);
+      T += 0.7 * std::sin(2 * M_PI * u / 0.3);
       break;
-    case Material::Pallet:
-      T += detail(u, v, n.detail, 0.5);
+    case Material::Sign: {
+      // A pictogram and lettering in paint of another emissivity: bars at
+      // hashed places, different on each sign.
+      const std::int64_t cell = floor_int(u / 0.07) * 7 + floor_int(v / 0.09);
+      T += 2.5 * (unit_from_hash(hash_key(n.seed, 9, static_cast<std::uint64_t>(cell + (1 << 20)))) < 0.35 ? 1.0 : 0.0);
       break;
-    case Material::Scooter:
-      T += detail(u, v, n.detail, 0.7);
-      break;
-    case Material::Door:
-      T += detail(u, v, n.detail, 0.4);
-      break;
-    case Material::Pipe:
-      T += detail(u, v, n.detail, 1.5);
+    }
+    default:
       break;
   }
+  T += spot_heating(p);
   // Heating by the fires and by the smoke above, with the texture of heated structure.
   const double smoke_heat =
       (heat_.smoke_c - 15.0) * kSmokeHeating * smoothstep(heat_.smoke_bottom_z - kHeatedDepth, kHeight, p[2]);
-  const double texture = 0.7 + kHeatTextureDepth * noise(u / kHeatTextureScale, v / kHeatTextureScale, n.heat);
+  const double texture = 0.7 + kHeatTextureDepth * fractal_noise(u, v, n.heat);
   return T + (fire_heating(p) + smoke_heat) * texture;
 }
 
 double Scene::fine_temperature(const Hit& h) const {
-  const MaterialNoise& n = noise_[static_cast<std::size_t>(h.material)];
   const double u = h.u, v = h.v;
   double T = 0.0;
   switch (h.material) {
     case Material::Fire:
       return 0.0;
     case Material::Concrete:
-      T -= kFloorJointDepth *
-           (seam(u, kFloorJointPeriod, kFloorJointWidth) + seam(v, kFloorJointPeriod, kFloorJointWidth));
-      break;
-    case Material::Wall: {
-      // Concrete blocks 0.4 x 0.2 m with mortar seams, staggered rows; each
-      // block differs a little (moisture, cure).
-      const std::int64_t row = floor_int(v / kBlockHeight);
-      const double shifted = u + (row % 2 == 0 ? 0.0 : 0.5 * kBlockLength);
-      T -= kMortarDepth * std::max(seam(v, kBlockHeight, kMortarWidth), seam(shifted, kBlockLength, kMortarWidth));
-      T += block_offset(n.seed, floor_int(shifted / kBlockLength), row);
-      break;
-    }
+    case Material::Wall:
     case Material::Ceiling:
+    case Material::Light:
+    case Material::Sign:
+      break;  // all in the maps
+    case Material::Tray:
+      T = seam_detail<Material::Tray>(u, v);
+      break;
+    case Material::Vent:
+      T = seam_detail<Material::Vent>(u, v);
       break;
     case Material::Pillar:
       T = seam_detail<Material::Pillar>(u, v);
@@ -643,6 +795,17 @@ double Scene::surface_temperature(const Hit& h, double t_s) const {
   return smooth + fine_temperature(h);
 }
 
+double Scene::smoke_structure(double x, double y, double t_s) const {
+  double sum = 0.0;
+  for (int k = 0; k < kSmokeOctaves; ++k) {
+    const SmokeOctave& o = kSmokeOctave[k];
+    const double u = o.frequency * (o.cos * x - o.sin * y) + o.drift_u * t_s;
+    const double v = o.frequency * (o.sin * x + o.cos * y) + o.drift_v * t_s;
+    sum += o.amplitude * noise(u, v, smoke_[static_cast<std::size_t>(k)]);
+  }
+  return sum;
+}
+
 double Scene::apparent_temperature(const cv::Vec3d& o, const cv::Vec3d& d, const Hit& h, double t_s) const {
   double T = surface_temperature(h, t_s);
   const double dir_len = cv::norm(d);
@@ -652,9 +815,12 @@ double Scene::apparent_temperature(const cv::Vec3d& o, const cv::Vec3d& d, const
     const double t_enter = std::max(0.0, (heat_.smoke_bottom_z - o[2]) / d[2]);
     const double length = (h.depth - t_enter) * dir_len;
     if (length > 0) {
-      const double swirl = kSwirl * noise(h.point[0] * 0.7 + 0.3 * t_s, h.point[1] * 0.7, swirl_);
-      const double smoke_T = heat_.smoke_c + plume_.sample(h.point[0], h.point[1]) + swirl;
-      const double opacity = 1.0 - std::exp(static_cast<float>(-heat_.smoke_absorption * length));
+      const cv::Vec3d middle = o + 0.5 * (t_enter + h.depth) * d;
+      const double plumes = smoke_structure(middle[0], middle[1], t_s);
+      const double smoke_T = heat_.smoke_c + plume_.sample(h.point[0], h.point[1]) +
+                             kSmokeTextureShare * (heat_.smoke_c - 15.0) * plumes;
+      const double absorption = heat_.smoke_absorption * (1.0 + kSmokeDensity * plumes);
+      const double opacity = 1.0 - std::exp(static_cast<float>(-absorption * length));
       T = T + (smoke_T - T) * opacity;
     }
   }

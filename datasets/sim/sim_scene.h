@@ -1,11 +1,13 @@
 #pragma once
-// The mock-up parking garage (fig. 4.1): boxes and vertical cylinders inside
-// a 20 x 15 x 3 m room. Surfaces carry a temperature, not a colour: a base
-// temperature per material plus procedural detail at several scales (noise,
-// seams, edges, windows, tyres), heating around the fires, and a hot smoke
-// layer under the ceiling whose depth and temperature grow with the heat level.
-// The smooth, static part of the room faces' temperature is precomputed into
-// texture maps when the scene is built, so that rendering reads it back.
+// The mock-up parking garage (fig. 4.1, sec. 4.1.5's TSC garage): boxes and
+// vertical cylinders inside a 20 x 15 x 3 m room. Surfaces carry a
+// temperature, not a colour: a base temperature per material plus fractal
+// texture (poured concrete, stains, formwork joints), seams, edges, windows,
+// tyres, warm and cold spots (lights, vents, drains, engines and brakes),
+// heating around the fires, and a smoke layer under the ceiling with drifting
+// plumes whose depth and temperature grow with the heat level. The smooth,
+// static part of every surface's temperature is precomputed into texture
+// maps when the scene is built, so that rendering reads it back.
 
 #include <algorithm>
 #include <array>
@@ -22,8 +24,8 @@ namespace firebot::sim {
 
 enum class Material {
   Concrete,  // floor
-  Wall,      // block walls with mortar seams
-  Ceiling,   // concrete slab with beams
+  Wall,      // poured concrete walls with formwork joints
+  Ceiling,   // concrete slab with irregularly spaced beams
   Pillar,
   CarBody,
   CarWindow,  // glass: low emissivity, shows the cold reflected ceiling
@@ -34,7 +36,12 @@ enum class Material {
   Door,  // sectional garage door
   Pipe,  // warm pipes under the ceiling
   Fire,  // burning barrel or car
+  Tray,   // cable trays under the ceiling: galvanised steel with cables
+  Light,  // ceiling light fittings (warm)
+  Vent,   // ventilation grilles on the walls
+  Sign,   // painted signs on the walls
 };
+constexpr std::size_t kMaterialCount = 17;
 
 struct Box {
   std::string name;
@@ -92,6 +99,39 @@ struct HeatProfile {
   double ambient_rise_c;  // general warming of the garage
   double plume_scale;     // strength of the hot plume above the fires
 };
+
+// A warm (rise > 0) or cold spot: rise_c * exp(-d^2 / radius^2) at distance
+// d from its centre, on every surface near it (baked into the maps).
+struct ThermalSpot {
+  cv::Vec3d centre;
+  double radius, rise_c;
+};
+
+// One field of fractal_noise(): per octave a rotation and an offset of the
+// coordinates and a seed of its gradients, drawn from a seed.
+struct FractalKey {
+  struct Octave {
+    double cos = 1, sin = 0, ox = 0, oy = 0;
+    std::uint64_t seed = 0;
+  };
+  std::array<Octave, 8> octave{};
+  int count = 0;
+  double frequency = 1;  // of the first octave [1/m]
+  FractalKey() = default;
+  FractalKey(std::uint64_t seed, double longest_m, int octaves);
+};
+
+// Fractal gradient noise: octave k has lattice spacing longest_m / 2^k (its
+// power peaks at twice that wavelength) and amplitude 2^(-k/2) (the first
+// 1), so that the radially averaged power falls as f^-3 (a Brownian surface, Hurst exponent 1/2: f^-2 along any line
+// through it, as measured profiles of concrete and rough natural surfaces).
+// Each octave is Perlin gradient noise with quintic fade on hashed (not
+// tabled) gradients, its coordinates rotated by the golden angle times k
+// plus a random angle and offset, so that no lattice direction or period is
+// shared between octaves and none repeats. Values are within about [-2, 2],
+// the std of one octave about 0.3. For building the maps: not per pixel.
+double fractal_noise(double u, double v, const FractalKey& key);
+double gradient_noise(double x, double y, std::uint64_t seed);  // one octave, in about [-1, 1]
 
 // Selects one field of value_noise(): an offset into its lattice and a
 // scrambling of the lattice index, both derived from a seed.
@@ -192,12 +232,12 @@ class Scene {
  private:
   // Noise fields of one material (each seeded from the scene seed and the material).
   struct MaterialNoise {
-    std::array<NoiseKey, 4> detail;
-    NoiseKey grain;
-    NoiseKey heat, extra0, extra1;
+    FractalKey detail, heat, stain;
+    NoiseKey extra0, extra1;
     std::uint64_t seed = 0;
   };
   void add_car(const std::string& name, double x, double y, double yaw, bool burning, double warm_c);
+  void add_fixtures();  // lights, vents, cable trays, signs, drains
   Hit cast_room(const cv::Vec3d& o, const cv::Vec3d& d) const;
   void cast_box(std::size_t i, const cv::Vec3d& o, const cv::Vec3d& d, Hit& best) const;
   void cast_cylinder(std::size_t i, const cv::Vec3d& o, const cv::Vec3d& d, Hit& best) const;
@@ -208,15 +248,19 @@ class Scene {
   // Seams, blocks and edges: sharp detail computed per pixel.
   double fine_temperature(const Hit& h) const;
   double fire_heating(const cv::Vec3d& p) const;
+  double spot_heating(const cv::Vec3d& p) const;
+  // Plumes in the smoke layer over the floor point (x, y) at time t_s: in about [-1, 1].
+  double smoke_structure(double x, double y, double t_s) const;
   void build_maps();
   std::vector<Box> boxes_;
   std::vector<Cylinder> cylinders_;
   std::vector<FireSource> fires_;
+  std::vector<ThermalSpot> spots_;
   HeatProfile heat_{};
   std::uint64_t seed_;
   int threads_;                          // for building the maps (0 = hardware)
-  std::array<MaterialNoise, 13> noise_;  // by Material
-  NoiseKey swirl_;
+  std::array<MaterialNoise, kMaterialCount> noise_;  // by Material
+  std::array<NoiseKey, 3> smoke_;                    // the plumes' octaves (internal::kSmokeOctaves)
   // smooth_temperature() of every surface but the flames: the room faces
   // (index = Hit::face), then per box its six faces from box_maps_[i] on and
   // per cylinder side, top and bottom from cylinder_maps_[i] on (-1: fire).

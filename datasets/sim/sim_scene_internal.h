@@ -38,14 +38,28 @@ constexpr double kEps = 1e-9;
   return 1.0 - smoothstep(0.5 * width, width, seam_distance(x, period));
 }
 
-constexpr double kSwirl = 1.0;  // smoke temperature swirl [degC]
+// The smoke layer's plumes (Scene::smoke_structure()): value noise in
+// octaves of the horizontal position, each rotated differently and drifting
+// with the ceiling jet (0.2-0.5 m/s, faster at finer scales: eddies), read at
+// the middle of the ray's path through the layer. The sum is in about
+// [-1, 1]: it modulates the smoke's temperature by kSmokeTextureShare of its
+// excess over 15 degC and its absorption by kSmokeDensity (rolls of denser,
+// hotter smoke between thinner gaps, fig. 5.25).
+struct SmokeOctave {
+  double frequency;  // [1/m]
+  double amplitude;
+  double cos, sin;          // rotation of the coordinates
+  double drift_u, drift_v;  // [1/s] in the rotated noise coordinates
+};
+constexpr int kSmokeOctaves = 3;
+constexpr SmokeOctave kSmokeOctave[kSmokeOctaves] = {
+    {0.35, 0.55, 0.8, 0.6, 0.09, 0.02},  // 2.9 m rolls
+    {0.9, 0.30, -0.28, 0.96, 0.2, -0.12},
+    {2.2, 0.15, 0.6, -0.8, 0.55, 0.35},
+};
+constexpr double kSmokeTextureShare = 0.15, kSmokeDensity = 0.6;
 
-// Fine detail of the room faces [degC] (Scene::fine_temperature()): expansion
-// joints of the floor, concrete blocks of the walls (rows staggered by half a
-// block) with mortar seams, and a warmer rim along the edges of every structure.
-constexpr double kFloorJointPeriod = 6.0, kFloorJointWidth = 0.02, kFloorJointDepth = 0.5;
-constexpr double kBlockHeight = 0.2, kBlockLength = 0.4, kMortarWidth = 0.012, kMortarDepth = 0.35;
-constexpr double kBlockSpread = 0.25;  // per-block offsets are uniform in +-kBlockSpread
+// A warmer rim along the edges of every structure (corners exchange heat differently).
 constexpr double kRimWidth = 0.025, kRimRise = 0.6;
 
 // Fine detail of the objects [degC]: most materials have straight seams
@@ -76,6 +90,10 @@ constexpr SeamSet seams_of(Material m) {
       return {2, {{-1.2, false, 0.55, 0.03}, {-0.4, true, 0.6, 0.015}}};
     case Material::Pipe:  // brackets and insulation joints
       return {1, {{-6.0, true, 1.5, 0.05}, {}}};
+    case Material::Tray:  // warm cables along the tray, its rungs across
+      return {2, {{0.8, false, 0.05, 0.015}, {-0.8, true, 0.3, 0.03}}};
+    case Material::Vent:  // the grille's louvres
+      return {1, {{-1.5, false, 0.05, 0.012}, {}}};
     default:
       return {0, {}};
   }
@@ -92,14 +110,6 @@ template <Material M>
 // Tyres: rings of radius kTyreRing around centres every kTyreCell along u.
 constexpr double kTyreCell = 0.64, kTyreRing = 0.32, kTyreRingPeriod = 0.18, kTyreRingWidth = 0.03, kTyreRingRise = 1.2;
 constexpr double kWindowFrame = 0.06, kWindowFrameRise = 4.0;  // [m], [degC]
-
-// Offset of concrete block (column, row) of a wall (each block differs a
-// little: moisture, cure).
-inline double block_offset(std::uint64_t material_seed, std::int64_t column, std::int64_t row) {
-  const auto c = static_cast<std::uint64_t>(column + 1000);
-  const std::uint64_t h = mix64(material_seed ^ (c << 20) ^ static_cast<std::uint64_t>(row + 1000));
-  return kBlockSpread * (2.0 * unit_from_hash(h) - 1.0);
-}
 
 // The lattice of value_noise(): 256 x 256 uniform values in [-1, 1] from a
 // fixed hash, built once. Reading four corners from it is several times

@@ -227,7 +227,6 @@ inline bool Scene::may_hit_lanes(int id, const cv::Vec3f& o, const Rays<F>& rays
 // surface_temperature() of room face `face` at the world points (px, py, pz).
 template <class F>
 inline F Scene::room_surface_lanes(int face, F px, F py, F pz) const {
-  using I = IntOf<F>;
   // Surface coordinates as room_face_coordinates().
   F u = px, v = py;
   if (face == 2 || face == 3) {
@@ -242,22 +241,8 @@ inline F Scene::room_surface_lanes(int face, F px, F py, F pz) const {
 
   // The smooth map, then fine_temperature().
   F T = maps_[static_cast<std::size_t>(face)].sample_lanes(u, v);
+  // Of fine_temperature() only the rim: the rest of the room faces' detail is in the maps.
   using namespace internal;
-  if (face == 0) {
-    const auto period = static_cast<float>(kFloorJointPeriod), width = static_cast<float>(kFloorJointWidth);
-    T -= static_cast<float>(kFloorJointDepth) * (seam_lanes(u, period, width) + seam_lanes(v, period, width));
-  } else if (face >= 2) {
-    const auto height = static_cast<float>(kBlockHeight), length = static_cast<float>(kBlockLength);
-    const auto mortar = static_cast<float>(kMortarWidth);
-    const I row = floor_int(v * (1.0f / height));
-    const F shifted = u + ((row & 1) != 0 ? splat<F>(0.5f * length) : splat<F>(0.0f));
-    T -= static_cast<float>(kMortarDepth) * max(seam_lanes(v, height, mortar), seam_lanes(shifted, length, mortar));
-    const I column = floor_int(shifted * (1.0f / length));
-    const std::uint64_t seed = noise_[static_cast<std::size_t>(Material::Wall)].seed;
-    F offset;
-    for (int k = 0; k < Lanes<F>::n; ++k) offset[k] = static_cast<float>(block_offset(seed, column[k], row[k]));
-    T += offset;
-  }
   T += edge < static_cast<float>(kRimWidth) ? splat<F>(static_cast<float>(kRimRise)) : splat<F>(0.0f);
   return T;
 }
@@ -269,7 +254,7 @@ template <class F>
 inline F Scene::atmosphere_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, F px, F py, F pz, F T,
                                  double t_s) const {
   using I = IntOf<F>;
-  using internal::kEps, internal::kSwirl;
+  using namespace internal;
   const auto smoke_bottom = static_cast<float>(heat_.smoke_bottom_z);
   const I rising = (pz > smoke_bottom) & (rays.z > static_cast<float>(kEps));
   if (any(rising)) {
@@ -277,10 +262,21 @@ inline F Scene::atmosphere_lanes(const cv::Vec3f& o, const Rays<F>& rays, F t, F
     const F length = (t - t_enter) * rays.length;
     const I inside = rising & (length > 0.0f);
     if (any(inside)) {
-      const F swirl =
-          static_cast<float>(kSwirl) * noise_lanes(px * 0.7f + static_cast<float>(0.3 * t_s), py * 0.7f, swirl_);
-      const F smoke_T = static_cast<float>(heat_.smoke_c) + plume_.sample_lanes(px, py) + swirl;
-      const F opacity = 1.0f - exp_nonpositive(-static_cast<float>(heat_.smoke_absorption) * length);
+      // As smoke_structure(), at the middle of the path through the layer.
+      const F t_middle = 0.5f * (t_enter + t);
+      const F mx = o[0] + t_middle * rays.x, my = o[1] + t_middle * rays.y;
+      F plumes = splat<F>(0.0f);
+      for (int k = 0; k < kSmokeOctaves; ++k) {
+        const SmokeOctave& so = kSmokeOctave[k];
+        const auto f = static_cast<float>(so.frequency), c = static_cast<float>(so.cos), s = static_cast<float>(so.sin);
+        const F u = f * (c * mx - s * my) + static_cast<float>(so.drift_u * t_s);
+        const F v = f * (s * mx + c * my) + static_cast<float>(so.drift_v * t_s);
+        plumes += static_cast<float>(so.amplitude) * noise_lanes(u, v, smoke_[static_cast<std::size_t>(k)]);
+      }
+      const F smoke_T = static_cast<float>(heat_.smoke_c) + plume_.sample_lanes(px, py) +
+                        static_cast<float>(kSmokeTextureShare * (heat_.smoke_c - 15.0)) * plumes;
+      const F absorption = static_cast<float>(heat_.smoke_absorption) * (1.0f + static_cast<float>(kSmokeDensity) * plumes);
+      const F opacity = 1.0f - exp_nonpositive(-absorption * length);
       T = inside ? T + (smoke_T - T) * opacity : T;
     }
   }
