@@ -76,7 +76,7 @@ constexpr double kPlumeRise = 70.0, kPlumeSpread = 18.0;
 // ceiling and around the fires (sec. 5.4). Three octaves from 0.5 m (no
 // texture below 25 cm) made a band that stood out of the spectrum.
 constexpr double kSmokeHeating = 0.5, kHeatedDepth = 1.5;
-constexpr double kHeatTextureDepth = 1.0, kHeatTextureLattice = 1.0;
+constexpr double kHeatTextureDepth = 0.8, kHeatTextureLattice = 1.0, kHeatTextureGain = 0.5;
 constexpr int kHeatTextureOctaves = 6;
 // Surface texture: fractal_noise() on lattices from kDetailLattice (3.2 m)
 // down to 5 cm (two texels of the maps; its features are 10 cm across),
@@ -89,30 +89,30 @@ constexpr int kDetailOctaves = 7;
 double detail_amplitude(Material m) {
   switch (m) {
     case Material::Concrete:
-      return 0.5;
+      return 0.25;
     case Material::Wall:
-      return 0.9;
+      return 0.45;
     case Material::Ceiling:
-      return 0.9;
+      return 0.45;
     case Material::Pillar:
-      return 0.7;
+      return 0.35;
     case Material::CarBody:
-      return 0.3;
+      return 0.15;
     case Material::Tyre:
-      return 0.3;
+      return 0.15;
     case Material::Container:
     case Material::Pallet:
     case Material::Door:
-      return 0.35;
+      return 0.2;
     case Material::Scooter:
-      return 0.5;
+      return 0.25;
     case Material::Pipe:
-      return 1.0;
+      return 0.5;
     case Material::Tray:
     case Material::Light:
     case Material::Vent:
     case Material::Sign:
-      return 0.3;
+      return 0.15;
     case Material::CarWindow:
     case Material::Fire:
       return 0.0;
@@ -249,8 +249,8 @@ double gradient_noise(double x, double y, std::uint64_t seed) {
   return 1.4 * (top + (bottom - top) * sy);
 }
 
-FractalKey::FractalKey(std::uint64_t seed, double longest_m, int octaves)
-    : count(std::clamp(octaves, 1, static_cast<int>(octave.size()))), frequency(1.0 / longest_m) {
+FractalKey::FractalKey(std::uint64_t seed, double longest_m, int octaves, double gain_per_octave)
+    : count(std::clamp(octaves, 1, static_cast<int>(octave.size()))), frequency(1.0 / longest_m), gain(gain_per_octave) {
   constexpr double kGoldenAngle = 2.399963229728653;  // pi (3 - sqrt 5): no two octaves share a direction
   const double turn = 2.0 * M_PI * unit_from_hash(hash_key(seed, 0));
   for (int k = 0; k < count; ++k) {
@@ -270,7 +270,7 @@ double fractal_noise(double u, double v, const FractalKey& key) {
     const FractalKey::Octave& o = key.octave[static_cast<std::size_t>(k)];
     sum += amplitude * gradient_noise(f * (o.cos * u - o.sin * v) + o.ox, f * (o.sin * u + o.cos * v) + o.oy, o.seed);
     f *= 2.0;
-    amplitude *= M_SQRT1_2;
+    amplitude *= key.gain;
   }
   return sum;
 }
@@ -318,7 +318,7 @@ Scene::Scene(const SimOptions& options) : heat_(heat_profile(options)), seed_(op
     MaterialNoise& n = noise_[m];
     n.seed = hash_key(seed_, 0x5ce7e, m);
     n.detail = FractalKey(hash_key(n.seed, 1), kDetailLattice, kDetailOctaves);
-    n.heat = FractalKey(hash_key(n.seed, 3), kHeatTextureLattice, kHeatTextureOctaves);
+    n.heat = FractalKey(hash_key(n.seed, 3), kHeatTextureLattice, kHeatTextureOctaves, kHeatTextureGain);
     n.stain = FractalKey(hash_key(n.seed, 2), 0.8, 3);
     n.extra0 = NoiseKey(hash_key(n.seed, 4));
     n.extra1 = NoiseKey(hash_key(n.seed, 5));

@@ -117,13 +117,14 @@ struct FractalKey {
   std::array<Octave, 8> octave{};
   int count = 0;
   double frequency = 1;  // of the first octave [1/m]
+  double gain = 0.7071067811865476;  // amplitude ratio of successive octaves
   FractalKey() = default;
-  FractalKey(std::uint64_t seed, double longest_m, int octaves);
+  FractalKey(std::uint64_t seed, double longest_m, int octaves, double gain = 0.7071067811865476);
 };
 
 // Fractal gradient noise: octave k has lattice spacing longest_m / 2^k (its
-// power peaks at twice that wavelength) and amplitude 2^(-k/2) (the first
-// 1), so that the radially averaged power falls as f^-3 (a Brownian surface, Hurst exponent 1/2: f^-2 along any line
+// power peaks at twice that wavelength) and amplitude gain^k; the default
+// gain 2^(-1/2) makes the radially averaged power fall as f^-3 (a Brownian surface, Hurst exponent 1/2: f^-2 along any line
 // through it, as measured profiles of concrete and rough natural surfaces).
 // Each octave is Perlin gradient noise with quintic fade on hashed (not
 // tabled) gradients, its coordinates rotated by the golden angle times k
