@@ -523,7 +523,9 @@ TEST_CASE("simulator loop closures of the garage drive", "[simulator]") {
     CHECK(cv::norm(a.position - b.position) <= 0.5);
   }
   // Each preset drives its own path, clear of every object (0.3 m from the
-  // camera to any footprint: the robot is about half a metre wide).
+  // camera to any footprint: the robot is about half a metre wide) that
+  // reaches below 1 m; the robot passes under the fittings on the ceiling
+  // and the walls (trays, lights, vents, signs).
   std::vector<Trajectory> drives;
   for (const char* preset : {"garage-cold", "garage-warm", "garage-hot"}) {
     const Simulator s(resolve_options(preset, Json{{"frames", 10}}));
@@ -531,6 +533,7 @@ TEST_CASE("simulator loop closures of the garage drive", "[simulator]") {
     for (double t = 0; t < s.trajectory().duration(); t += 0.1) {
       const cv::Vec3d p = s.trajectory().state(t).position;
       for (const Box& b : s.scene().boxes()) {
+        if (b.center[2] - b.half[2] > 1.0) continue;
         const cv::Vec2d d(p[0] - b.center[0], p[1] - b.center[1]);
         const double along = std::abs(b.cos_yaw * d[0] + b.sin_yaw * d[1]) - b.half[0];
         const double across = std::abs(-b.sin_yaw * d[0] + b.cos_yaw * d[1]) - b.half[1];

@@ -49,7 +49,7 @@ HeatProfile heat_profile(const SimOptions& o) {
   HeatProfile h{};
   switch (o.heat) {
     case HeatLevel::Cold:
-      h = {2.75, 32.0, 0.08, 0.0, 0.0, 1.0, 0.0, 0.45};
+      h = {2.70, 38.0, 0.08, 0.0, 0.0, 1.0, 0.0, 0.7};
       break;
     case HeatLevel::Warm:
       h = {2.30, 55.0, 0.25, 0.010, 35.0, 1.6, 2.5, 1.0};
@@ -86,7 +86,7 @@ constexpr int kHeatTextureOctaves = 6;
 // peak there.
 constexpr double kDetailLattice = 3.2;
 constexpr int kDetailOctaves = 7;
-double detail_amplitude(Material m) {
+double detail_amplitude_base(Material m) {
   switch (m) {
     case Material::Concrete:
       return 0.25;
@@ -118,6 +118,42 @@ double detail_amplitude(Material m) {
       return 0.0;
   }
   return 0.0;
+}
+double detail_amplitude(Material m) {
+  // 0.6 of the values below: at them (measured on the first 600 frames,
+  // stride 20, with the sensor effects) SIFT found 1632 / 1116 / 739
+  // keypoints cold / warm / hot, 1.5-2.8 times the thesis's.
+  return 0.6 * detail_amplitude_base(m);
+}
+
+// How strongly a surface follows the heating by the fires and the smoke:
+// thin steel (trays, light housings, signs, pipes, the container's sheet)
+// has little thermal mass and heats faster than the concrete around it;
+// wood and rubber conduct poorly. This gives the heated structure under the
+// smoke its contrast (the corners the thesis finds at the ceiling, sec.
+// 5.4): with one response for all, FAST found 388 corners per hot frame
+// against the thesis's 844.
+double heating_response(Material m) {
+  switch (m) {
+    case Material::Tray:
+    case Material::Sign:
+      return 1.5;
+    case Material::Light:
+    case Material::Pipe:
+    case Material::Container:
+      return 1.3;
+    case Material::CarBody:
+    case Material::Door:
+    case Material::Vent:
+    case Material::Scooter:
+      return 1.2;
+    case Material::Pallet:
+      return 0.8;
+    case Material::Tyre:
+      return 0.9;
+    default:
+      return 1.0;
+  }
 }
 
 // Irregular joints (formwork panels, saw cuts, beams): lines near k * period
@@ -727,10 +763,10 @@ double Scene::smooth_temperature(Material m, const cv::Vec3d& p, double u, doubl
   const double smoke_heat =
       (heat_.smoke_c - 15.0) * kSmokeHeating * smoothstep(heat_.smoke_bottom_z - kHeatedDepth, kHeight, p[2]);
   const double texture = 0.7 + kHeatTextureDepth * fractal_noise(u, v, n.heat);
-  return T + (fire_heating(p) + smoke_heat) * texture;
+  return T + (fire_heating(p) + smoke_heat) * heating_response(m) * texture;
 }
 
-double Scene::fine_temperature(const Hit& h) const {
+double Scene::fine_temperature(const Hit& h, double smooth) const {
   const double u = h.u, v = h.v;
   double T = 0.0;
   switch (h.material) {
@@ -778,7 +814,7 @@ double Scene::fine_temperature(const Hit& h) const {
       break;
   }
   // Edges of structures: a thin warmer rim (corners exchange heat differently).
-  if (h.edge_distance < kRimWidth) T += kRimRise;
+  if (h.edge_distance < kRimWidth) T += rim_rise(smooth);
   return T;
 }
 
@@ -792,7 +828,7 @@ double Scene::surface_temperature(const Hit& h, double t_s) const {
   }
   const double smooth = h.face >= 0 ? maps_[static_cast<std::size_t>(h.face)].sample(h.u, h.v)
                                     : smooth_temperature(h.material, h.point, h.u, h.v, h.base_c);
-  return smooth + fine_temperature(h);
+  return smooth + fine_temperature(h, smooth);
 }
 
 double Scene::smoke_structure(double x, double y, double t_s) const {

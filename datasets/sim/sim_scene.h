@@ -246,8 +246,8 @@ class Scene {
   // time: base, multi-scale detail, broad markings, heating by the fires and
   // the smoke with its texture. Room faces read it from maps.
   double smooth_temperature(Material m, const cv::Vec3d& p, double u, double v, double base_c) const;
-  // Seams, blocks and edges: sharp detail computed per pixel.
-  double fine_temperature(const Hit& h) const;
+  // Seams and edges: sharp detail computed per pixel, on a surface of smooth temperature `smooth`.
+  double fine_temperature(const Hit& h, double smooth) const;
   double fire_heating(const cv::Vec3d& p) const;
   double spot_heating(const cv::Vec3d& p) const;
   // Plumes in the smoke layer over the floor point (x, y) at time t_s: in about [-1, 1].

@@ -59,8 +59,16 @@ constexpr SmokeOctave kSmokeOctave[kSmokeOctaves] = {
 };
 constexpr double kSmokeTextureShare = 0.15, kSmokeDensity = 0.6;
 
-// A warmer rim along the edges of every structure (corners exchange heat differently).
-constexpr double kRimWidth = 0.025, kRimRise = 0.6;
+// A warmer rim along the edges of every structure (corners exchange heat
+// differently), by kRimRise plus kRimShare of the surface's excess over
+// kRimReference_c: the heat flux, and with it the difference an edge makes,
+// grows with the heating, so heated structure under the smoke shows sharp
+// edges and corners. With a constant rim FAST found 246 corners per hot
+// frame against the thesis's 844 (first 600 frames, stride 20).
+constexpr double kRimWidth = 0.025, kRimRise = 0.6, kRimShare = 0.12, kRimReference_c = 20.0;
+[[gnu::always_inline]] inline double rim_rise(double smooth_c) {
+  return kRimRise + kRimShare * std::max(0.0, smooth_c - kRimReference_c);
+}
 
 // Fine detail of the objects [degC]: most materials have straight seams
 // (panel joints, ribs, slats, brackets), T += amplitude * seam(u or v,

@@ -65,6 +65,15 @@ FIREBOT_LANES F noise_lanes(F x, F y, const NoiseKey& key) {
   return top + (bottom - top) * ty;
 }
 
+// internal::rim_rise() where the edge distance is below kRimWidth, else 0.
+template <class F>
+FIREBOT_LANES F rim_lanes(F edge, F smooth) {
+  using namespace internal;
+  const F rise = static_cast<float>(kRimRise) +
+                 static_cast<float>(kRimShare) * max(splat<F>(0.0f), smooth - static_cast<float>(kRimReference_c));
+  return edge < static_cast<float>(kRimWidth) ? rise : splat<F>(0.0f);
+}
+
 // The slab test of the rays against a box turned by yaw (cos, sin) about z:
 // where they enter (near; axis: the last axis to raise it, as cast_box())
 // and leave (far), with origin and directions in the box frame.
@@ -240,11 +249,9 @@ inline F Scene::room_surface_lanes(int face, F px, F py, F pz) const {
   const F edge = min(min(pz, H - pz), min(px, L - px) + min(py, W - py));
 
   // The smooth map, then fine_temperature().
-  F T = maps_[static_cast<std::size_t>(face)].sample_lanes(u, v);
+  const F smooth = maps_[static_cast<std::size_t>(face)].sample_lanes(u, v);
   // Of fine_temperature() only the rim: the rest of the room faces' detail is in the maps.
-  using namespace internal;
-  T += edge < static_cast<float>(kRimWidth) ? splat<F>(static_cast<float>(kRimRise)) : splat<F>(0.0f);
-  return T;
+  return smooth + rim_lanes(edge, smooth);
 }
 
 // apparent_temperature() from the surface temperature T of the hits at t
@@ -292,7 +299,8 @@ template <class F>
 inline F Scene::object_surface_lanes(const ObjectLanes<F>& hit) const {
   using namespace internal;
   const F u = hit.u, v = hit.v;
-  F T = maps_[static_cast<std::size_t>(hit.map)].sample_lanes(u, v);
+  const F smooth = maps_[static_cast<std::size_t>(hit.map)].sample_lanes(u, v);
+  F T = smooth;
   if (hit.material == Material::CarWindow) {
     T += hit.edge < static_cast<float>(kWindowFrame) ? splat<F>(static_cast<float>(kWindowFrameRise)) : splat<F>(0.0f);
   } else if (hit.material == Material::Tyre) {
@@ -309,8 +317,7 @@ inline F Scene::object_surface_lanes(const ObjectLanes<F>& hit) const {
            seam_lanes(line.along_u ? u : v, static_cast<float>(line.period), static_cast<float>(line.width));
     }
   }
-  T += hit.edge < static_cast<float>(kRimWidth) ? splat<F>(static_cast<float>(kRimRise)) : splat<F>(0.0f);
-  return T;
+  return T + rim_lanes(hit.edge, smooth);
 }
 
 template <class F>
