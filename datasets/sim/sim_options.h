@@ -81,11 +81,18 @@ struct SimOptions {
   //   and gave SIFT a few hundred extra keypoints per frame.
   // Measured with all of sim_scene.cpp's values (FRAMES=0 STRIDE=20
   // scripts/sim_realism.sh: the whole drives, every 20th left frame), mean
-  // keypoints cold / warm / hot against the thesis's TSC 1 / 2 / 3:
-  //   SIFT  782 /  686 /  528   thesis  580 /  521 /  479   (+35 / +32 / +10 %)
-  //   ORB  1545 / 1557 / 1602   thesis 1795 / 1700 / 1682   (-14 /  -8 /  -5 %)
-  //   FAST 1314 /  972 /  604   thesis 1789 /  923 /  844   (-27 /  +5 / -28 %)
-  //   GFTT 1500 / 1500 / 1499   thesis 1484 / 1433 / 1492   ( +1 /  +5 /  +0 %)
+  // keypoints cold / warm / hot against the thesis's TSC 1 / 2 / 3, with the
+  // fractal surfaces, fittings, plumes and heat levels of issue 14 and the
+  // sensor effects below (each preset on its own drive):
+  //   SIFT  908 /  570 /  385   thesis  580 /  521 /  479   (+57 /  +9 / -20 %)
+  //   ORB  1574 / 1638 / 1728   thesis 1795 / 1700 / 1682   (-12 /  -4 /  +3 %)
+  //   FAST 1445 /  493 /  174   thesis 1789 /  923 /  844   (-19 / -47 / -79 %)
+  //   GFTT 1500 / 1500 / 1449   thesis 1484 / 1433 / 1492   ( +1 /  +5 /  -3 %)
+  // Before them (block walls, one drive, no sensor effects):
+  //   SIFT  782 /  686 /  528, ORB 1545 / 1557 / 1602, FAST 1314 / 972 / 604,
+  //   GFTT 1500 / 1500 / 1499. The block lattice's corners were most of the
+  //   FAST corners of the warm and hot runs; without it FAST falls with the
+  //   heat much faster than in the thesis (open: sharper heated structure).
   double optics_blur_px = 0.5;
   double temporal_noise_counts = 7.0;
   double fpn_row_counts = 6.0;

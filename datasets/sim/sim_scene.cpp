@@ -31,6 +31,17 @@ namespace {
 // garage-cold/-warm/-hot images as the thesis reports for TSC 1-3 (tables
 // 10-12), keeping each value physically plausible (sim_options.h has the
 // sensor's part and the measured table).
+// The benchmark's rates (`firebot bench --config configs/thesis.json
+// --stride 20`, the 20 classical rows, first 600 frames of each drive) did
+// not follow: with these surfaces and main's sensor effects recall is
+// 0.94-0.99 (thesis 0.76-0.91; GFTT-SURF 0.35-0.41 against 0.06-0.09),
+// match rates of the blob pipelines are within 0.05 for SIFT, SURF,
+// SURF-BRIEF, SURF-ORB warm and hot, those of the corner pipelines 0.1-0.57
+// above the thesis's (ORB-FREAK 0.69-0.75 against 0.17-0.19). Between two
+// runs, without and with main's sensor effects and with different texture
+// and heat settings, the rates moved by at most about 0.02 while SIFT's
+// counts moved by half: what sets them is still open (how alike the two
+// cameras' images are, and what makes real matches fail).
 //
 // Heat levels {smoke bottom [m], smoke [degC], LWIR absorption [1/m], haze
 // [1/m], haze [degC], fire heating, ambient rise [degC], plume}, as TSC 1-3
@@ -43,8 +54,13 @@ namespace {
 // I_max (40000 counts, about 121 degC), over a larger area in the hot run,
 // so that the masked ceiling grows (table 7). The layer before had 55 / 70 /
 // 75 degC at 2.62 / 2.30 / 1.95 m in all three runs: the AGC then saturated
-// 15-17 % of every image (mostly the heated ceiling) and garage-cold looked
-// like garage-hot.
+// 15-17 % of every image (mostly the heated ceiling; 13.0 % on the hot drive
+// of main with the sensor effects) and garage-cold looked like garage-hot.
+// Now 9.1 / 13.9 / 13.1 % of the AGC'd pixels are 255 cold / warm / hot
+// (whole drives, every 20th left frame; `firebot agc` previews): the
+// brightness correction (eq. 11) lifts the heated ceiling of the warm run to
+// 255 as much as the larger, brighter hot areas of the hot run, whose mean
+// brightness is higher.
 HeatProfile heat_profile(const SimOptions& o) {
   HeatProfile h{};
   switch (o.heat) {
