@@ -266,9 +266,10 @@ TEST_CASE("cnn: matching a simulator pair beats random assignment", "[cnn]") {
                   << "), true precision " << cnn_precision << ", random " << random_precision);
   CHECK(cnn_precision > random_precision + 0.3);
   CHECK(cnn_precision > 5 * random_precision);
-  // The model card (cnn/models/README.md): true precision 0.898 on this pair
-  // with cnn32_d128, 761 matches. The band of +-0.05 absorbs small changes of
-  // the ORB keypoints or float rounding, not a model or patch path that loses
-  // one correct match in ten (0.81).
-  CHECK(cnn_precision == Approx(0.90).margin(0.05));
+  // The model card (cnn/models/README.md): true precision 0.820 on this pair
+  // with cnn32_d128, 724 matches (0.898 and 761 on the former block-wall
+  // scene, whose lattice corners matched easily). The band of +-0.05 absorbs
+  // small changes of the ORB keypoints or float rounding, not a model or
+  // patch path that loses one correct match in ten (0.74).
+  CHECK(cnn_precision == Approx(0.82).margin(0.05));
 }
