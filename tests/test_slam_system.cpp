@@ -136,7 +136,7 @@ TEST_CASE("slam: 160 frames of garage-hot: end to end, determinism, threads, a b
     CHECK(run["interrupted_by_signal"] == 0);
     CHECK(run["error"].is_null());
     CHECK(totals["frames"] == kFrames);
-    // Every frame has a pose. Measured: 160 tracked, 1 map, 8 keyframes, 388 points.
+    // Every frame has a pose. Measured: 160 tracked, 1 map, 9 keyframes, 338 points.
     CHECK(totals["tracked"].get<int>() + totals["frozen"].get<int>() == kFrames);
     CHECK(totals["lost"] == 0);
     CHECK(totals["maps"] == 1);
@@ -161,10 +161,14 @@ TEST_CASE("slam: 160 frames of garage-hot: end to end, determinism, threads, a b
     const TrajectoryEvaluation eval = evaluate_run(out.path() / "a", garage());
     INFO("ATE rmse " << eval.ate.rmse << " m, max " << eval.ate.max << " m over " << eval.path_length_m << " m");
     CHECK(eval.pairs.size() == static_cast<std::size_t>(kFrames));
-    // Measured: ATE rmse 0.0214 m (max 0.046 m) over a path of 0.88 m.
+    // Measured: ATE rmse 0.0392 m (max 0.112 m) over a path of 0.92 m on the
+    // fractal-textured garage (issue 14; 0.0244 m, max 0.059 m, on the block
+    // walls with the sensor effects, 0.0214 m before them): at half
+    // resolution the finer, lower-contrast texture leaves fewer strong
+    // features than the block lattice's corners. Bounds 1.25x.
     CHECK(eval.path_length_m > 0.7);
-    CHECK(eval.ate.rmse < 0.027);
-    CHECK(eval.ate.max < 0.058);
+    CHECK(eval.ate.rmse < 0.049);
+    CHECK(eval.ate.max < 0.14);
 
     SECTION("a second deterministic run writes the same bytes") {
       const SlamRunSummary b = run_slam(options_for(garage(), out.path() / "b", true));
@@ -193,10 +197,10 @@ TEST_CASE("slam: 160 frames of garage-hot: end to end, determinism, threads, a b
     CHECK(run["frames"][1].contains("ms"));
     const TrajectoryEvaluation eval = evaluate_run(out.path(), garage());
     INFO("ATE rmse " << eval.ate.rmse << " m over " << eval.path_length_m << " m");
-    // Measured: ATE rmse 0.0213 m, as the deterministic run; the mapping
-    // thread's timing decides which frames become keyframes, so the bound is
-    // a little wider (1.4x).
-    CHECK(eval.ate.rmse < 0.03);
+    // Measured: ATE rmse 0.0398 m, about as the deterministic run; the
+    // mapping thread's timing decides which frames become keyframes, so the
+    // bound is a little wider (1.4x).
+    CHECK(eval.ate.rmse < 0.056);
   }
 
   SECTION("a 2 s blackout (flat images) loses tracking and starts a second map") {
