@@ -90,7 +90,12 @@ constexpr double kPlumeRise = 70.0, kPlumeSpread = 18.0;
 // lattice spacing, so this spans 2 m to 6 cm, the same f^-3 spectrum as the
 // surfaces). The thesis finds the features of its fire data there, at the
 // ceiling and around the fires (sec. 5.4). Three octaves from 0.5 m (no
-// texture below 25 cm) made a band that stood out of the spectrum.
+// texture below 25 cm) made a band that stood out of the spectrum. The gain
+// per octave is the strongest knob of the counts: 0.5 (the f^-4 of
+// conduction-smoothed heat) gives the counts in sim_options.h; 0.65 (with
+// the surface texture at 0.45 instead of 0.6) gave SIFT 2061 / 1470 / 1047
+// and FAST 3205 / 1452 / 569 cold / warm / hot on the whole drives: FAST's
+// hot count within the thesis's +-35 %, everything else 1.6-3.6 times it.
 constexpr double kSmokeHeating = 0.5, kHeatedDepth = 1.5;
 constexpr double kHeatTextureDepth = 0.8, kHeatTextureLattice = 1.0, kHeatTextureGain = 0.5;
 constexpr int kHeatTextureOctaves = 6;
