@@ -23,13 +23,8 @@ namespace firebot::slam {
 namespace {
 
 using testing::test_camera;
+using testing::gaussian;
 using testing::uniform;
-
-double gaussian(std::mt19937_64& rng, double sigma) {
-  // Box-Muller on our own uniforms: the same numbers with every standard library.
-  const double u1 = std::max(uniform(rng, 0, 1), 1e-300), u2 = uniform(rng, 0, 1);
-  return sigma * std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
-}
 
 Pose random_pose(std::mt19937_64& rng, double max_angle_rad, double max_translation) {
   const Eigen::Vector3d axis(uniform(rng, -1, 1), uniform(rng, -1, 1), uniform(rng, -1, 1));
