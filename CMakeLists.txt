@@ -40,7 +40,7 @@ find_package(ZLIB REQUIRED)  # datasets/png_writer.cpp (zlib1g-dev, pulled in by
 # ---- layers ------------------------------------------------------------------
 # One library per layer, each linking only the layers below it (DESIGN.md):
 #
-#   core < datasets < features < bench, slam < reports < apps
+#   core < datasets < features < bench, places < slam < reports < apps
 #
 # The build enforces it: a layer's headers are reachable only through a folder
 # of links made for that layer (build/layers/<layer>/<folder> -> <folder>), and
@@ -101,13 +101,22 @@ add_library(firebot_bench STATIC ${FIREBOT_BENCH_SOURCES})
 firebot_layer(firebot_bench bench bench)
 target_link_libraries(firebot_bench PUBLIC firebot_features PRIVATE firebot_warnings)
 
+# places: place recognition for any descriptor of the factory: the
+# vocabulary tree, bag-of-words vectors, the inverted-file database and the
+# loop-candidate benchmark (`firebot vocab`, `firebot loops`). Below slam,
+# which closes loops with it.
+file(GLOB FIREBOT_PLACES_SOURCES CONFIGURE_DEPENDS places/*.cpp)
+add_library(firebot_places STATIC ${FIREBOT_PLACES_SOURCES})
+firebot_layer(firebot_places places places)
+target_link_libraries(firebot_places PUBLIC firebot_features PRIVATE firebot_warnings)
+
 # slam: stereo(-inertial) SLAM on the feature layer's pipeline and frame
 # preparation: frontend, tracking, local mapping, atlas, optimisation, the
 # trajectory/map outputs and their evaluation. Beside bench, never above it.
 file(GLOB FIREBOT_SLAM_SOURCES CONFIGURE_DEPENDS slam/*.cpp)
 add_library(firebot_slam STATIC ${FIREBOT_SLAM_SOURCES})
 firebot_layer(firebot_slam slam slam)
-target_link_libraries(firebot_slam PUBLIC firebot_features Ceres::ceres PRIVATE firebot_warnings)
+target_link_libraries(firebot_slam PUBLIC firebot_places Ceres::ceres PRIVATE firebot_warnings)
 
 # reports: report generation from run files (may read bench's and slam's outputs),
 # the realism comparison with the thesis's tables.

@@ -78,6 +78,11 @@ check slam bench/metrics.h no
 check slam reports/run_file.h no
 check slam apps/commands.h no
 check bench slam/scale_levels.h no
+check places features/pipeline.h yes
+check places slam/map.h no
+check places bench/metrics.h no
+check features places/vocabulary.h no
+check slam places/vocabulary.h yes
 check reports slam/scale_levels.h yes
 check reports apps/commands.h no
 
