@@ -87,9 +87,11 @@ TEST_CASE("binary clusters become one word each") {
 }
 
 TEST_CASE("float clusters: no word mixes two clusters") {
-  // 20 clusters in a tree of up to 4^3 = 64 words: k-means may split a
-  // cluster's noise into several words, but a word never holds rows of two.
+  // 20 tight clusters, k = 20: k-means++ seeds one centre in each (a row of
+  // a seeded cluster has a near-zero chance of being drawn again), and the
+  // second level splits each cluster's noise into words of its own.
   std::mt19937 rng(3);
+  cv::theRNG().state = 3;
   std::normal_distribution<float> noise(0, 0.02f);
   std::vector<cv::Mat> images;
   cv::Mat centres(20, 16, CV_32F);
@@ -101,17 +103,17 @@ TEST_CASE("float clusters: no word mixes two clusters") {
     images.push_back(m);
   }
   VocabularyParams params;
-  params.branching = 4;
-  params.levels = 3;
+  params.branching = 20;
+  params.levels = 2;
   const Vocabulary v = Vocabulary::train(images, float_info(), params);
-  CHECK(v.words() >= 20);
+  CHECK(v.words() > 20);
   std::map<WordId, int> cluster_of;
   for (const cv::Mat& image : images)
     for (int r = 0; r < image.rows; ++r) {
       const auto [it, inserted] = cluster_of.emplace(v.word(image, r), r / 3);
       CHECK(it->second == r / 3);
     }
-  for (WordId w = 0; w < v.words(); ++w) CHECK(v.depth(v.ancestor(w, 0)) <= 3);
+  for (WordId w = 0; w < v.words(); ++w) CHECK(v.depth(v.ancestor(w, 0)) <= 2);
 }
 
 TEST_CASE("cluster centres by hand: bitwise majority and mean") {
