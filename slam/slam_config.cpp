@@ -87,6 +87,24 @@ const ParamSchema& atlas_schema() {
   return s;
 }
 
+const ParamSchema& loop_closing_schema() {
+  static const ParamSchema s = {
+      {"vocabulary", "", "vocabulary file (`firebot vocab train`); empty: no loop closing or map merging"},
+      {"detection_period_s", 1.25, "sequence time between loop queries (thesis sec. 4.5; ORB-SLAM3 uses 5 s)", 0, 3600},
+      {"min_gap_s", 10.0, "loop candidates must be at least this much older than the query", 0, 36000},
+      {"min_score", 0.03, "BoW score (eq. 45) a candidate needs at least, beside beating the query's neighbours", 0, 1},
+      {"candidates", 3, "best database entries verified per query", 1, 50},
+      {"consistency", 2, "consecutive queries whose candidates must agree (share covisible keyframes)", 1, 10},
+      {"min_matches", 20, "BoW-guided descriptor matches needed before the PnP RANSAC", 6, 10000},
+      {"min_inliers", 40, "inliers a loop needs after the guided projection search and pose optimisation", 10, 10000},
+      {"levels_up", 2, "guided matching within the vocabulary node this many levels above the words (sec. 4.5: level 4 of 6)", 0, 10},
+      {"global_ba_iterations", 10, "iterations of the global bundle adjustment after a loop or merge (0 = none)", 0, 200},
+      {"suppress_after_s", 3.0, "no new loop detection this long after a loop was closed", 0, 3600},
+      {"merge_maps", true, "a recognised place of another map of the atlas merges the two maps"},
+  };
+  return s;
+}
+
 const ParamSchema& map_filter_schema() {
   static const ParamSchema s = {
       {"min_height_above_floor_m", 0.05, "points lower than this above the floor are removed (thesis sec. 5.5.2)", 0, 10},
@@ -102,7 +120,7 @@ const ParamSchema& map_filter_schema() {
 const std::set<std::string>& top_level_keys() {
   static const std::set<std::string> keys = {"schema", "pipeline", "pipeline_config", "pipeline_name", "thermal",
                                              "rectification_alpha", "seed", "frontend", "tracking", "keyframes",
-                                             "mapping", "atlas", "map_filter", "comment"};
+                                             "mapping", "atlas", "loop_closing", "map_filter", "comment"};
   return keys;
 }
 
@@ -209,6 +227,14 @@ SlamConfig slam_config_from_json(const Json& json_in, const std::string& file) {
                mp["threaded"]};
   const Json at = section(json, "atlas", atlas_schema(), file);
   c.atlas = {at["lost_time_s"], at["interpolate_frozen"]};
+  Json lc = section(json, "loop_closing", loop_closing_schema(), file);
+  c.loop_closing = {lc["vocabulary"], lc["detection_period_s"], lc["min_gap_s"], lc["min_score"],
+                    lc["candidates"], lc["consistency"], lc["min_matches"], lc["min_inliers"], lc["levels_up"],
+                    lc["global_ba_iterations"], lc["suppress_after_s"], lc["merge_maps"]};
+  if (!c.loop_closing.vocabulary.empty()) {
+    c.loop_closing.vocabulary = resolve_relative(c.loop_closing.vocabulary, file).string();
+    lc["vocabulary"] = c.loop_closing.vocabulary;
+  }
   const Json mf = section(json, "map_filter", map_filter_schema(), file);
   c.map_filter = {mf["min_height_above_floor_m"], mf["neighbour_radius_m"], mf["min_neighbours"],
                   mf["camera_height_m"], mf["floor_from_trajectory"], mf["floor_height_m"]};
@@ -217,7 +243,7 @@ SlamConfig slam_config_from_json(const Json& json_in, const std::string& file) {
                  {"pipeline_source", c.pipeline_source},                {"thermal", to_json(c.thermal)},
                  {"rectification_alpha", c.rectification_alpha},        {"seed", c.seed},
                  {"frontend", fe}, {"tracking", tr}, {"keyframes", kf}, {"mapping", mp}, {"atlas", at},
-                 {"map_filter", mf}};
+                 {"loop_closing", lc}, {"map_filter", mf}};
   return c;
 }
 

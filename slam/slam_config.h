@@ -12,7 +12,7 @@
 //     "thermal": { ...configs/thermal.json... },
 //     "rectification_alpha": 0.0,
 //     "frontend": {...}, "tracking": {...}, "keyframes": {...},
-//     "mapping": {...}, "atlas": {...}, "map_filter": {...} }
+//     "mapping": {...}, "atlas": {...}, "loop_closing": {...}, "map_filter": {...} }
 
 #include <filesystem>
 #include <string>
@@ -72,6 +72,21 @@ struct AtlasParams {
   bool interpolate_frozen = true;  // outputs: frozen frames' poses interpolated between the tracked ones
 };
 
+struct LoopClosingParams {
+  std::string vocabulary;           // file from `firebot vocab train`; empty: no loop closing
+  double detection_period_s = 0;    // sequence time between loop queries (thesis sec. 4.5: 1.25 s)
+  double min_gap_s = 0;             // candidates at least this much older than the query
+  double min_score = 0;             // absolute floor of the BoW score (eq. 45)
+  int candidates = 0;               // best database entries verified per query
+  int consistency = 0;              // consecutive queries that must agree before verification
+  int min_matches = 0;              // BoW-guided matches needed for the PnP RANSAC
+  int min_inliers = 0;              // inliers after guided search and optimisation
+  int levels_up = 0;                // direct-index level of the guided matching, above the words
+  int global_ba_iterations = 0;     // 0: no global bundle adjustment after a correction
+  double suppress_after_s = 0;      // no new loop this long after one was closed
+  bool merge_maps = true;           // a place of another map merges the two
+};
+
 struct MapFilterConfig {
   double min_height_above_floor_m = 0, neighbour_radius_m = 0;
   int min_neighbours = 0;
@@ -91,6 +106,7 @@ struct SlamConfig {
   KeyframeParams keyframes;
   MappingParams mapping;
   AtlasParams atlas;
+  LoopClosingParams loop_closing;
   MapFilterConfig map_filter;
   std::uint64_t seed = 1;
   Json effective;          // every section with defaults filled in
