@@ -115,7 +115,15 @@ int Map::live_points() const {
 }
 
 Map& Atlas::start_map() {
-  maps_.push_back(std::make_unique<Map>(static_cast<int>(maps_.size())));
+  // After the maps so far, loaded ones included (their ids need not be 0..n-1).
+  int id = 0;
+  for (const auto& map : maps_) id = std::max(id, map->id() + 1);
+  maps_.push_back(std::make_unique<Map>(id));
+  return *maps_.back();
+}
+
+Map& Atlas::add_map(std::unique_ptr<Map> map) {
+  maps_.push_back(std::move(map));
   return *maps_.back();
 }
 

@@ -96,6 +96,13 @@ class Atlas {
   // Unique across maps and threads (tracking and mapping both create points).
   Id next_id() { return ++last_id_; }
 
+  // For map files (slam/map_file.h): the last id handed out, a loaded map
+  // appended with its own id, and the loaded atlas's last id, from which
+  // next_id() goes on (so no id is handed out twice).
+  Id last_id() const { return last_id_; }
+  Map& add_map(std::unique_ptr<Map> map);
+  void set_last_id(Id id) { last_id_ = id; }
+
  private:
   std::vector<std::unique_ptr<Map>> maps_;
   std::atomic<Id> last_id_{0};
