@@ -33,6 +33,8 @@ struct SlamArgs {
   bool no_eval = false;
   std::size_t first = 0, frames = 0, stride = 1;
   std::string baseline;
+  std::string vocabulary;
+  std::vector<std::string> blackouts;
   bool update_baseline = false;
   bool quiet = false;
 };
@@ -72,7 +74,28 @@ slam::SlamConfig resolve_config(const SlamArgs& args) {
     json["pipeline_config"] = args.pipeline_config;
     json["pipeline_name"] = args.pipeline;
   }
+  if (!args.vocabulary.empty()) {
+    if (!json.is_object()) throw ConfigError(file + ": a SLAM config must be a JSON object");
+    json["loop_closing"]["vocabulary"] = std::filesystem::absolute(args.vocabulary).string();
+  }
   return slam::slam_config_from_json(json, file);
+}
+
+// "START:DURATION" in seconds from the first frame.
+std::pair<double, double> parse_blackout(const std::string& text) {
+  const auto colon = text.find(':');
+  try {
+    if (colon != std::string::npos) {
+      std::size_t used_a = 0, used_b = 0;
+      const double start = std::stod(text.substr(0, colon), &used_a);
+      const double duration = std::stod(text.substr(colon + 1), &used_b);
+      if (used_a == colon && used_b == text.size() - colon - 1 && start >= 0 && duration > 0 &&
+          std::isfinite(start + duration))
+        return {start, start + duration};
+    }
+  } catch (const std::exception&) {
+  }
+  throw ConfigError("--blackout '" + text + "': expected START:DURATION in seconds, e.g. 60:5");
 }
 
 // The number at `path`, or null when the run has none (a short run has no
@@ -142,6 +165,7 @@ int run(const SlamArgs& args) {
   options.stride = args.stride;
   options.progress = args.quiet ? 0 : -1;
   options.stop_signal = &g_stop_signal;
+  for (const std::string& b : args.blackouts) options.blackouts.push_back(parse_blackout(b));
   slam::SlamRunSummary summary;
   {
     StopSignals signals;
@@ -201,6 +225,12 @@ void add_slam_command(CLI::App& app, Action& action) {
   cmd->add_option("--first", args->first, "Index of the first pair");
   cmd->add_option("--frames", args->frames, "Number of pairs after the stride (0 = all)");
   cmd->add_option("--stride", args->stride, "Use every N-th pair")->check(CLI::PositiveNumber);
+  cmd->add_option("--vocabulary", args->vocabulary,
+                  "Vocabulary of the pipeline's descriptor (`firebot vocab train`): turns on loop closing and "
+                  "map merging (overrides the config's loop_closing.vocabulary)");
+  cmd->add_option("--blackout", args->blackouts,
+                  "START:DURATION [s]: blank both cameras for this interval (a test of losing track, new maps "
+                  "and merging); repeatable");
   cmd->add_flag("--no-eval", args->no_eval, "Do not evaluate against the dataset's ground truth");
   cmd->add_option("--baseline", args->baseline, "Stored SLAM baseline to compare with (exit 3 on a regression)");
   cmd->add_flag("--update-baseline", args->update_baseline, "Write this run's metrics over --baseline");

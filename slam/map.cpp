@@ -10,6 +10,11 @@ KeyFrame* Map::keyframe(Id id) {
   return it == keyframes_.end() ? nullptr : &it->second;
 }
 
+const KeyFrame* Map::keyframe(Id id) const {
+  const auto it = keyframes_.find(id);
+  return it == keyframes_.end() ? nullptr : &it->second;
+}
+
 MapPoint* Map::point(Id id) {
   const auto it = points_.find(id);
   return it == points_.end() ? nullptr : &it->second;
@@ -57,6 +62,10 @@ void Map::erase_point(Id point_id) {
 void Map::erase_keyframe(Id keyframe_id) {
   KeyFrame* k = keyframe(keyframe_id);
   if (!k) return;
+  const auto neighbours = covisible(keyframe_id);
+  if (!neighbours.empty())
+    if (const KeyFrame* parent = keyframe(neighbours.front().first))
+      erased_[keyframe_id] = {parent->id, k->T_cw * parent->T_cw.inverse()};
   const std::vector<Id> pts = k->points;
   for (Id p : pts)
     if (p) {
@@ -114,10 +123,46 @@ int Map::live_points() const {
   return static_cast<int>(std::count_if(points_.begin(), points_.end(), [](const auto& e) { return !e.second.bad; }));
 }
 
+std::optional<Pose> Map::keyframe_pose(Id id) const {
+  Pose relative = Pose::Identity();  // T_cw[id] * T_cw[current]^-1
+  // Parents are older or covisible keyframes; a chain longer than the
+  // erased set would be a cycle, which erasure cannot create.
+  for (std::size_t hops = 0; hops <= erased_.size(); ++hops) {
+    if (const auto it = keyframes_.find(id); it != keyframes_.end()) return relative * it->second.T_cw;
+    const auto e = erased_.find(id);
+    if (e == erased_.end()) return std::nullopt;
+    relative = relative * e->second.second;
+    id = e->second.first;
+  }
+  return std::nullopt;
+}
+
+Map* Atlas::map(int id) {
+  for (auto& m : maps_)
+    if (m->id() == id) return m.get();
+  return nullptr;
+}
+
+void Atlas::absorb(Map& into, int from_id) {
+  Map* from = map(from_id);
+  if (!from || from == &into) return;
+  for (auto& [id, kf] : from->keyframes()) into.keyframes().emplace(id, std::move(kf));
+  for (auto& [id, p] : from->points()) into.points().emplace(id, std::move(p));
+  for (auto& [id, e] : from->erased_keyframes()) into.erased_keyframes().emplace(id, e);
+  // The emptied map is destroyed after the caller releases its mutex.
+  for (auto it = maps_.begin(); it != maps_.end(); ++it)
+    if (it->get() == from) {
+      retired_.push_back(std::move(*it));
+      maps_.erase(it);
+      break;
+    }
+}
+
 Map& Atlas::start_map() {
-  // After the maps so far, loaded ones included (their ids need not be 0..n-1).
+  // Ids stay unique when maps were absorbed (merged) or loaded.
   int id = 0;
-  for (const auto& map : maps_) id = std::max(id, map->id() + 1);
+  for (const auto* list : {&maps_, &retired_})
+    for (const auto& m : *list) id = std::max(id, m->id() + 1);
   maps_.push_back(std::make_unique<Map>(id));
   return *maps_.back();
 }

@@ -16,9 +16,11 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "places/vocabulary.h"
 #include "slam/frontend.h"
 #include "slam/stereo_camera.h"
 
@@ -47,6 +49,9 @@ struct KeyFrame {
   Pose T_cw = Pose::Identity();
   std::vector<Id> points;  // per keypoint: the map point, or 0
   bool bad = false;
+  // Bag of words and direct index (loop closing; empty without a vocabulary).
+  places::BowVector bow;
+  places::FeatureVector bow_nodes;
   Pose T_wc() const { return T_cw.inverse(); }
 };
 
@@ -62,6 +67,7 @@ class Map {
   const std::map<Id, MapPoint>& points() const { return points_; }
 
   KeyFrame* keyframe(Id id);
+  const KeyFrame* keyframe(Id id) const;
   MapPoint* point(Id id);
   const MapPoint* point(Id id) const;
 
@@ -70,7 +76,12 @@ class Map {
   void erase_observation(Id point, Id keyframe);
   // Marks a point bad and removes all its observations.
   void erase_point(Id point);
+  // Removes a keyframe; its pose stays known relative to the covisible
+  // keyframe it shared most points with (its parent), so that frames whose
+  // poses refer to it follow every later correction.
   void erase_keyframe(Id keyframe);
+  // The pose of a keyframe, or of an erased one through its parents.
+  std::optional<Pose> keyframe_pose(Id keyframe) const;
 
   // Keyframes sharing points with `keyframe`, most shared first (ties by id).
   std::vector<std::pair<Id, int>> covisible(Id keyframe) const;
@@ -79,8 +90,19 @@ class Map {
 
   int live_points() const;
 
+  // Incremented whenever loop closing or merging moved keyframes under
+  // tracking's feet, so tracking re-anchors its motion model.
+  int corrections() const { return corrections_; }
+  void mark_corrected() { ++corrections_; }
+
+  // Erased keyframes: id -> (parent, T_cw[erased] * T_cw[parent]^-1).
+  std::map<Id, std::pair<Id, Pose>>& erased_keyframes() { return erased_; }
+  const std::map<Id, std::pair<Id, Pose>>& erased_keyframes() const { return erased_; }
+
  private:
   int id_;
+  int corrections_ = 0;
+  std::map<Id, std::pair<Id, Pose>> erased_;
   mutable std::mutex mutex_;
   std::map<Id, KeyFrame> keyframes_;
   std::map<Id, MapPoint> points_;
@@ -93,6 +115,11 @@ class Atlas {
   // Keeps every map so far and starts an empty one.
   Map& start_map();
   bool empty() const { return maps_.empty(); }
+  Map* map(int id);
+  // Moves every keyframe, point and erased keyframe of map `from` into
+  // `into` (callers transform them first) and drops `from` from the atlas.
+  // Both maps' mutexes must be held by the caller.
+  void absorb(Map& into, int from);
   // Unique across maps and threads (tracking and mapping both create points).
   Id next_id() { return ++last_id_; }
 
@@ -105,6 +132,7 @@ class Atlas {
 
  private:
   std::vector<std::unique_ptr<Map>> maps_;
+  std::vector<std::unique_ptr<Map>> retired_;  // absorbed maps, kept until the atlas goes
   std::atomic<Id> last_id_{0};
 };
 

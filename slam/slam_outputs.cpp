@@ -98,16 +98,47 @@ Pose OutputWriter::to_output_frame(const Pose& T_w_rect) const {
   return S.inverse() * T_w_rect * S;
 }
 
+namespace {
+
+// What loop closing did: the vocabulary, counts, and every loop and merge
+// with the keyframes it joined and how far the query keyframe moved.
+Json loop_closing_json(const SlamSystem& system) {
+  const LoopCloser* closer = system.loop_closer();
+  if (!closer) return {{"enabled", false}};
+  const auto& info = system.vocabulary()->info();
+  const LoopClosingStats& st = closer->stats();
+  Json events = Json::array();
+  for (const LoopEvent& e : closer->events())
+    events.push_back({{"kind", e.kind}, {"query_keyframe", e.query_keyframe}, {"match_keyframe", e.match_keyframe},
+                      {"query_map", e.query_map}, {"match_map", e.match_map}, {"t_query", e.t_query_s},
+                      {"t_match", e.t_match_s}, {"score", e.score}, {"bow_matches", e.bow_matches},
+                      {"inliers", e.inliers}, {"correction_m", e.correction_m}, {"correction_deg", e.correction_deg},
+                      {"points_fused", e.points_fused}, {"keyframes_moved", e.keyframes_moved},
+                      {"pose_graph_cost_before", e.pose_graph_cost_before},
+                      {"pose_graph_cost_after", e.pose_graph_cost_after}});
+  return {{"enabled", true},
+          {"vocabulary",
+           {{"file", system.config().loop_closing.vocabulary}, {"descriptor", info.descriptor_type},
+            {"pipeline", info.pipeline_name}, {"words", system.vocabulary()->words()},
+            {"branching", info.branching}, {"levels", info.levels}, {"scoring", places::to_string(info.scoring)}}},
+          {"keyframes", st.keyframes}, {"queries", st.queries}, {"candidates", st.candidates},
+          {"consistent", st.consistent}, {"rejected", st.rejected}, {"loops", st.loops}, {"merges", st.merges},
+          {"global_ba_runs", st.global_ba_runs}, {"events", events}};
+}
+
+}  // namespace
+
 Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const std::string& error) {
   const fs::path out = options_.out_dir;
   Atlas& atlas = system.atlas();
   std::vector<std::unique_lock<std::mutex>> locks;
   for (const auto& m : atlas.maps()) locks.emplace_back(m->mutex());
 
-  auto find_keyframe = [&](Id id) -> const KeyFrame* {
+  // A keyframe culled since is found through its parent (Map::keyframe_pose).
+  auto keyframe_pose = [&](Id id) -> std::optional<Pose> {
     for (const auto& m : atlas.maps())
-      if (const KeyFrame* k = m->keyframe(id)) return k;
-    return nullptr;
+      if (auto T = m->keyframe_pose(id)) return T;
+    return std::nullopt;
   };
 
   // Trajectories: every pose as it stands after the last bundle adjustment.
@@ -117,8 +148,8 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
     const Record& r = records_[i];
     if (r.dropped || !r.result.has_pose) continue;
     Pose T_cw = r.result.T_cw;
-    if (const KeyFrame* ref = r.result.reference_keyframe ? find_keyframe(r.result.reference_keyframe) : nullptr)
-      T_cw = r.result.T_c_ref * ref->T_cw;
+    if (const auto ref = r.result.reference_keyframe ? keyframe_pose(r.result.reference_keyframe) : std::nullopt)
+      T_cw = r.result.T_c_ref * *ref;
     posed.push_back(i);
     world_poses.push_back(to_output_frame(T_cw.inverse()));
   }
@@ -248,6 +279,8 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
                   {{"prepare", percentile(stage_ms[0], 0.5)}, {"frontend", percentile(stage_ms[1], 0.5)},
                    {"tracking", percentile(stage_ms[2], 0.5)}}},
                  {"max_ms_per_frame", ms.empty() ? 0.0 : *std::max_element(ms.begin(), ms.end())},
+                 {"loop_closing_ms", system.loop_closer() ? system.loop_closer()->stats().total_ms : 0.0},
+                 {"global_ba_ms", system.loop_closer() ? system.loop_closer()->stats().global_ba_ms : 0.0},
                  {"peak_rss_bytes", peak_rss_bytes()},
                  {"bytes_per_keyframe", keyframe_count ? keyframe_bytes / keyframe_count : 0},
                  {"bytes_per_map_point", cloud.empty() ? 0 : point_bytes / cloud.size()}};
@@ -269,6 +302,7 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
                 {"offset", floor.offset}}},
               {"config", options_.config.effective},
               {"totals", totals},
+              {"loop_closing", loop_closing_json(system)},
               {"maps", maps},
               {"keyframes", keyframes},
               {"frames", frames}};

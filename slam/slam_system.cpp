@@ -24,6 +24,16 @@ SlamSystem::SlamSystem(const SlamConfig& config, const StereoCamera& camera, boo
       frontend_(std::make_unique<StereoFrontend>(*pipeline_, camera_, config_.frontend)),
       tracker_(config_, camera_, frontend_->levels(), atlas_),
       mapper_(config_, camera_, frontend_->levels(), atlas_) {
+  if (!config_.loop_closing.vocabulary.empty()) {
+    vocabulary_ = std::make_unique<places::Vocabulary>(places::Vocabulary::load(config_.loop_closing.vocabulary));
+    const DescriptorInfo info = pipeline_->descriptor()->info();
+    // The frontend hands float descriptors on as CV_32F rows.
+    const int cv_type = info.binary() ? CV_8U : CV_32F;
+    vocabulary_->check_compatible(pipeline_->name(), places::pipeline_hash(config_.pipeline), pipeline_->descriptor_type(),
+                                  info.length, cv_type, info.norm,
+                                  config_.file + ": \"loop_closing\": \"vocabulary\" " + config_.loop_closing.vocabulary);
+    loop_closer_ = std::make_unique<LoopCloser>(config_, camera_, frontend_->levels(), atlas_, *vocabulary_);
+  }
   if (!deterministic_) {
     // The right image gets its own plugin instances: plugins are not
     // required to be safe for concurrent calls on one object.
@@ -54,7 +64,7 @@ void SlamSystem::mapping_loop() {
       busy_ = true;
     }
     try {
-      mapper_.process(*job.first, job.second);
+      map_keyframe(*job.first, job.second);
     } catch (...) {
       std::lock_guard<std::mutex> lock(queue_mutex_);
       if (!mapping_error_) mapping_error_ = std::current_exception();
@@ -74,9 +84,14 @@ bool SlamSystem::mapping_idle() {
   return queue_.empty() && !busy_;
 }
 
+void SlamSystem::map_keyframe(Map& map, Id keyframe) {
+  mapper_.process(map, keyframe);
+  if (loop_closer_) loop_closer_->process(map, keyframe);
+}
+
 void SlamSystem::hand_to_mapping(Map& map, Id keyframe) {
   if (deterministic_) {
-    mapper_.process(map, keyframe);
+    map_keyframe(map, keyframe);
     return;
   }
   {
@@ -185,6 +200,21 @@ LoadedDataset open_dataset(const fs::path& root, double alpha) {
   return d;
 }
 
+void blank_if_blacked_out(StereoFrame& pair, double t_s, const std::vector<std::pair<double, double>>& blackouts) {
+  for (const auto& [start, end] : blackouts)
+    if (t_s >= start && t_s < end) {
+      // A covered lens or dense smoke: a flat image, so no detector fires.
+      // Its level drifts a little from frame to frame, or the frozen-frame
+      // detector would take it for an FFC freeze and propagate the pose.
+      const double drift = static_cast<double>(pair.index % 64);
+      for (Frame* f : {&pair.left, &pair.right}) {
+        if (!f->raw16.empty()) f->raw16.setTo(cv::Scalar(f->source_bit_depth == 8 ? 96 + drift : 20000 + 8 * drift));
+        if (!f->img8.empty()) f->img8.setTo(cv::Scalar(96 + drift));
+      }
+      return;
+    }
+}
+
 }  // namespace
 
 SlamRunSummary run_slam(const SlamRunOptions& options) {
@@ -218,6 +248,7 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
       std::optional<StereoFrame> pair = reader.next();
       if (!pair) break;
       if (first_t < 0) first_t = pair->t_ns;
+      blank_if_blacked_out(*pair, ns_to_seconds(pair->t_ns - first_t), options.blackouts);
       if (options.realtime) {
         // Play at the recording's pace: wait for early frames, drop late ones.
         const double due = ns_to_seconds(pair->t_ns - first_t);

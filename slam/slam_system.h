@@ -22,6 +22,7 @@
 #include "features/pipeline.h"
 #include "slam/frontend.h"
 #include "slam/local_mapping.h"
+#include "slam/loop_closing.h"
 #include "slam/map.h"
 #include "slam/slam_config.h"
 #include "slam/tracking.h"
@@ -47,13 +48,18 @@ class SlamSystem {
   const Atlas& atlas() const { return atlas_; }
   Atlas& atlas() { return atlas_; }
   const MappingStats& mapping_stats() const { return mapper_.stats(); }
+  // Null when the config names no vocabulary (no loop closing).
+  const LoopCloser* loop_closer() const { return loop_closer_.get(); }
+  const places::Vocabulary* vocabulary() const { return vocabulary_.get(); }
   const Pipeline& pipeline() const { return *pipeline_; }
   const StereoCamera& camera() const { return camera_; }
+  const SlamConfig& config() const { return config_; }
   bool deterministic() const { return deterministic_; }
 
  private:
   void mapping_loop();
   void hand_to_mapping(Map& map, Id keyframe);
+  void map_keyframe(Map& map, Id keyframe);  // local mapping, then loop closing
   bool mapping_idle();
   FrameFeatures features(const StereoFrame& pair);
   FrameResult track(FrameFeatures&& features);
@@ -66,6 +72,8 @@ class SlamSystem {
   Atlas atlas_;
   Tracker tracker_;
   LocalMapper mapper_;
+  std::unique_ptr<places::Vocabulary> vocabulary_;
+  std::unique_ptr<LoopCloser> loop_closer_;
 
   std::mutex queue_mutex_;
   std::condition_variable queue_cv_, idle_cv_;
@@ -84,6 +92,9 @@ struct SlamRunOptions {
   std::size_t first = 0, count = 0, stride = 1;  // count 0 = all
   int progress = -1;                             // Progress's enabled flag
   const std::atomic<int>* stop_signal = nullptr; // nonzero: stop, write outputs (the signal number)
+  // [start, end) seconds from the first frame in which both images are
+  // blanked (uniform), as if the lenses were covered.
+  std::vector<std::pair<double, double>> blackouts;
 };
 
 struct SlamRunSummary {

@@ -27,6 +27,18 @@ const char* to_string(FrameState state) {
 Tracker::Tracker(const SlamConfig& config, const StereoCamera& camera, const ScaleLevels& levels, Atlas& atlas)
     : config_(config), camera_(camera), levels_(levels), atlas_(atlas) {}
 
+void Tracker::follow_corrections(const Map& map) {
+  if (map.id() != followed_map_) {
+    followed_map_ = map.id();
+    followed_corrections_ = map.corrections();
+    return;
+  }
+  if (map.corrections() == followed_corrections_) return;
+  followed_corrections_ = map.corrections();
+  if (!anchor_kf_) return;
+  if (const auto T_ref = map.keyframe_pose(anchor_kf_)) last_T_ = T_last_anchor_ * *T_ref;
+}
+
 Pose Tracker::predicted() const { return have_velocity_ ? Pose(velocity_ * last_T_) : last_T_; }
 
 // ---- projection search ----------------------------------------------------------------
@@ -284,6 +296,10 @@ bool Tracker::initialise(FrameFeatures& frame, FrameResult& result) {
   result.has_pose = true;
   result.T_cw = T;
   result.reference_keyframe = result.new_keyframe;
+  anchor_kf_ = result.new_keyframe;
+  T_last_anchor_ = Pose::Identity();
+  followed_map_ = map.id();
+  followed_corrections_ = map.corrections();
   result.tracked = reference_tracked_;
   result.map_id = map.id();
   have_velocity_ = have_last_ && have_velocity_;
@@ -330,6 +346,7 @@ FrameResult Tracker::track(FrameFeatures&& frame, bool mapping_idle) {
   }
 
   std::lock_guard<std::mutex> lock(map.mutex());
+  follow_corrections(map);
   Pose T;
   std::vector<Match> matches;
   bool ok = track_with_motion(frame, T, matches);
@@ -365,7 +382,11 @@ FrameResult Tracker::track(FrameFeatures&& frame, bool mapping_idle) {
     for (const auto& m : matches) last_points_.push_back(m.point);
   }
   result.reference_keyframe = reference_kf_;
-  if (const KeyFrame* ref = map.keyframe(reference_kf_)) result.T_c_ref = T * ref->T_cw.inverse();
+  if (const KeyFrame* ref = map.keyframe(reference_kf_)) {
+    result.T_c_ref = T * ref->T_cw.inverse();
+    anchor_kf_ = reference_kf_;
+    T_last_anchor_ = result.T_c_ref;
+  }
   return result;
 }
 

@@ -72,6 +72,9 @@ class Tracker {
   std::vector<Id> local_keyframes(const std::vector<Match>& matches) const;
   Pose predicted() const;
   void lost(FrameResult& result, double t_s);
+  // After loop closing moved the map's keyframes: the last pose follows its
+  // reference keyframe, so the motion model predicts in the corrected map.
+  void follow_corrections(const Map& map);
 
   const SlamConfig& config_;
   StereoCamera camera_;
@@ -90,6 +93,11 @@ class Tracker {
   Id last_kf_ = 0;
   std::size_t last_kf_index_ = 0;
   int reference_tracked_ = 0;
+  // The last tracked pose relative to its reference keyframe, and the map
+  // corrections already followed.
+  Id anchor_kf_ = 0;
+  Pose T_last_anchor_ = Pose::Identity();
+  int followed_map_ = -1, followed_corrections_ = 0;
   // Loss bookkeeping.
   std::optional<double> lost_since_s_;
   bool start_new_map_ = false;
