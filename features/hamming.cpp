@@ -162,7 +162,21 @@ void check_rows(const cv::Mat& query, const cv::Mat& train, const char* who) {
 
 }  // namespace
 
-int hamming_distance(const std::uint8_t* a, const std::uint8_t* b, int bytes) { return row_distance(a, b, bytes); }
+#if defined(__x86_64__) && defined(__GNUC__)
+// One pair with the popcount instruction: the vocabulary's descent and the
+// SLAM's single comparisons call this once per pair.
+__attribute__((target("popcnt"))) int row_distance_popcnt(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
+  return row_distance(a, b, bytes);
+}
+#endif
+
+int hamming_distance(const std::uint8_t* a, const std::uint8_t* b, int bytes) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool popcnt = cpu_has_popcnt();
+  if (popcnt) return row_distance_popcnt(a, b, bytes);
+#endif
+  return row_distance(a, b, bytes);
+}
 
 std::vector<cv::DMatch> match_hamming(const cv::Mat& query, const cv::Mat& train, bool cross_check) {
   if (query.empty() || train.empty()) return {};
