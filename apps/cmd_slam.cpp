@@ -34,6 +34,7 @@ struct SlamArgs {
   std::size_t first = 0, frames = 0, stride = 1;
   std::string baseline;
   std::string vocabulary;
+  std::string load_map, save_map;
   std::vector<std::string> blackouts;
   bool update_baseline = false;
   bool quiet = false;
@@ -166,6 +167,8 @@ int run(const SlamArgs& args) {
   options.progress = args.quiet ? 0 : -1;
   options.stop_signal = &g_stop_signal;
   for (const std::string& b : args.blackouts) options.blackouts.push_back(parse_blackout(b));
+  options.load_map = args.load_map;
+  options.save_map = args.save_map;
   slam::SlamRunSummary summary;
   {
     StopSignals signals;
@@ -228,6 +231,11 @@ void add_slam_command(CLI::App& app, Action& action) {
   cmd->add_option("--vocabulary", args->vocabulary,
                   "Vocabulary of the pipeline's descriptor (`firebot vocab train`): turns on loop closing and "
                   "map merging (overrides the config's loop_closing.vocabulary)");
+  cmd->add_option("--save-map", args->save_map,
+                  "Write the atlas (keyframes, points, covisibility) to this map file at the end (also after an "
+                  "error or a stop signal)");
+  cmd->add_option("--load-map", args->load_map,
+                  "Start from a saved map: relocalise in it and extend it (same pipeline and vocabulary)");
   cmd->add_option("--blackout", args->blackouts,
                   "START:DURATION [s]: blank both cameras for this interval (a test of losing track, new maps "
                   "and merging); repeatable");

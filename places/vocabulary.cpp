@@ -482,6 +482,17 @@ std::vector<T> get_array(BinaryReader& r, std::size_t n, const char* field) {
 }
 }  // namespace
 
+std::string Vocabulary::fingerprint() const {
+  const std::string header = info_to_json(info_).dump();
+  std::uint64_t h = fnv1a64(header.data(), header.size());
+  h = fnv1a64(parent_.data(), parent_.size() * sizeof(NodeId), h);
+  h = fnv1a64(weight_.data(), weight_.size() * sizeof(double), h);
+  for (int r = 0; r < centres_.rows; ++r) h = fnv1a64(centres_.ptr(r), centres_.cols * centres_.elemSize(), h);
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return std::string("fnv1a64:") + hex;
+}
+
 void Vocabulary::save(const std::filesystem::path& file) const {
   BinaryWriter w(kMagic);
   w.put(kVersion);

@@ -102,6 +102,9 @@ class Vocabulary {
   // then renamed. DataError naming the file when it cannot be read, is cut
   // short, has a foreign magic or version, or fails its checksum.
   void save(const std::filesystem::path& file) const;
+  // Identifies the vocabulary's content (header and tree), for files that
+  // depend on it (saved maps): "fnv1a64:<hex>".
+  std::string fingerprint() const;
   static Vocabulary load(const std::filesystem::path& file);
 
   // ConfigError unless descriptors of this kind can be turned into words:

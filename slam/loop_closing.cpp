@@ -57,6 +57,7 @@ std::vector<LoopCloser::Candidate> LoopCloser::detect(Map& map, const KeyFrame& 
   }
   if (connected.size() == 1) threshold = 0;
   threshold = std::max(threshold, lc.min_score);
+  std::lock_guard<std::mutex> db_lock(database_mutex_);
   const auto results = database_.query(query.bow, 0, threshold, [&](places::EntryId e) {
     const Id id = entry_keyframe_[e];
     if (connected.count(id)) return false;
@@ -291,6 +292,36 @@ void LoopCloser::global_bundle_adjustment(Map& map) {
   if (outcome.ran) ++stats_.global_ba_runs, stats_.global_ba_ms += outcome.solve_ms;
 }
 
+// ---- relocalisation and loaded maps ---------------------------------------------------
+
+void LoopCloser::index_atlas() {
+  for (const auto& m : atlas_.maps()) {
+    std::lock_guard<std::mutex> lock(m->mutex());
+    for (auto& [id, kf] : m->keyframes()) {
+      if (kf.features.descriptors.empty()) continue;
+      if (max_distance_ == 0)
+        max_distance_ = max_match_distance(config_.frontend, kf.features.descriptors, kf.features.norm);
+      kf.bow = vocabulary_.transform(kf.features.descriptors, kf.bow_nodes, config_.loop_closing.levels_up);
+      std::lock_guard<std::mutex> db_lock(database_mutex_);
+      entry_keyframe_.push_back(id);
+      database_.add(kf.bow);
+    }
+  }
+}
+
+std::vector<Id> LoopCloser::similar_keyframes(const FrameFeatures& frame, const Map& map, std::size_t count) const {
+  if (frame.descriptors.empty()) return {};
+  const places::BowVector bow = vocabulary_.transform(frame.descriptors);
+  std::lock_guard<std::mutex> db_lock(database_mutex_);
+  const auto results = database_.query(bow, count, 0, [&](places::EntryId e) {
+    const KeyFrame* k = map.keyframe(entry_keyframe_[e]);
+    return k && !k->bad;
+  });
+  std::vector<Id> out;
+  for (const auto& r : results) out.push_back(entry_keyframe_[r.entry]);
+  return out;
+}
+
 // ---- the step -----------------------------------------------------------------------
 
 bool LoopCloser::process(Map& map, Id keyframe) {
@@ -376,6 +407,7 @@ bool LoopCloser::process(Map& map, Id keyframe) {
   {
     std::lock_guard<std::mutex> lock(map.mutex());
     if (const KeyFrame* kf = map.keyframe(keyframe)) {
+      std::lock_guard<std::mutex> db_lock(database_mutex_);
       entry_keyframe_.push_back(kf->id);
       database_.add(kf->bow);
     }

@@ -18,6 +18,7 @@
 // Runs in the mapping thread (or inline with --deterministic). Tracking
 // sees corrected keyframes through Map::corrections() and re-anchors.
 
+#include <mutex>
 #include <set>
 #include <vector>
 
@@ -54,6 +55,11 @@ class LoopCloser {
   // After local mapping of `keyframe` in `map` (the atlas's current map).
   // True when keyframes were moved (a loop was closed or maps merged).
   bool process(Map& map, Id keyframe);
+  // Enters every keyframe of the atlas (a loaded map) into the database.
+  void index_atlas();
+  // Keyframes of `map` that look most like the frame (for relocalisation,
+  // from tracking's thread; `map` locked by the caller), best first.
+  std::vector<Id> similar_keyframes(const FrameFeatures& frame, const Map& map, std::size_t count) const;
   const std::vector<LoopEvent>& events() const { return events_; }
   const LoopClosingStats& stats() const { return stats_; }
 
@@ -83,6 +89,8 @@ class LoopCloser {
   const ScaleLevels& levels_;
   Atlas& atlas_;
   const places::Vocabulary& vocabulary_;
+  // Tracking queries the database from its thread while mapping adds to it.
+  mutable std::mutex database_mutex_;
   places::BowDatabase database_;
   std::vector<Id> entry_keyframe_;  // database entry -> keyframe id
   double max_distance_ = 0;

@@ -9,6 +9,7 @@
 #include "core/run_environment.h"
 #include "datasets/asl_dataset.h"
 #include "features/frame_preparation.h"
+#include "slam/map_file.h"
 #include "slam/slam_outputs.h"
 
 namespace firebot::slam {
@@ -33,6 +34,9 @@ SlamSystem::SlamSystem(const SlamConfig& config, const StereoCamera& camera, boo
                                   info.length, cv_type, info.norm,
                                   config_.file + ": \"loop_closing\": \"vocabulary\" " + config_.loop_closing.vocabulary);
     loop_closer_ = std::make_unique<LoopCloser>(config_, camera_, frontend_->levels(), atlas_, *vocabulary_);
+    tracker_.set_similar_keyframes([this](const FrameFeatures& frame, const Map& map) {
+      return loop_closer_->similar_keyframes(frame, map, 3);
+    });
   }
   if (!deterministic_) {
     // The right image gets its own plugin instances: plugins are not
@@ -106,6 +110,27 @@ void SlamSystem::finish() {
   std::unique_lock<std::mutex> lock(queue_mutex_);
   idle_cv_.wait(lock, [this] { return queue_.empty() && !busy_; });
   if (mapping_error_) std::rethrow_exception(mapping_error_);
+}
+
+namespace {
+MapFileHeader header_for(const SlamConfig& config, const places::Vocabulary* vocabulary) {
+  MapFileHeader h;
+  h.pipeline_name = config.pipeline.value("name", "");
+  h.pipeline_hash = places::pipeline_hash(config.pipeline);
+  h.vocabulary_hash = vocabulary ? vocabulary->fingerprint() : "";
+  return h;
+}
+}  // namespace
+
+void SlamSystem::save_map(const fs::path& file) {
+  finish();
+  save_atlas(file, atlas_, header_for(config_, vocabulary_.get()));
+}
+
+void SlamSystem::load_map(const fs::path& file) {
+  if (!atlas_.empty()) throw Error("load_map: the SLAM has started already; load a map before the first frame");
+  load_atlas(file, atlas_, header_for(config_, vocabulary_.get()));
+  if (loop_closer_) loop_closer_->index_atlas();
 }
 
 FrameFeatures SlamSystem::features(const StereoFrame& pair) {
@@ -229,6 +254,7 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
 
   OutputWriter writer(options, dataset, loaded.rectification, camera);
   SlamSystem system(options.config, camera, options.deterministic);
+  if (!options.load_map.empty()) system.load_map(options.load_map);
   FramePreparation preparation(options.config.thermal, loaded.rectification);
   PrefetchingReader reader(dataset, indices);
   Progress progress("slam", indices.size(), options.progress);
@@ -275,11 +301,19 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
       // the first error is the one reported
     }
     writer.write(system, false, 0, e.what());
+    if (!options.save_map.empty()) {
+      try {
+        system.save_map(options.save_map);  // what was mapped so far is not lost
+      } catch (...) {
+        // the first error is the one reported
+      }
+    }
     throw;
   }
   progress.finish();
   summary.completed = summary.signal == 0;
   summary.run = writer.write(system, summary.completed, summary.signal, "");
+  if (!options.save_map.empty()) system.save_map(options.save_map);
   return summary;
 }
 

@@ -45,6 +45,13 @@ class SlamSystem {
   // Waits until local mapping has processed every keyframe handed to it.
   void finish();
 
+  // The atlas to and from a map file (slam/map_file.h). A loaded atlas is
+  // tracked into (relocalisation, with the vocabulary's help) and extended;
+  // load before the first frame. A file of another pipeline or vocabulary
+  // is refused, naming both.
+  void save_map(const std::filesystem::path& file);
+  void load_map(const std::filesystem::path& file);
+
   const Atlas& atlas() const { return atlas_; }
   Atlas& atlas() { return atlas_; }
   const MappingStats& mapping_stats() const { return mapper_.stats(); }
@@ -90,6 +97,7 @@ struct SlamRunOptions {
   bool deterministic = false;
   bool realtime = false;
   std::size_t first = 0, count = 0, stride = 1;  // count 0 = all
+  std::filesystem::path load_map, save_map;       // empty: none
   int progress = -1;                             // Progress's enabled flag
   const std::atomic<int>* stop_signal = nullptr; // nonzero: stop, write outputs (the signal number)
   // [start, end) seconds from the first frame in which both images are

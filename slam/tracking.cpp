@@ -179,13 +179,25 @@ int Tracker::track_local_map(const FrameFeatures& frame, Pose& T, std::vector<Ma
 
 bool Tracker::relocalise(const FrameFeatures& frame, Pose& T, std::vector<Match>& matches) {
   Map& map = atlas_.current();
-  // Points of the latest keyframes, matched by descriptor alone.
-  std::vector<Id> ids;
-  std::set<Id> seen;
+  // Points of the latest keyframes and of the keyframes that look most
+  // like the frame (with their neighbours), matched by descriptor alone.
+  std::vector<Id> keyframes;
   int taken = 0;
   for (auto it = map.keyframes().rbegin(); it != map.keyframes().rend() && taken < config_.tracking.relocalisation_keyframes; ++it, ++taken)
-    for (Id p : it->second.points)
-      if (p && seen.insert(p).second) ids.push_back(p);
+    keyframes.push_back(it->first);
+  if (similar_)
+    for (Id k : similar_(frame, map)) {
+      keyframes.push_back(k);
+      int neighbours = 0;
+      for (const auto& [n, shared] : map.covisible(k))
+        if (neighbours++ < 5) keyframes.push_back(n);
+    }
+  std::vector<Id> ids;
+  std::set<Id> seen;
+  for (Id k : keyframes)
+    if (const KeyFrame* kf = map.keyframe(k))
+      for (Id p : kf->points)
+        if (p && seen.insert(p).second) ids.push_back(p);
   std::sort(ids.begin(), ids.end());
   std::vector<Id> usable;
   cv::Mat train;
@@ -374,6 +386,10 @@ FrameResult Tracker::track(FrameFeatures&& frame, bool mapping_idle) {
   last_index_ = result.index;
   // The keyframe sharing the most points is the reference of this pose.
   if (!local.empty()) reference_kf_ = local.front();
+  if (reference_tracked_ == 0)
+    // Relocalised into a loaded map: no keyframe of this run yet to compare with.
+    if (const KeyFrame* ref = map.keyframe(reference_kf_))
+      for (Id p : ref->points) reference_tracked_ += p ? 1 : 0;
   if (need_keyframe(frame, matches, mapping_idle)) {
     result.new_keyframe = create_keyframe(std::move(frame), T, matches);
     reference_kf_ = result.new_keyframe;

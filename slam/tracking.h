@@ -49,6 +49,10 @@ class Tracker {
   Tracker(const SlamConfig& config, const StereoCamera& camera, const ScaleLevels& levels, Atlas& atlas);
 
   FrameResult track(FrameFeatures&& frame, bool mapping_idle);
+  // Keyframes of a map that look like a frame (the vocabulary's database);
+  // relocalisation then also tries them, not only the map's latest ones.
+  using SimilarKeyframes = std::function<std::vector<Id>(const FrameFeatures&, const Map&)>;
+  void set_similar_keyframes(SimilarKeyframes similar) { similar_ = std::move(similar); }
   FrameResult propagate_frozen(std::size_t index, TimestampNs t_ns);
   int maps_started() const { return static_cast<int>(atlas_.maps().size()); }
 
@@ -98,6 +102,7 @@ class Tracker {
   Id anchor_kf_ = 0;
   Pose T_last_anchor_ = Pose::Identity();
   int followed_map_ = -1, followed_corrections_ = 0;
+  SimilarKeyframes similar_;
   // Loss bookkeeping.
   std::optional<double> lost_since_s_;
   bool start_new_map_ = false;

@@ -149,6 +149,49 @@ TEST_CASE("slam: there and back with a blackout at the turn ends with one merged
   CHECK(eval.ate.rmse < 0.15);
 }
 
+TEST_CASE("slam: a saved map is loaded, relocalised in and extended; another pipeline's is refused", "[slam][loops]") {
+  const fs::path dataset = simulated("garage-hot", 100);
+  const SlamConfig defaults = slam_config_from_json(Json::object(), "built-in");
+  const SlamConfig config = slam_config_from_json(
+      {{"loop_closing", {{"vocabulary", trained_vocabulary(defaults).string()}}}}, "map.json");
+  TempDir out("firebot-slam-mapfile");
+  SlamRunOptions first;
+  first.dataset = dataset;
+  first.out_dir = out.path() / "first";
+  first.config = config;
+  first.deterministic = true;
+  first.progress = 0;
+  first.count = 60;
+  first.save_map = out.path() / "garage.fbmap";
+  REQUIRE(run_slam(first).completed);
+  const int saved_keyframes = read_json(out.path() / "first" / "slam.json")["totals"]["keyframes"];
+
+  // The second run starts in the middle of the mapped stretch, with no
+  // motion to go on: only relocalisation can place it in the loaded map.
+  SlamRunOptions second = first;
+  second.out_dir = out.path() / "second";
+  second.first = 30;
+  second.count = 70;
+  second.save_map.clear();
+  second.load_map = out.path() / "garage.fbmap";
+  REQUIRE(run_slam(second).completed);
+  const Json run = read_json(out.path() / "second" / "slam.json");
+  INFO("totals " << run["totals"].dump());
+  CHECK(run["frames"][0]["state"] == "relocalised");
+  CHECK(run["totals"]["maps"] == 1);
+  CHECK(run["totals"]["keyframes"].get<int>() > saved_keyframes);
+  CHECK(run["totals"]["lost"] == 0);
+  const TrajectoryEvaluation eval = evaluate_trajectories(read_trajectory(out.path() / "second" / "trajectory.tum"),
+                                                          read_trajectory(find_groundtruth(dataset)), EvalSettings{});
+  CHECK(eval.ate.rmse < 0.08);
+
+  SlamRunOptions other = second;
+  other.out_dir = out.path() / "other";
+  other.config = slam_config_from_json({{"pipeline_config", "configs/thesis.json"}, {"pipeline_name", "ORB"}}, "orb.json");
+  CHECK_THROWS_WITH(run_slam(other), Catch::Contains("SURF-BRIEF") && Catch::Contains("\"ORB\"") &&
+                                         Catch::Contains("garage.fbmap"));
+}
+
 TEST_CASE("slam: a vocabulary of another descriptor is refused, naming both", "[slam][loops]") {
   const SlamConfig defaults = slam_config_from_json(Json::object(), "built-in");
   const fs::path vocabulary = trained_vocabulary(defaults);
