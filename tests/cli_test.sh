@@ -186,18 +186,27 @@ expect_error "slam: config typo names the file and key" "slam_typo.json.*min_inl
 rc_of() { "$@" >/dev/null 2>&1; echo $?; }
 [[ $(rc_of "$firebot" slam --dataset "$work/no_such_seq" --out "$work/x") -eq 1 ]] && pass "slam: a bad input exits 1" || fail "slam: bad input exit code"
 
-# firebot vocab: a small vocabulary on the tiny simulated sequence, then what a user can get wrong.
+# firebot vocab / loops: a small vocabulary on the tiny simulated sequence, then what a user can get wrong.
 expect_ok "vocab --help" "$firebot" vocab --help
+expect_ok "loops --help" "$firebot" loops --help
 expect_ok "vocab train on the tiny preset, k 4, L 2" "$firebot" vocab train --dataset "$work/sim" --out "$work/tiny.voc" --k 4 --levels 2 --stride 2 --quiet
 json_check "$work/tiny.voc.json" "d['schema']=='firebot.vocab-train/1' and d['images']==6 and 1<d['words']<=16 and d['vocabulary']['descriptor_type']=='brief' and d['vocabulary']['pipeline_name']=='SURF-BRIEF' and d['peak_rss_bytes']>0 and d['training_seconds']>=0 and d['descriptors']>100" \
   && pass "vocab: training record beside the vocabulary" || fail "vocab training record: $(head -c 600 "$work/tiny.voc.json")"
 expect_ok "vocab info" "$firebot" vocab info "$work/tiny.voc"
 grep -q "descriptor_type: brief" "$work/out" && grep -q "branching: 4" "$work/out" && pass "vocab info prints the header" || fail "vocab info: $(cat "$work/out")"
+expect_ok "loops on the tiny sequence" "$firebot" loops --dataset "$work/sim" --vocab "$work/tiny.voc" --every 1 --min-gap 0.2 --out "$work/loops" --quiet
+json_check "$work/loops/loops.json" "d['schema']=='firebot.loops/1' and d['images']==12 and d['ground_truth'] and len(d['queries'])>0 and len(d['precision_recall'])==40 and d['vocabulary']['branching']==4" \
+  && [[ -s "$work/loops/similarity.png" && -s "$work/loops/loops.md" ]] && pass "loops: loops.json, loops.md and similarity.png" || fail "loops outputs: $(head -c 600 "$work/loops/loops.json")"
+expect_ok "vocab train ORB" "$firebot" vocab train --dataset "$work/sim" --out "$work/orb.voc" --k 4 --levels 2 --stride 4 --pipeline-config "$src/configs/thesis.json" --pipeline ORB --quiet
+expect_error "loops: a vocabulary of another descriptor names both" "orb.voc: the vocabulary was trained for descriptor 'orb'.*gives 'brief'" "$firebot" loops --dataset "$work/sim" --vocab "$work/orb.voc" --out "$work/loops_bad"
+[[ $(wc -l <"$work/err") -eq 1 ]] && pass "loops: the refusal is one error line" || fail "loops error format: $(cat "$work/err")"
+expect_error "loops: missing vocabulary names the file" "error: .*no_such.voc: no such file" "$firebot" loops --dataset "$work/sim" --vocab "$work/no_such.voc" --out "$work/loops_bad"
 expect_error "vocab info: missing vocabulary names the file" "no_such.voc: no such file" "$firebot" vocab info "$work/no_such.voc"
 expect_error "vocab info: a foreign file is refused" "tiny.voc.json: not a firebot vocabulary" "$firebot" vocab info "$work/tiny.voc.json"
 expect_error "vocab train: the gradient pipeline has no descriptor" "Gradient-based (8-bit)\" has no descriptor" "$firebot" vocab train --dataset "$work/sim" --out "$work/grad.voc" --pipeline-config "$src/configs/thesis.json" --pipeline "Gradient-based (8-bit)"
 expect_error "vocab train: missing dataset names it" "error: .*/no_such_seq: sequence folder not found" "$firebot" vocab train --dataset "$work/no_such_seq" --out "$work/x.voc"
 expect_error "vocab train: too little data for k" "fewer than the 1000 branches" "$firebot" vocab train --dataset "$work/sim" --out "$work/x.voc" --k 1000 --stride 12 --quiet
+expect_error "loops: missing dataset names it" "error: .*/no_such_seq: sequence folder not found" "$firebot" loops --dataset "$work/no_such_seq" --vocab "$work/tiny.voc" --out "$work/loops_bad"
 [[ ! -e "$work/x.voc" && ! -e "$work/grad.voc" ]] && pass "vocab train: no file after an error" || fail "vocab train left a file after an error"
 
 # SIGINT in the middle of a run: exit 130, outputs written with "completed": false.

@@ -1,0 +1,54 @@
+#pragma once
+// Where the left camera was when an image was taken, from a dataset's
+// ground truth, to judge loop candidates: two images show the same place
+// when the camera centres are close and the optical axes point the same way.
+//
+// The ground truth gives body poses T_WB; the camera is T_WC = T_WB * T_BS
+// with cam0's T_BS from the calibration (identity without one: the
+// simulator's body is its left camera).
+
+#include <optional>
+#include <vector>
+
+#include "core/frame.h"
+#include "datasets/asl_dataset.h"
+
+namespace firebot::places {
+
+struct CameraPlace {
+  cv::Vec3d centre;  // world frame [m]
+  cv::Vec3d axis;    // optical axis (camera +z) in the world, unit length
+};
+
+class CameraTrack {
+ public:
+  CameraTrack() = default;
+  // `body` sorted by time (the dataset readers guarantee it).
+  CameraTrack(std::vector<PoseStamped> body, const cv::Matx44d& T_BS);
+  // The dataset's ground truth and cam0's T_BS; empty without ground truth.
+  static CameraTrack of(const AslDataset& dataset);
+
+  bool empty() const { return body_.empty(); }
+  // The camera at time t: the pose at t, or interpolated between the two
+  // poses around it (linear centre, normalised-linear rotation); none
+  // outside the ground truth's span or inside a gap of more than
+  // `max_gap_ns` between poses.
+  std::optional<CameraPlace> at(TimestampNs t, TimestampNs max_gap_ns = 500'000'000) const;
+
+ private:
+  std::vector<PoseStamped> body_;
+  cv::Matx33d R_bs_ = cv::Matx33d::eye();
+  cv::Vec3d t_bs_;
+};
+
+double distance_m(const CameraPlace& a, const CameraPlace& b);
+// Angle between the optical axes [deg], in [0, 180].
+double heading_deg(const CameraPlace& a, const CameraPlace& b);
+
+struct SamePlaceLimits {
+  double distance_m = 1.0;
+  double heading_deg = 30.0;
+};
+bool same_place(const CameraPlace& a, const CameraPlace& b, const SamePlaceLimits& limits);
+
+}  // namespace firebot::places
