@@ -95,6 +95,24 @@ std::vector<LoopCloser::Candidate> LoopCloser::consistent(const std::vector<Cand
 
 // ---- geometric verification --------------------------------------------------------
 
+int LoopCloser::projected_match(const FrameFeatures& f, const KeypointGrid& grid, const Pose& T_cw, const MapPoint& p,
+                                double radius_px, const std::vector<char>* used) const {
+  const Eigen::Vector3d pc = T_cw * p.position;
+  if (pc.z() <= 0.05) return -1;
+  const StereoObservation proj = camera_.project(pc);
+  if (!camera_.inside(proj.u, proj.v)) return -1;
+  std::vector<int> near;
+  grid.within(proj.u, proj.v, radius_px * levels_.scale(p.reference_level), near);
+  double best = std::numeric_limits<double>::infinity();
+  int best_k = -1;
+  for (const int k : near) {
+    if (used && (*used)[static_cast<std::size_t>(k)]) continue;
+    const double d = descriptor_distance(p.descriptor, f.descriptors.row(k), f.norm);
+    if (d < best) best = d, best_k = k;
+  }
+  return best_k >= 0 && best <= max_distance_ ? best_k : -1;
+}
+
 bool LoopCloser::verify(const KeyFrame& query, const Map& other, const KeyFrame& candidate, Verified& out) const {
   const auto& lc = config_.loop_closing;
   const FrameFeatures& f = query.features;
@@ -171,23 +189,11 @@ bool LoopCloser::verify(const KeyFrame& query, const Map& other, const KeyFrame&
       for (const Id p : k->points)
         if (p && !matched_points.count(p)) nearby.insert(p);
   const KeypointGrid grid(f.keypoints, camera_.size);
-  std::vector<int> near;
   for (const Id pid : nearby) {
     const MapPoint* p = other.point(pid);
     if (!p || p->bad) continue;
-    const Eigen::Vector3d pc = T * p->position;
-    if (pc.z() <= 0.05) continue;
-    const StereoObservation proj = camera_.project(pc);
-    if (!camera_.inside(proj.u, proj.v)) continue;
-    grid.within(proj.u, proj.v, kSearchRadiusPx * levels_.scale(p->reference_level), near);
-    double best = std::numeric_limits<double>::infinity();
-    int best_k = -1;
-    for (const int k : near) {
-      if (used[static_cast<std::size_t>(k)]) continue;
-      const double d = descriptor_distance(p->descriptor, f.descriptors.row(k), f.norm);
-      if (d < best) best = d, best_k = k;
-    }
-    if (best_k < 0 || !(best <= max_distance_)) continue;
+    const int best_k = projected_match(f, grid, T, *p, kSearchRadiusPx, &used);
+    if (best_k < 0) continue;
     used[static_cast<std::size_t>(best_k)] = 1;
     kept.emplace_back(best_k, pid);
   }
@@ -208,7 +214,6 @@ int LoopCloser::fuse(Map& map, const std::vector<Id>& source_keyframes, const st
       for (const Id p : kf->points)
         if (p) sources.insert(p);
   int fused = 0;
-  std::vector<int> near;
   for (const Id t : target_keyframes) {
     KeyFrame* kf = map.keyframe(t);
     if (!kf) continue;
@@ -217,18 +222,8 @@ int LoopCloser::fuse(Map& map, const std::vector<Id>& source_keyframes, const st
     for (const Id pid : sources) {
       MapPoint* p = map.point(pid);
       if (!p || p->bad || p->observations.count(t)) continue;
-      const Eigen::Vector3d pc = kf->T_cw * p->position;
-      if (pc.z() <= 0.05) continue;
-      const StereoObservation proj = camera_.project(pc);
-      if (!camera_.inside(proj.u, proj.v)) continue;
-      grid.within(proj.u, proj.v, kFuseRadiusPx * levels_.scale(p->reference_level), near);
-      double best = std::numeric_limits<double>::infinity();
-      int best_k = -1;
-      for (const int k : near) {
-        const double d = descriptor_distance(p->descriptor, f.descriptors.row(k), f.norm);
-        if (d < best) best = d, best_k = k;
-      }
-      if (best_k < 0 || !(best <= max_distance_)) continue;
+      const int best_k = projected_match(f, grid, kf->T_cw, *p, kFuseRadiusPx, nullptr);
+      if (best_k < 0) continue;
       const Id existing = kf->points[static_cast<std::size_t>(best_k)];
       if (existing == pid) continue;
       if (existing) {

@@ -80,6 +80,11 @@ class LoopCloser {
   bool verify(const KeyFrame& query, const Map& other, const KeyFrame& candidate, Verified& out) const;
   void close_loop(Map& map, KeyFrame& query, const Candidate& c, const Verified& v, LoopEvent& event);
   void merge(Map& map, KeyFrame& query, const Candidate& c, const Verified& v, LoopEvent& event);
+  // The keypoint of `f` nearest in descriptor to `p` within `radius_px`
+  // (times p's level scale) of its projection with T_cw, skipping `used`
+  // ones; -1 when none is close enough in descriptor.
+  int projected_match(const FrameFeatures& f, const KeypointGrid& grid, const Pose& T_cw, const MapPoint& p,
+                      double radius_px, const std::vector<char>* used) const;
   int fuse(Map& map, const std::vector<Id>& source_keyframes, const std::vector<Id>& target_keyframes);
   void global_bundle_adjustment(Map& map);
   std::vector<Id> neighbourhood(const Map& map, Id keyframe, int count) const;

@@ -1,5 +1,7 @@
 #include "slam/map_file.h"
 
+#include "core/binary_file.h"
+
 #include <nlohmann/json.hpp>
 
 #include <bit>
@@ -26,15 +28,6 @@ constexpr char kMagic[5] = {'F', 'B', 'M', 'A', 'P'};
 constexpr std::size_t kMagicSize = sizeof(kMagic);
 constexpr std::size_t kPrefixSize = kMagicSize + 4 + 8;  // magic, version, header length
 constexpr std::size_t kChecksumSize = 8;
-
-std::uint64_t fnv1a64(const char* data, std::size_t size) {
-  std::uint64_t hash = 14695981039346656037ull;
-  for (std::size_t i = 0; i < size; ++i) {
-    hash ^= static_cast<unsigned char>(data[i]);
-    hash *= 1099511628211ull;
-  }
-  return hash;
-}
 
 // ---- writing ----------------------------------------------------------------------
 
