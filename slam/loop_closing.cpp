@@ -26,11 +26,7 @@ LoopCloser::LoopCloser(const SlamConfig& config, const StereoCamera& camera, con
                        const places::Vocabulary& vocabulary)
     : config_(config), camera_(camera), levels_(levels), atlas_(atlas), vocabulary_(vocabulary), database_(vocabulary) {}
 
-Map* LoopCloser::map_of(Id keyframe) const {
-  for (const auto& m : atlas_.maps())
-    if (m->keyframe(keyframe)) return m.get();
-  return nullptr;
-}
+Map* LoopCloser::map_of(Id keyframe) const { return atlas_.map_of(keyframe); }
 
 std::vector<Id> LoopCloser::neighbourhood(const Map& map, Id keyframe, int count) const {
   std::vector<Id> out{keyframe};
@@ -334,7 +330,10 @@ bool LoopCloser::process(Map& map, Id keyframe) {
     ++stats_.keyframes;
     const double t = ns_to_seconds(query->features.t_ns);
     std::vector<Candidate> candidates;
-    if (t - last_query_s_ >= lc.detection_period_s && t - last_loop_s_ >= lc.suppress_after_s) {
+    // Only the current map's keyframes query: a map tracking has left is
+    // never corrected or merged under it (the current map could be absorbed).
+    const bool current = &map == &atlas_.current();
+    if (current && t - last_query_s_ >= lc.detection_period_s && t - last_loop_s_ >= lc.suppress_after_s) {
       last_query_s_ = t;
       ++stats_.queries;
       candidates = detect(map, *query);

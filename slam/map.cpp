@@ -137,7 +137,27 @@ std::optional<Pose> Map::keyframe_pose(Id id) const {
   return std::nullopt;
 }
 
+Map& Atlas::current() {
+  std::lock_guard<std::mutex> lock(list_mutex_);
+  return *maps_.back();
+}
+
+bool Atlas::empty() const {
+  std::lock_guard<std::mutex> lock(list_mutex_);
+  return maps_.empty();
+}
+
+Map* Atlas::map_of(Id keyframe) {
+  std::lock_guard<std::mutex> lock(list_mutex_);
+  // Reads only the keyframe table's index: the caller holds the map it
+  // works on, and other maps' tables change only in the mapping thread.
+  for (auto& m : maps_)
+    if (m->keyframes().count(keyframe)) return m.get();
+  return nullptr;
+}
+
 Map* Atlas::map(int id) {
+  std::lock_guard<std::mutex> lock(list_mutex_);
   for (auto& m : maps_)
     if (m->id() == id) return m.get();
   return nullptr;
@@ -146,6 +166,7 @@ Map* Atlas::map(int id) {
 void Atlas::absorb(Map& into, int from_id) {
   Map* from = map(from_id);
   if (!from || from == &into) return;
+  std::lock_guard<std::mutex> lock(list_mutex_);
   for (auto& [id, kf] : from->keyframes()) into.keyframes().emplace(id, std::move(kf));
   for (auto& [id, p] : from->points()) into.points().emplace(id, std::move(p));
   for (auto& [id, e] : from->erased_keyframes()) into.erased_keyframes().emplace(id, e);
@@ -159,6 +180,7 @@ void Atlas::absorb(Map& into, int from_id) {
 }
 
 Map& Atlas::start_map() {
+  std::lock_guard<std::mutex> lock(list_mutex_);
   // Ids stay unique when maps were absorbed (merged) or loaded.
   int id = 0;
   for (const auto* list : {&maps_, &retired_})
@@ -168,6 +190,7 @@ Map& Atlas::start_map() {
 }
 
 Map& Atlas::add_map(std::unique_ptr<Map> map) {
+  std::lock_guard<std::mutex> lock(list_mutex_);
   maps_.push_back(std::move(map));
   return *maps_.back();
 }

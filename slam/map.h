@@ -110,12 +110,18 @@ class Map {
 
 class Atlas {
  public:
-  Map& current() { return *maps_.back(); }
+  // current(), start_map(), absorb(), map() and map_of() may be called from
+  // tracking's and mapping's threads at once (a short lock of the map list);
+  // maps() hands out the list itself: only when no other thread runs
+  // (outputs, map files, tests).
+  Map& current();
   const std::vector<std::unique_ptr<Map>>& maps() const { return maps_; }
   // Keeps every map so far and starts an empty one.
   Map& start_map();
-  bool empty() const { return maps_.empty(); }
+  bool empty() const;
   Map* map(int id);
+  // The map that holds this keyframe, or null.
+  Map* map_of(Id keyframe);
   // Moves every keyframe, point and erased keyframe of map `from` into
   // `into` (callers transform them first) and drops `from` from the atlas.
   // Both maps' mutexes must be held by the caller.
@@ -131,6 +137,7 @@ class Atlas {
   void set_last_id(Id id) { last_id_ = id; }
 
  private:
+  mutable std::mutex list_mutex_;  // guards maps_ and retired_ (never held while taking another lock)
   std::vector<std::unique_ptr<Map>> maps_;
   std::vector<std::unique_ptr<Map>> retired_;  // absorbed maps, kept until the atlas goes
   std::atomic<Id> last_id_{0};
