@@ -181,6 +181,14 @@ expect_error "slam: the gradient pipeline is refused with the reason" "has no de
 expect_error "slam: --pipeline without --pipeline-config" "go together" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --pipeline ORB-BRIEF
 expect_error "slam: --imu is refused clearly" "--imu: the thermal-inertial mode is not built yet" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --imu
 expect_error "slam: missing dataset folder names it" "error: .*/no_such_seq: sequence folder not found" "$firebot" slam --dataset "$work/no_such_seq" --out "$work/x"
+expect_error "slam: a missing vocabulary names the file" "no_such.voc: no such file" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --vocabulary "$work/no_such.voc"
+expect_error "slam: a malformed --blackout says what is expected" "expected START:DURATION" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --blackout 5
+printf 'FBMAP garbage' >"$work/bad.fbmap"
+expect_error "slam: a corrupt map file names the file" "bad.fbmap" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --load-map "$work/bad.fbmap"
+expect_ok "slam --save-map" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/slam_save" --frames 10 --deterministic --save-map "$work/g.fbmap" --quiet
+expect_ok "slam --load-map of that map" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/slam_load" --first 5 --frames 10 --deterministic --load-map "$work/g.fbmap" --quiet
+json_check "$work/slam_load/slam.json" "d['completed'] and d['totals']['maps']==1 and d['frames'][0]['state']=='relocalised'" \
+  && pass "slam --load-map relocalises in the saved map" || fail "slam --load-map: $(head -c 600 "$work/slam_load/slam.json")"
 echo '{"tracking": {"min_inlier": 20}}' >"$work/slam_typo.json"
 expect_error "slam: config typo names the file and key" "slam_typo.json.*min_inlier" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --config "$work/slam_typo.json"
 rc_of() { "$@" >/dev/null 2>&1; echo $?; }
