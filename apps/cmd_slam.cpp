@@ -192,7 +192,14 @@ int run(const SlamArgs& args) {
     eo.estimate = std::filesystem::path(args.out) / "trajectory.tum";
     eo.groundtruth = gt;
     eo.out_dir = args.out;
-    eval = slam::evaluate_files(eo);
+    try {
+      eval = slam::evaluate_files(eo);
+    } catch (const DataError& e) {
+      // Too few poses to align (a run of a frame or two, or one that never
+      // initialised): the SLAM's outputs stand; only a baseline needs eval.
+      if (!args.baseline.empty()) throw;
+      std::cerr << "warning: no evaluation: " << e.what() << "\n";
+    }
   }
   if (!args.quiet) print_summary(summary.run, eval);
   if (args.baseline.empty()) return 0;

@@ -3,9 +3,10 @@
 # vocabulary on whole simulated drives of every garage preset and many
 # seeds, each with a 5 s blackout at a seed-dependent time (so maps are lost,
 # started and merged), in the default threaded mode, where races live.
-# Half resolution and every 3rd pair keep one run near half a minute here.
+# Half resolution, the drive up to 85 s (past the revisit at about 70 s)
+# and every 4th pair keep one run near half a minute here.
 #
-#   scripts/loop_crash_check.sh [--seeds N] [--out DIR] [--vocabulary VOC]
+#   scripts/loop_crash_check.sh [--seeds N] [--out DIR] [--vocabulary VOC] [--frames 1700] [--stride 4]
 #
 # Writes DIR/crash_check.json and DIR/crash_check.md (one row per run: exit
 # code, maps, loops, merges, lost frames, ATE); exits 1 when any run exited
@@ -16,12 +17,16 @@ cd "$(dirname "$0")/.."
 seeds=20
 out=out/loop_crash_check
 vocabulary=""
+frames=1700
+stride=4
 while [[ $# -gt 0 ]]; do
   case $1 in
     --seeds) seeds=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --vocabulary) vocabulary=$2; shift 2 ;;
-    -h|--help) sed -n 2,13p "$0"; exit 0 ;;
+    --frames) frames=$2; shift 2 ;;
+    --stride) stride=$2; shift 2 ;;
+    -h|--help) sed -n 2,14p "$0"; exit 0 ;;
     *) echo "error: unknown option '$1' (see --help)" >&2; exit 1 ;;
   esac
 done
@@ -53,11 +58,11 @@ for preset in garage-cold garage-warm garage-hot; do
   for seed in $(seq 1 "$seeds"); do
     seq_dir=$work/seq
     rm -rf "$seq_dir"
-    $firebot simulate --preset $preset --seed "$seed" --config "$work/half.json" --out "$seq_dir" --quiet
-    blackout_start=$((30 + (seed * 7) % 60))
+    $firebot simulate --preset $preset --seed "$seed" --frames "$frames" --config "$work/half.json" --out "$seq_dir" --quiet
+    blackout_start=$((30 + (seed * 7) % 45))
     run_out=$out/$preset-$seed
     set +e
-    $firebot slam --dataset "$seq_dir" --out "$run_out" --vocabulary "$vocabulary" --stride 3 \
+    $firebot slam --dataset "$seq_dir" --out "$run_out" --vocabulary "$vocabulary" --stride "$stride" \
       --blackout "$blackout_start:5" --quiet >"$run_out.log" 2>&1
     rc=$?
     set -e
