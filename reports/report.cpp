@@ -442,11 +442,14 @@ std::vector<std::string> union_keys(const std::vector<const Json*>& jsons, const
   return keys;
 }
 
+// Empty ("-") for runs without loop closing (no vocabulary, or an older slam.json).
+std::string loop_count(const Json& slam, const char* key) { return format_number(number_at(slam, {"loop_closing", key}), 0); }
+
 Table slam_frames_table(const std::vector<SlamRun>& runs) {
   Table t;
   t.header = {"Run",      "Pipeline", "Dataset",   "Frames",     "Tracked",   "Relocalised",
               "Frozen",   "Lost",     "Dropped",   "Maps",       "Keyframes", "Map points",
-              "Filtered points"};
+              "Filtered points", "Loops closed", "Maps merged"};
   t.text_columns = 3;
   for (const SlamRun& r : runs) {
     const Json& s = r.slam;
@@ -454,7 +457,7 @@ Table slam_frames_table(const std::vector<SlamRun>& runs) {
     t.rows.push_back({slam_label(r), string_at(s, {"config", "pipeline", "name"}), string_at(s, {"dataset", "path"}),
                       total("frames"), total("tracked"), total("relocalised"), total("frozen"), total("lost"),
                       total("dropped"), total("maps"), total("keyframes"), total("map_points"),
-                      total("map_points_filtered")});
+                      total("map_points_filtered"), loop_count(s, "loops"), loop_count(s, "merges")});
     t.bold.push_back(false);
   }
   return t;
