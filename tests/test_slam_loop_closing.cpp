@@ -1,9 +1,12 @@
 // Loop closing and map merging in the whole SLAM (slam/loop_closing.h):
-// a "there and back" drive (the first frames of garage-hot, then the same
+// the garage-hot drive at 5 frames per second up to just past its return to
+// the entry (the loop is closed, truly, and the trajectory gets better); a
+// "there and back" drive (the first frames of garage-hot, then the same
 // frames in reverse, as the thesis's robot backed out along its path) with
 // a blackout at the turn: tracking is lost, a second map starts, and on the
-// way back the place recognised in the first map merges the two. Also the
-// refusal of a vocabulary of another descriptor.
+// way back the place recognised in the first map merges the two; a saved map
+// loaded, relocalised in and extended; the refusal of a vocabulary of
+// another descriptor and of a map of another pipeline.
 //
 // Half resolution (320 x 256), as tests/test_slam_system.cpp. The
 // vocabulary is trained here on garage-warm (another drive, another heat
@@ -147,6 +150,62 @@ TEST_CASE("slam: there and back with a blackout at the turn ends with one merged
                                                           read_trajectory(find_groundtruth(dataset)), EvalSettings{});
   INFO("ATE rmse " << eval.ate.rmse);
   CHECK(eval.ate.rmse < 0.15);
+}
+
+// The garage-hot drive to 80 s at 5 frames per second: the robot circles
+// the garage and comes back to where it entered at about 70 s.
+fs::path revisit_drive() {
+  const fs::path p = work_dir().path() / "garage-hot-5fps";
+  if (!fs::exists(p)) {
+    Json options = half_resolution(400);
+    options["fps"] = 5;
+    sim::Simulator(sim::resolve_options("garage-hot", options)).write(p);
+  }
+  return p;
+}
+
+TEST_CASE("slam: a drive that comes back to its start closes the loop, and is more accurate for it", "[slam][loops]") {
+  const fs::path dataset = revisit_drive();
+  const SlamConfig defaults = slam_config_from_json(Json::object(), "built-in");
+  TempDir out("firebot-slam-loop");
+  SlamRunOptions options;
+  options.dataset = dataset;
+  options.deterministic = true;
+  options.progress = 0;
+  options.out_dir = out.path() / "stereo";
+  options.config = defaults;
+  REQUIRE(run_slam(options).completed);
+  options.out_dir = out.path() / "loops";
+  options.config = slam_config_from_json({{"loop_closing", {{"vocabulary", trained_vocabulary(defaults).string()}}}},
+                                         "loops.json");
+  REQUIRE(run_slam(options).completed);
+
+  const Json run = read_json(out.path() / "loops" / "slam.json");
+  const Json& lc = run["loop_closing"];
+  INFO("loop closing " << lc.dump());
+  CHECK(lc["loops"].get<int>() >= 1);
+  CHECK(run["totals"]["maps"] == 1);
+  // Every loop joins two keyframes that are really at one place (ground
+  // truth within 1 m), the later one at least 10 s after the first.
+  const auto truth = read_trajectory(find_groundtruth(dataset));
+  auto position_at = [&](double t) {
+    const auto it = std::min_element(truth.begin(), truth.end(), [&](const StampedPose& a, const StampedPose& b) {
+      return std::abs(ns_to_seconds(a.t_ns) - t) < std::abs(ns_to_seconds(b.t_ns) - t);
+    });
+    return it->position;
+  };
+  for (const Json& e : lc["events"]) {
+    CHECK(e["kind"] == "loop");
+    CHECK(e["t_query"].get<double>() - e["t_match"].get<double>() >= 10.0);
+    CHECK((position_at(e["t_query"].get<double>()) - position_at(e["t_match"].get<double>())).norm() < 1.0);
+  }
+  // Measured: ATE 0.51 m stereo only, 0.25 m with the loop closed.
+  const auto ate = [&](const char* run_name) {
+    return evaluate_trajectories(read_trajectory(out.path() / run_name / "trajectory.tum"), truth, EvalSettings{}).ate.rmse;
+  };
+  const double stereo = ate("stereo"), loops = ate("loops");
+  INFO("ATE stereo " << stereo << " m, with loops " << loops << " m");
+  CHECK(loops < 0.8 * stereo);
 }
 
 TEST_CASE("slam: a saved map is loaded, relocalised in and extended; another pipeline's is refused", "[slam][loops]") {
