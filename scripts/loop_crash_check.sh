@@ -3,10 +3,10 @@
 # vocabulary on whole simulated drives of every garage preset and many
 # seeds, each with a 5 s blackout at a seed-dependent time (so maps are lost,
 # started and merged), in the default threaded mode, where races live.
-# Half resolution, the drive up to 85 s (past the revisit at about 70 s)
-# and every 4th pair keep one run near half a minute here.
+# Half resolution at 5 frames per second, the drive up to 85 s (past the
+# revisit at about 70 s), keep one run near 15 s here.
 #
-#   scripts/loop_crash_check.sh [--seeds N] [--out DIR] [--vocabulary VOC] [--frames 1700] [--stride 4]
+#   scripts/loop_crash_check.sh [--seeds N] [--out DIR] [--vocabulary VOC] [--frames 425] [--stride 1]
 #
 # Writes DIR/crash_check.json and DIR/crash_check.md (one row per run: exit
 # code, maps, loops, merges, lost frames, ATE); exits 1 when any run exited
@@ -17,8 +17,8 @@ cd "$(dirname "$0")/.."
 seeds=20
 out=out/loop_crash_check
 vocabulary=""
-frames=1700
-stride=4
+frames=425
+stride=1
 while [[ $# -gt 0 ]]; do
   case $1 in
     --seeds) seeds=$2; shift 2 ;;
@@ -39,7 +39,7 @@ trap 'rm -rf "$work"' EXIT
 cp "$firebot" "$work/firebot"
 firebot=$work/firebot
 
-half='{"width": 320, "height": 256, "fx": 204, "fy": 205, "cx_left": 163, "cy_left": 129, "cx_right": 157.5, "cy_right": 126.5}'
+half='{"fps": 5, "width": 320, "height": 256, "fx": 204, "fy": 205, "cx_left": 163, "cy_left": 129, "cx_right": 157.5, "cy_right": 126.5}'
 echo "$half" >"$work/half.json"
 
 if [[ -z $vocabulary ]]; then
