@@ -15,6 +15,7 @@
 #include "places/loop_benchmark.h"
 #include "places/loop_outputs.h"
 #include "places/vocabulary_training.h"
+#include "tests/sim_fixtures.h"
 #include "tests/tests_support.h"
 
 namespace firebot::places {
@@ -288,13 +289,6 @@ TEST_CASE("place features: vocabulary info of binary and float pipelines, tracke
 
 // ---- a simulated revisit -----------------------------------------------------------
 
-// Half the simulator's resolution with the focal lengths and principal
-// points halved: a quarter of the pixels, the same field of view.
-Json half_resolution() {
-  return {{"frames", 0},    {"width", 320},   {"height", 256},     {"fx", 204},        {"fy", 205},
-          {"cx_left", 163}, {"cy_left", 129}, {"cx_right", 157.5}, {"cy_right", 126.5}};
-}
-
 // The middle of the first run of ground-truth loop closures (frame j sees
 // the place of frame i again, at least 30 s later).
 std::pair<int, int> first_revisit(const sim::Simulator& sim) {
@@ -316,7 +310,7 @@ struct RevisitSequence {
 };
 
 RevisitSequence write_revisit_sequence(const fs::path& root) {
-  const sim::Simulator sim(sim::resolve_options("garage-hot", half_resolution()));
+  const sim::Simulator sim(sim::resolve_options("garage-hot", testing::half_resolution(0)));
   const auto [first, again] = first_revisit(sim);
   std::set<int> frames{first - 20, first, first + 20, again - 20, again, again + 20};
   const int distractors = 14;

@@ -25,17 +25,13 @@
 #include "slam/evaluation.h"
 #include "slam/slam_system.h"
 #include "slam/trajectory.h"
+#include "tests/sim_fixtures.h"
 #include "tests/tests_support.h"
 
 namespace firebot::slam {
 namespace {
 namespace fs = std::filesystem;
 using testing::TempDir;
-
-Json half_resolution(int frames) {
-  return {{"frames", frames}, {"width", 320},     {"height", 256},       {"fx", 204},           {"fy", 205},
-          {"cx_left", 163},   {"cy_left", 129},   {"cx_right", 157.5},   {"cy_right", 126.5}};
-}
 
 TempDir& work_dir() {
   static TempDir dir("firebot-slam-loops");
@@ -44,7 +40,7 @@ TempDir& work_dir() {
 
 fs::path simulated(const std::string& preset, int frames) {
   const fs::path p = work_dir().path() / (preset + "-" + std::to_string(frames));
-  if (!fs::exists(p)) sim::Simulator(sim::resolve_options(preset, half_resolution(frames))).write(p);
+  if (!fs::exists(p)) sim::Simulator(sim::resolve_options(preset, testing::half_resolution(frames))).write(p);
   return p;
 }
 
@@ -157,7 +153,7 @@ TEST_CASE("slam: there and back with a blackout at the turn ends with one merged
 fs::path revisit_drive() {
   const fs::path p = work_dir().path() / "garage-hot-5fps";
   if (!fs::exists(p)) {
-    Json options = half_resolution(400);
+    Json options = testing::half_resolution(400);
     options["fps"] = 5;
     sim::Simulator(sim::resolve_options("garage-hot", options)).write(p);
   }

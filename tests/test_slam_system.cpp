@@ -26,6 +26,7 @@
 #include "slam/point_cloud.h"
 #include "slam/slam_system.h"
 #include "slam/trajectory.h"
+#include "tests/sim_fixtures.h"
 #include "tests/tests_support.h"
 
 namespace firebot::slam {
@@ -34,13 +35,6 @@ namespace fs = std::filesystem;
 using testing::TempDir;
 
 constexpr int kFrames = 160;
-
-// Half the simulator's resolution with the focal lengths and principal
-// points halved: a quarter of the pixels, the same field of view.
-Json half_resolution(int frames) {
-  return {{"frames", frames}, {"width", 320},     {"height", 256},       {"fx", 204},           {"fy", 205},
-          {"cx_left", 163},   {"cy_left", 129},   {"cx_right", 157.5},   {"cy_right", 126.5}};
-}
 
 TempDir& work_dir() {
   static TempDir dir("firebot-slam-system");
@@ -53,7 +47,7 @@ fs::path garage(int frames = kFrames) {
   auto it = simulated.find(frames);
   if (it == simulated.end()) {
     const fs::path p = work_dir().path() / ("garage-hot-" + std::to_string(frames));
-    sim::Simulator(sim::resolve_options("garage-hot", half_resolution(frames))).write(p);
+    sim::Simulator(sim::resolve_options("garage-hot", testing::half_resolution(frames))).write(p);
     it = simulated.emplace(frames, p).first;
   }
   return it->second;
