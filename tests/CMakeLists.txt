@@ -23,14 +23,18 @@ foreach(test_source ${FIREBOT_TEST_SOURCES})
   add_executable(${test_name} ${test_source})
   target_link_libraries(${test_name} PRIVATE firebot_plugins firebot_test_support firebot_catch_main firebot_warnings)
   target_compile_definitions(${test_name} PRIVATE FIREBOT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-  # Whole-SLAM runs with loop closing render and run drives of 10-80 s; under
+  # A test name with ";" is cut in two by the discovery (a CMake list), and
+# Catch exits 0 when a name matches nothing: FAIL_REGULAR_EXPRESSION makes
+# such a test fail instead of passing without running.
+# Whole-SLAM runs with loop closing render and run drives of 10-80 s; under
   # the sanitizers they take a few minutes.
   set(test_timeout 300)
   if(test_name STREQUAL "test_slam_loop_closing")
     set(test_timeout 900)
   endif()
   catch_discover_tests(${test_name} TEST_PREFIX "${test_name}: "
-                       PROPERTIES TIMEOUT ${test_timeout} SKIP_REGULAR_EXPRESSION "SKIPPED: reference data missing at ")
+                       PROPERTIES TIMEOUT ${test_timeout} SKIP_REGULAR_EXPRESSION "SKIPPED: reference data missing at "
+                                  FAIL_REGULAR_EXPRESSION "No test cases matched")
 endforeach()
 
 # End-to-end tests of the firebot executable itself (exit codes, messages).

@@ -108,7 +108,7 @@ TEST_CASE("cnn: the plugin reproduces torch's descriptors of the patches saved a
   for (const int size : {128, 256}) check_against_torch(kModels / ("cnn32_d" + std::to_string(size) + ".onnx"), size);
 }
 
-TEST_CASE("cnn: same patch, same descriptor; batch size and threads do not change it", "[cnn]") {
+TEST_CASE("cnn: same patch, same descriptor, and batch size and threads do not change it", "[cnn]") {
   const Frame frame = testing::make_frame(testing::textured_image({240, 200}, 4));
   auto kps = grid_keypoints(frame.img8.size(), 20);
   kps.push_back(kps[kps.size() / 2]);  // a duplicate keypoint, mid-image

@@ -223,7 +223,7 @@ TEST_CASE("SE3 alignment recovers a known rotation and offset: ATE ~ 0", "[evalu
   CHECK(evaluate_trajectories(est, gt, settings_with(Alignment::None)).ate.rmse > 3.0);
 }
 
-TEST_CASE("Sim3 alignment recovers a known scale; SE3 cannot", "[evaluation]") {
+TEST_CASE("Sim3 alignment recovers a known scale, SE3 cannot", "[evaluation]") {
   const auto gt = helix(40);
   const Eigen::Matrix3d R = rot(-0.4, 0.1, 2.5).toRotationMatrix();
   const Eigen::Vector3d t(-1, 7, 0.5);

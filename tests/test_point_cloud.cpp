@@ -139,7 +139,7 @@ TEST_CASE("map PLY: truncated, padded or foreign files are DataErrors naming the
   CHECK_THROWS_WITH(slam::read_ply(dir.path() / "none.ply"), Catch::Contains("none.ply"));
 }
 
-TEST_CASE("map PLY: a write replaces the old file whole; a failed write names the file") {
+TEST_CASE("map PLY: a write replaces the old file whole, and a failed write names the file") {
   testing::TempDir dir("firebot-ply");
   const auto file = dir.path() / "map.ply";
   slam::write_ply(file, awkward_points());

@@ -113,7 +113,7 @@ TEST_CASE("SLAM baseline: keyframes and map points within 15 % either way") {
   CHECK(fell.relation == ">=");
 }
 
-TEST_CASE("SLAM baseline: timing is shown, never compared; null errors in the baseline are not compared") {
+TEST_CASE("SLAM baseline: timing is shown, never compared, and null errors in the baseline are not compared") {
   CHECK(verdict("median_ms_per_frame", 1000.0) == "not compared");
   Json base = baseline_metrics();
   base["ate_rmse_m"] = nullptr;

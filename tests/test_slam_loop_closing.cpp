@@ -204,7 +204,7 @@ TEST_CASE("slam: a drive that comes back to its start closes the loop, and is mo
   CHECK(loops < 0.8 * stereo);
 }
 
-TEST_CASE("slam: a saved map is loaded, relocalised in and extended; another pipeline's is refused", "[slam][loops]") {
+TEST_CASE("slam: a saved map is loaded, relocalised in and extended, and a map of another pipeline is refused", "[slam][loops]") {
   const fs::path dataset = simulated("garage-hot", 100);
   const SlamConfig defaults = slam_config_from_json(Json::object(), "built-in");
   const SlamConfig config = slam_config_from_json(
