@@ -15,6 +15,8 @@ namespace firebot::slam {
 Eigen::Matrix3d skew(const Eigen::Vector3d& v);
 
 Eigen::Matrix3d right_jacobian_so3(const Eigen::Vector3d& phi);
+// Defined for angles below pi (its closed form divides by sin(angle)); the
+// residuals it serves are small rotations.
 Eigen::Matrix3d inverse_right_jacobian_so3(const Eigen::Vector3d& phi);
 
 }  // namespace firebot::slam
