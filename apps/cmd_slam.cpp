@@ -153,12 +153,12 @@ void print_summary(const Json& run, const Json& eval) {
 }
 
 int run(const SlamArgs& args) {
-  if (args.imu)
-    throw ConfigError("--imu: the thermal-inertial mode is not built yet (stereo only for now); run without --imu");
   slam::SlamRunOptions options;
   options.dataset = args.dataset;
   options.out_dir = args.out;
   options.config = resolve_config(args);
+  if (args.imu) options.config.imu.enabled = true;
+  options.config.effective["imu"]["enabled"] = options.config.imu.enabled;
   options.deterministic = args.deterministic;
   options.realtime = args.realtime;
   options.first = args.first;
@@ -228,7 +228,7 @@ void add_slam_command(CLI::App& app, Action& action) {
   cmd->add_option("--config", args->config, "SLAM config JSON (default: configs/slam/default.json, SURF-BRIEF)");
   cmd->add_option("--pipeline-config", args->pipeline_config, "A benchmark config (e.g. configs/thesis.json) ...");
   cmd->add_option("--pipeline", args->pipeline, "... and the name of its row to use as the SLAM's features");
-  cmd->add_flag("--imu", args->imu, "Thermal-inertial mode (not built yet: refused with a clear error)");
+  cmd->add_flag("--imu", args->imu, "Thermal-inertial mode: the IMU (mav0/imu0) initialises, predicts, bridges short blackouts and is watched by a health guard (same as \"imu\": {\"enabled\": true} in the config)");
   cmd->add_flag("--deterministic", args->deterministic,
                 "One thread, fixed order, seeded RANSAC: the same input gives the same bytes");
   cmd->add_flag("--realtime", args->realtime, "Play at the recording's timestamps, drop frames when behind");

@@ -105,6 +105,29 @@ const ParamSchema& loop_closing_schema() {
   return s;
 }
 
+const ParamSchema& imu_schema() {
+  static const ParamSchema s = {
+      {"enabled", false, "thermal-inertial mode (also `firebot slam --imu`): needs mav0/imu0/data.csv and sensor.yaml"},
+      {"estimate_time_offset", true, "estimate the camera-IMU time offset from gyro vs visual rotation (else time_offset_s)"},
+      {"time_offset_s", 0.0, "IMU stamp minus camera stamp of one instant [s]: the fixed offset, or the centre of the search", -1, 1},
+      {"time_offset_search_s", 0.15, "the offset is searched within time_offset_s +- this [s]", 0.001, 1},
+      {"time_offset_window_s", 10.0, "tracked time the offset is estimated over at least; kept once clear, else retried every 5 s up to 12 times this [s]", 1, 600},
+      {"init_window_s", 1.5, "tracked motion the moving-start initialisation solves gravity, velocities and gyro bias over [s]", 0.3, 30},
+      {"stationary_min_s", 1.0, "at rest this long (IMU and images): gravity and gyro bias from the rest [s]", 0.2, 60},
+      {"stationary_max_motion_m", 0.005, "visual displacement below which the robot counts as at rest [m]", 0, 1},
+      {"bridge_max_s", 3.0, "tracking lost up to this long: the IMU propagates the pose and the map is kept [s]", 0, 60},
+      {"velocity_window_s", 0.5, "visual span of the velocity estimate (positions + preintegration) [s]", 0.1, 5},
+      {"visual_position_noise_m", 0.005, "per-frame position noise of stereo tracking that the health guard allows [m]", 0.0001, 1},
+      {"health_window_s", 1.0, "half span of one accelerometer health test (three visual positions) [s]", 0.2, 10},
+      {"health_sigma", 6.0, "an accelerometer residual beyond this many standard deviations of the model is a fault", 1, 100},
+      {"health_max_accel_bias", 0.5, "an accelerometer bias beyond this is a fault [m/s^2]", 0.01, 10},
+      {"health_max_gyro_bias", 0.05, "a gyroscope bias beyond this is a fault [rad/s]", 0.001, 10},
+      {"health_noise_ratio", 10.0, "an axis this many times noisier than its noise density and than the other axes is a fault", 2, 1000},
+      {"health_flag_after_s", 1.0, "a fault must persist this long before the IMU is dropped [s]", 0, 60},
+  };
+  return s;
+}
+
 const ParamSchema& map_filter_schema() {
   static const ParamSchema s = {
       {"min_height_above_floor_m", 0.05, "points lower than this above the floor are removed (thesis sec. 5.5.2)", 0, 10},
@@ -120,7 +143,7 @@ const ParamSchema& map_filter_schema() {
 const std::set<std::string>& top_level_keys() {
   static const std::set<std::string> keys = {"schema", "pipeline", "pipeline_config", "pipeline_name", "thermal",
                                              "rectification_alpha", "seed", "frontend", "tracking", "keyframes",
-                                             "mapping", "atlas", "loop_closing", "map_filter", "comment"};
+                                             "mapping", "atlas", "loop_closing", "imu", "map_filter", "comment"};
   return keys;
 }
 
@@ -235,6 +258,12 @@ SlamConfig slam_config_from_json(const Json& json_in, const std::string& file) {
     c.loop_closing.vocabulary = resolve_relative(c.loop_closing.vocabulary, file).string();
     lc["vocabulary"] = c.loop_closing.vocabulary;
   }
+  const Json im = section(json, "imu", imu_schema(), file);
+  c.imu = {im["enabled"], im["estimate_time_offset"], im["time_offset_s"], im["time_offset_search_s"],
+           im["time_offset_window_s"], im["init_window_s"], im["stationary_min_s"], im["stationary_max_motion_m"],
+           im["bridge_max_s"], im["velocity_window_s"], im["visual_position_noise_m"], im["health_window_s"],
+           im["health_sigma"], im["health_max_accel_bias"], im["health_max_gyro_bias"], im["health_noise_ratio"],
+           im["health_flag_after_s"]};
   const Json mf = section(json, "map_filter", map_filter_schema(), file);
   c.map_filter = {mf["min_height_above_floor_m"], mf["neighbour_radius_m"], mf["min_neighbours"],
                   mf["camera_height_m"], mf["floor_from_trajectory"], mf["floor_height_m"]};
@@ -243,7 +272,7 @@ SlamConfig slam_config_from_json(const Json& json_in, const std::string& file) {
                  {"pipeline_source", c.pipeline_source},                {"thermal", to_json(c.thermal)},
                  {"rectification_alpha", c.rectification_alpha},        {"seed", c.seed},
                  {"frontend", fe}, {"tracking", tr}, {"keyframes", kf}, {"mapping", mp}, {"atlas", at},
-                 {"loop_closing", lc}, {"map_filter", mf}};
+                 {"loop_closing", lc}, {"imu", im}, {"map_filter", mf}};
   return c;
 }
 

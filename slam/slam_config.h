@@ -12,7 +12,7 @@
 //     "thermal": { ...configs/thermal.json... },
 //     "rectification_alpha": 0.0,
 //     "frontend": {...}, "tracking": {...}, "keyframes": {...},
-//     "mapping": {...}, "atlas": {...}, "loop_closing": {...}, "map_filter": {...} }
+//     "mapping": {...}, "atlas": {...}, "loop_closing": {...}, "imu": {...}, "map_filter": {...} }
 
 #include <filesystem>
 #include <string>
@@ -87,6 +87,28 @@ struct LoopClosingParams {
   bool merge_maps = true;           // a place of another map merges the two
 };
 
+// Thermal-inertial mode (slam/imu_fusion.h): on with "enabled" or
+// `firebot slam --imu`; needs the sequence's imu0 (data.csv, sensor.yaml).
+struct ImuParams {
+  bool enabled = false;
+  bool estimate_time_offset = true;  // from the agreement of gyro and visual rotation
+  double time_offset_s = 0;          // IMU stamp - camera stamp; the fixed value, or the search's centre
+  double time_offset_search_s = 0;   // half width of the offset search
+  double time_offset_window_s = 0;   // tracked time the offset is estimated over, then fixed
+  double init_window_s = 0;          // tracked motion the moving initialisation solves over
+  double stationary_min_s = 0;       // rest this long -> stationary initialisation
+  double stationary_max_motion_m = 0;
+  double bridge_max_s = 0;           // lost up to this long: propagate with the IMU, keep the map
+  double velocity_window_s = 0;      // visual span of the velocity estimate
+  double visual_position_noise_m = 0;  // per-frame position noise the health guard expects
+  double health_window_s = 0;        // span of one health test of the accelerometer
+  double health_sigma = 0;           // residual beyond this many sigmas of the model is a fault
+  double health_max_accel_bias = 0;  // m/s^2: a bias beyond this is a fault
+  double health_max_gyro_bias = 0;   // rad/s
+  double health_noise_ratio = 0;     // an axis this much noisier than its model and the other axes
+  double health_flag_after_s = 0;    // a fault must persist this long before the fall-back
+};
+
 struct MapFilterConfig {
   double min_height_above_floor_m = 0, neighbour_radius_m = 0;
   int min_neighbours = 0;
@@ -107,6 +129,7 @@ struct SlamConfig {
   MappingParams mapping;
   AtlasParams atlas;
   LoopClosingParams loop_closing;
+  ImuParams imu;
   MapFilterConfig map_filter;
   std::uint64_t seed = 1;
   Json effective;          // every section with defaults filled in

@@ -217,7 +217,7 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
   Json frames = Json::array();
   std::vector<double> ms;
   std::vector<double> stage_ms[3];
-  int tracked = 0, frozen = 0, lost = 0, not_initialised = 0, dropped = 0, relocalised = 0;
+  int tracked = 0, frozen = 0, lost = 0, not_initialised = 0, dropped = 0, relocalised = 0, bridged = 0;
   for (const Record& r : records_) {
     Json f = {{"index", r.result.index}, {"t", ns_to_seconds(r.result.t_ns)}};
     if (r.dropped) {
@@ -245,6 +245,7 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
       lost += s == FrameState::Lost;
       not_initialised += s == FrameState::NotInitialised;
       relocalised += s == FrameState::Relocalised;
+      bridged += s == FrameState::Bridged;
     }
     frames.push_back(f);
   }
@@ -255,6 +256,7 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
                  {"lost", lost},
                  {"not_initialised", not_initialised},
                  {"relocalised", relocalised},
+                 {"bridged", bridged},
                  {"dropped", dropped},
                  {"maps", atlas.maps().size()},
                  {"keyframes", keyframe_count},
@@ -303,6 +305,7 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
               {"config", options_.config.effective},
               {"totals", totals},
               {"loop_closing", loop_closing_json(system)},
+              {"imu", system.imu() ? system.imu()->report() : Json{{"enabled", false}}},
               {"maps", maps},
               {"keyframes", keyframes},
               {"frames", frames}};

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <future>
+#include <iostream>
 
 #include "core/error.h"
 #include "core/progress.h"
@@ -133,6 +134,29 @@ void SlamSystem::load_map(const fs::path& file) {
   if (loop_closer_) loop_closer_->index_atlas();
 }
 
+void SlamSystem::enable_imu(std::unique_ptr<ImuFusion> imu) {
+  imu_ = std::move(imu);
+  const ImuFusion* fusion = imu_.get();
+  tracker_.set_motion_prior([fusion](TimestampNs t) { return fusion->predict(t); }, fusion->bridge_s());
+}
+
+std::vector<std::string> SlamSystem::take_imu_messages() {
+  return imu_ ? imu_->take_messages() : std::vector<std::string>{};
+}
+
+void SlamSystem::feed_imu(const FrameResult& r) {
+  if (!imu_) return;
+  // A new map's first pose is a prediction (or the origin), not a measurement.
+  const bool visual = r.state == FrameState::Tracking || r.state == FrameState::Relocalised;
+  long epoch = -1;
+  if (!atlas_.empty()) {
+    Map& map = atlas_.current();
+    std::lock_guard<std::mutex> lock(map.mutex());
+    epoch = static_cast<long>(map.id()) * 1000000L + map.corrections();
+  }
+  imu_->on_frame(r.t_ns, visual ? std::optional<Pose>(r.T_cw) : std::nullopt, epoch);
+}
+
 FrameFeatures SlamSystem::features(const StereoFrame& pair) {
   if (deterministic_) return frontend_->process(pair);
   // Right image beside the left one; the stereo search needs both.
@@ -154,13 +178,18 @@ FrameResult SlamSystem::track(FrameFeatures&& f) {
   const auto t0 = std::chrono::steady_clock::now();
   const bool idle = mapping_idle();
   FrameResult r = tracker_.track(std::move(f), idle);
+  feed_imu(r);
   r.tracking_ms = ms_between(t0, std::chrono::steady_clock::now());
   if (r.new_keyframe) hand_to_mapping(atlas_.current(), r.new_keyframe);
   return r;
 }
 
 FrameResult SlamSystem::process(const StereoFrame& pair, bool fresh) {
-  if (!fresh) return tracker_.propagate_frozen(pair.index, pair.t_ns);
+  if (!fresh) {
+    FrameResult r = tracker_.propagate_frozen(pair.index, pair.t_ns);
+    feed_imu(r);
+    return r;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   FrameFeatures f = features(pair);
   const double frontend_ms = ms_between(t0, std::chrono::steady_clock::now());
@@ -191,6 +220,7 @@ FrameResult SlamSystem::process(StereoFrame& pair, FramePreparation& preparation
   const FrameFeatures right = right_lane.get();
   if (pair.left.frozen || pair.right.frozen) {
     FrameResult r = tracker_.propagate_frozen(pair.index, pair.t_ns);
+    feed_imu(r);
     r.prepare_ms = prepare_ms;
     return r;
   }
@@ -240,6 +270,23 @@ void blank_if_blacked_out(StereoFrame& pair, double t_s, const std::vector<std::
     }
 }
 
+// The IMU of the sequence for thermal-inertial mode, or a DataError that
+// says what is missing.
+std::unique_ptr<ImuFusion> open_imu(const ImuParams& params, const AslDataset& dataset, const Rectification& rect) {
+  const fs::path folder = dataset.root() / "mav0" / "imu0";
+  if (!dataset.imu_model())
+    throw DataError(folder / "sensor.yaml", "thermal-inertial mode (--imu) needs the IMU's sensor.yaml (noise densities, T_BS)");
+  if (dataset.imu().empty())
+    throw DataError(folder / "data.csv", "thermal-inertial mode (--imu) needs IMU samples and there are none");
+  Eigen::Matrix3d R1;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) R1(r, c) = rect.R1(r, c);
+  const Pose T_cb = camera_from_imu(*dataset.calibration(), *dataset.imu_model(), R1);
+  auto fusion = std::make_unique<ImuFusion>(params, *dataset.imu_model(), dataset.imu(), (folder / "data.csv").string(), T_cb);
+  for (const std::string& line : fusion->take_messages()) std::cerr << line << "\n";
+  return fusion;
+}
+
 }  // namespace
 
 SlamRunSummary run_slam(const SlamRunOptions& options) {
@@ -254,6 +301,7 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
 
   OutputWriter writer(options, dataset, loaded.rectification, camera);
   SlamSystem system(options.config, camera, options.deterministic);
+  if (options.config.imu.enabled) system.enable_imu(open_imu(options.config.imu, dataset, loaded.rectification));
   if (!options.load_map.empty()) system.load_map(options.load_map);
   FramePreparation preparation(options.config.thermal, loaded.rectification);
   PrefetchingReader reader(dataset, indices);
@@ -290,6 +338,7 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
       const FrameResult result = system.process(*pair, preparation);
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       writer.frame(result, ms);
+      for (const std::string& line : system.take_imu_messages()) std::cerr << line << "\n";
       progress.advance();
     }
     system.finish();

@@ -21,6 +21,7 @@
 #include "features/frame_preparation.h"
 #include "features/pipeline.h"
 #include "slam/frontend.h"
+#include "slam/imu_fusion.h"
 #include "slam/local_mapping.h"
 #include "slam/loop_closing.h"
 #include "slam/map.h"
@@ -50,6 +51,13 @@ class SlamSystem {
   // load before the first frame. A file of another pipeline or vocabulary
   // is refused, naming both.
   void save_map(const std::filesystem::path& file);
+  // Thermal-inertial mode: the IMU's prediction becomes tracking's motion
+  // prior (and bridge). Before the first frame.
+  void enable_imu(std::unique_ptr<ImuFusion> imu);
+  // Null in stereo mode.
+  const ImuFusion* imu() const { return imu_.get(); }
+  // Console lines of the IMU since the last call.
+  std::vector<std::string> take_imu_messages();
   void load_map(const std::filesystem::path& file);
 
   const Atlas& atlas() const { return atlas_; }
@@ -70,6 +78,7 @@ class SlamSystem {
   bool mapping_idle();
   FrameFeatures features(const StereoFrame& pair);
   FrameResult track(FrameFeatures&& features);
+  void feed_imu(const FrameResult& result);
 
   SlamConfig config_;
   StereoCamera camera_;
@@ -81,6 +90,7 @@ class SlamSystem {
   LocalMapper mapper_;
   std::unique_ptr<places::Vocabulary> vocabulary_;
   std::unique_ptr<LoopCloser> loop_closer_;
+  std::unique_ptr<ImuFusion> imu_;
 
   std::mutex queue_mutex_;
   std::condition_variable queue_cv_, idle_cv_;

@@ -20,6 +20,7 @@ const char* to_string(FrameState state) {
     case FrameState::Lost: return "lost";
     case FrameState::Frozen: return "frozen";
     case FrameState::NewMap: return "new_map";
+    case FrameState::Bridged: return "bridged";
   }
   return "unknown";
 }
@@ -39,7 +40,15 @@ void Tracker::follow_corrections(const Map& map) {
   if (const auto T_ref = map.keyframe_pose(anchor_kf_)) last_T_ = T_last_anchor_ * *T_ref;
 }
 
-Pose Tracker::predicted() const { return have_velocity_ ? Pose(velocity_ * last_T_) : last_T_; }
+Pose Tracker::predicted(TimestampNs t_ns, bool* from_prior) const {
+  if (from_prior) *from_prior = false;
+  if (prior_)
+    if (const auto T = prior_(t_ns)) {
+      if (from_prior) *from_prior = true;
+      return *T;
+    }
+  return have_velocity_ ? Pose(velocity_ * last_T_) : last_T_;
+}
 
 // ---- projection search ----------------------------------------------------------------
 
@@ -123,7 +132,7 @@ bool Tracker::track_with_motion(const FrameFeatures& frame, Pose& T, std::vector
   for (int attempt = 0; attempt < 2; ++attempt) {
     matches.clear();
     std::vector<char> used(frame.size(), 0);
-    T = predicted();
+    T = predicted(frame.t_ns);
     const double radius = config_.tracking.motion_search_radius_px * (attempt == 0 ? 1.0 : config_.tracking.wide_search_factor);
     search_by_projection(frame, grid, T, last_points_, radius, matches, used);
     if (static_cast<int>(matches.size()) < 20) continue;
@@ -302,7 +311,7 @@ bool Tracker::initialise(FrameFeatures& frame, FrameResult& result) {
   if (frame.stereo_count() < config_.keyframes.min_stereo_points_new_map) return false;
   Map& map = atlas_.current();
   std::lock_guard<std::mutex> lock(map.mutex());
-  const Pose T = have_last_ ? predicted() : Pose::Identity();
+  const Pose T = have_last_ ? predicted(frame.t_ns) : Pose::Identity();
   result.new_keyframe = create_keyframe(std::move(frame), T, {});
   result.state = FrameState::NewMap;
   result.has_pose = true;
@@ -325,9 +334,17 @@ void Tracker::lost(FrameResult& result, double t_s) {
   result.state = FrameState::Lost;
   if (!lost_since_s_) lost_since_s_ = t_s;
   // The motion model keeps running so that a new map starts where the
-  // robot probably is.
-  last_T_ = predicted();
-  if (t_s - *lost_since_s_ > config_.atlas.lost_time_s) start_new_map_ = true;
+  // robot probably is. With a motion prior (the IMU) the pose is known well
+  // enough to keep the map for a while: the frame is bridged.
+  bool from_prior = false;
+  last_T_ = predicted(result.t_ns, &from_prior);
+  const double limit = from_prior ? std::max(config_.atlas.lost_time_s, bridge_s_) : config_.atlas.lost_time_s;
+  if (from_prior && t_s - *lost_since_s_ <= limit) {
+    result.state = FrameState::Bridged;
+    result.has_pose = true;
+    result.T_cw = last_T_;
+  }
+  if (t_s - *lost_since_s_ > limit) start_new_map_ = true;
 }
 
 FrameResult Tracker::track(FrameFeatures&& frame, bool mapping_idle) {
@@ -351,7 +368,7 @@ FrameResult Tracker::track(FrameFeatures&& frame, bool mapping_idle) {
   if (map.keyframes().empty()) {
     if (!initialise(frame, result)) {
       result.state = have_last_ ? FrameState::Lost : FrameState::NotInitialised;
-      if (have_last_) last_T_ = predicted();
+      if (have_last_) last_T_ = predicted(frame.t_ns);
     }
     last_index_ = result.index;
     return result;
@@ -413,7 +430,7 @@ FrameResult Tracker::propagate_frozen(std::size_t index, TimestampNs t_ns) {
   result.state = FrameState::Frozen;
   result.map_id = atlas_.empty() ? -1 : atlas_.current().id();
   if (!have_last_) return result;
-  last_T_ = predicted();
+  last_T_ = predicted(t_ns);
   result.has_pose = true;
   result.T_cw = last_T_;
   last_index_ = index;

@@ -23,14 +23,16 @@
 
 namespace firebot::slam {
 
-enum class FrameState { NotInitialised, Tracking, Relocalised, Lost, Frozen, NewMap };
+// Bridged: tracking is lost but the IMU propagates the pose (thermal-inertial
+// mode), for up to imu.bridge_max_s without starting a new map.
+enum class FrameState { NotInitialised, Tracking, Relocalised, Lost, Frozen, NewMap, Bridged };
 const char* to_string(FrameState state);
 
 struct FrameResult {
   std::size_t index = 0;
   TimestampNs t_ns = 0;
   FrameState state = FrameState::NotInitialised;
-  bool has_pose = false;   // Tracking, Relocalised, NewMap, Frozen (propagated)
+  bool has_pose = false;   // Tracking, Relocalised, NewMap, Frozen and Bridged (propagated)
   Pose T_cw = Pose::Identity();
   Id reference_keyframe = 0;           // the pose is kept relative to it
   Pose T_c_ref = Pose::Identity();     // so that bundle adjustment moves it along
@@ -54,6 +56,15 @@ class Tracker {
   using SimilarKeyframes = std::function<std::vector<Id>(const FrameFeatures&, const Map&)>;
   void set_similar_keyframes(SimilarKeyframes similar) { similar_ = std::move(similar); }
   FrameResult propagate_frozen(std::size_t index, TimestampNs t_ns);
+  // A pose prediction for a frame time that replaces the constant-velocity
+  // model when it has one (the IMU's, slam/imu_fusion.h). While it has one,
+  // a lost tracking keeps its map for `bridge_s` seconds (at least
+  // atlas.lost_time_s) and lost frames get its pose (FrameState::Bridged).
+  using MotionPrior = std::function<std::optional<Pose>(TimestampNs)>;
+  void set_motion_prior(MotionPrior prior, double bridge_s) {
+    prior_ = std::move(prior);
+    bridge_s_ = bridge_s;
+  }
   int maps_started() const { return static_cast<int>(atlas_.maps().size()); }
 
  private:
@@ -74,7 +85,8 @@ class Tracker {
   Id create_keyframe(FrameFeatures&& frame, const Pose& T, const std::vector<Match>& matches);
   void create_stereo_points(KeyFrame& kf, Map& map);
   std::vector<Id> local_keyframes(const std::vector<Match>& matches) const;
-  Pose predicted() const;
+  // The motion prior's pose at t, else the constant-velocity model's.
+  Pose predicted(TimestampNs t_ns, bool* from_prior = nullptr) const;
   void lost(FrameResult& result, double t_s);
   // After loop closing moved the map's keyframes: the last pose follows its
   // reference keyframe, so the motion model predicts in the corrected map.
@@ -103,6 +115,8 @@ class Tracker {
   Pose T_last_anchor_ = Pose::Identity();
   int followed_map_ = -1, followed_corrections_ = 0;
   SimilarKeyframes similar_;
+  MotionPrior prior_;
+  double bridge_s_ = 0;
   // Loss bookkeeping.
   std::optional<double> lost_since_s_;
   bool start_new_map_ = false;

@@ -179,7 +179,11 @@ json_check "$work/slam_orb/slam.json" "d['completed'] and d['config']['pipeline'
 expect_error "slam: the gradient pipeline is refused with the reason" "has no descriptor.*SLAM needs descriptors" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/slam_grad" --pipeline-config "$src/configs/thesis.json" --pipeline "Gradient-based (8-bit)"
 [[ $(wc -l <"$work/err") -eq 1 ]] && grep -q "^error: " "$work/err" && pass "slam: the refusal is one error line" || fail "slam error format: $(cat "$work/err")"
 expect_error "slam: --pipeline without --pipeline-config" "go together" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --pipeline ORB-BRIEF
-expect_error "slam: --imu is refused clearly" "--imu: the thermal-inertial mode is not built yet" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --imu
+expect_ok "slam --imu (thermal-inertial) runs" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/slam_imu" --imu --deterministic --quiet
+json_check "$work/slam_imu/slam.json" "d['completed'] and d['imu']['enabled'] and d['config']['imu']['enabled'] and d['imu']['samples']>50" \
+  && pass "slam.json has the imu section" || fail "slam --imu slam.json: $(head -c 300 "$work/slam_imu/slam.json")"
+cp -r "$work/garage-hot-20" "$work/no-imu-20" && rm -rf "$work/no-imu-20/mav0/imu0"
+expect_error "slam --imu without an IMU names what is missing" "no-imu-20/mav0/imu0/sensor.yaml: thermal-inertial mode" "$firebot" slam --dataset "$work/no-imu-20" --out "$work/x" --imu
 expect_error "slam: missing dataset folder names it" "error: .*/no_such_seq: sequence folder not found" "$firebot" slam --dataset "$work/no_such_seq" --out "$work/x"
 expect_error "slam: a missing vocabulary names the file" "no_such.voc: no such file" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --vocabulary "$work/no_such.voc"
 expect_error "slam: a malformed --blackout says what is expected" "expected START:DURATION" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --blackout 5

@@ -1,0 +1,289 @@
+#include "slam/imu_fusion.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace firebot::slam {
+namespace {
+
+// History long enough for the velocity estimate, the health test's three
+// poses and the moving initialisation, with a margin.
+double history_span_s(const ImuParams& p) {
+  return std::max({p.velocity_window_s, 2 * p.health_window_s, p.init_window_s, p.stationary_min_s}) + 1.0;
+}
+
+Pose pose_of(const cv::Matx44d& m) {
+  Pose T = Pose::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) T.linear()(r, c) = m(r, c);
+    T.translation()[r] = m(r, 3);
+  }
+  return normalised(T);
+}
+
+Json vec_json(const Eigen::Vector3d& v) { return {v[0], v[1], v[2]}; }
+
+std::string fixed(double v, int digits) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+Pose camera_from_imu(const StereoCalibration& calibration, const ImuModel& imu, const Eigen::Matrix3d& R_rect_left) {
+  const Pose T_b_cam0 = pose_of(calibration.left.T_BS), T_b_imu = pose_of(imu.T_BS);
+  Pose R = Pose::Identity();
+  R.linear() = R_rect_left;
+  return normalised(R * T_b_cam0.inverse() * T_b_imu);
+}
+
+ImuFusion::ImuFusion(const ImuParams& params, const ImuModel& model, std::vector<ImuSample> samples,
+                     const std::string& source, const Pose& T_cb)
+    : params_(params), rate_hz_(model.rate_hz), raw_(std::move(samples), source), T_cb_(T_cb), T_bc_(T_cb.inverse()) {
+  noise_.gyro_noise_density = model.gyroscope_noise_density;
+  noise_.accel_noise_density = model.accelerometer_noise_density;
+  noise_.gyro_random_walk = model.gyroscope_random_walk;
+  noise_.accel_random_walk = model.accelerometer_random_walk;
+  if (raw_.empty()) throw DataError(source, "thermal-inertial mode needs IMU samples and the file has none");
+  if (!(rate_hz_ > 0)) {
+    const auto& s = raw_.samples();
+    rate_hz_ = s.size() > 1 ? static_cast<double>(s.size() - 1) / ns_to_seconds(s.back().t_ns - s.front().t_ns) : 100.0;
+  }
+  for (const std::string& w : raw_.warnings()) say("warning: " + w);
+  for (const ImuGap& g : raw_.gaps(0.1))
+    say("warning: " + source + ": no IMU sample for " + fixed(g.seconds(), 3) + " s from t = " + std::to_string(g.start_ns) +
+        " ns (frames there are tracked without the IMU)");
+  offset_s_ = params_.time_offset_s;
+  offset_fixed_ = !params_.estimate_time_offset;
+  camera_ = raw_.shift(static_cast<TimestampNs>(std::llround(offset_s_ * 1e9)));
+}
+
+std::vector<std::string> ImuFusion::take_messages() {
+  std::vector<std::string> out;
+  out.swap(messages_);
+  return out;
+}
+
+BodyPose ImuFusion::body_pose(TimestampNs t_ns, const Pose& T_cw) const {
+  const Pose T_wb = T_cw.inverse() * T_cb_;
+  return {t_ns, T_wb.rotation(), T_wb.translation()};
+}
+
+void ImuFusion::update_time_offset(double t_s) {
+  if (offset_fixed_) return;
+  // Tried every second until the window is full, then every 5 s while the
+  // estimate is not clear (the robot has not turned yet), up to 12 windows.
+  const double span = offset_frames_.empty() ? 0 : t_s - offset_first_s_;
+  const bool window_full = span >= params_.time_offset_window_s;
+  const bool last_try = span >= 12 * params_.time_offset_window_s;
+  const double period = window_full ? 5.0 : 1.0;
+  if (span < 3.0 || (!last_try && t_s - offset_last_try_s_ < period)) return;
+  offset_last_try_s_ = t_s;
+  const TimeOffsetEstimate e = estimate_time_offset(offset_frames_, raw_.samples(), params_.time_offset_s,
+                                                    params_.time_offset_search_s);
+  offset_estimate_ = e;
+  if (e.ok && std::abs(e.offset_s - offset_s_) > 1e-4) {
+    offset_s_ = e.offset_s;
+    camera_ = raw_.shift(static_cast<TimestampNs>(std::llround(offset_s_ * 1e9)));
+  }
+  if ((window_full && e.ok) || last_try) {
+    offset_fixed_ = true;
+    offset_frames_.clear();
+    say(e.ok ? "imu: time offset " + fixed(offset_s_ * 1000, 1) + " ms (IMU stamp - camera stamp; contrast " +
+                   fixed(e.contrast, 1) + " over " + std::to_string(e.intervals) + " frame intervals)"
+             : "warning: imu: time offset not estimated (" + e.reason + "); keeping " + fixed(offset_s_ * 1000, 1) +
+                   " ms (imu.time_offset_s)");
+  }
+}
+
+void ImuFusion::try_initialise(double t_s) {
+  if (history_.size() < 4 || t_s - init_last_try_s_ < 0.25) return;
+  init_last_try_s_ = t_s;
+  const BodyPose& last = history_.back();
+  // At rest: every pose of the last stationary_min_s within a few mm of the newest.
+  std::vector<BodyPose> rest;
+  for (auto it = history_.rbegin(); it != history_.rend(); ++it) {
+    if ((it->p_wb - last.p_wb).norm() > params_.stationary_max_motion_m ||
+        log_so3(it->R_wb.transpose() * last.R_wb).norm() > 0.005)
+      break;
+    rest.insert(rest.begin(), *it);
+  }
+  std::optional<InertialInitialisation> result;
+  if (!rest.empty() && ns_to_seconds(last.t_ns - rest.front().t_ns) >= params_.stationary_min_s) {
+    result = initialise_at_rest(rest, camera_.samples());
+  } else if (motion_start_s_) {
+    // Moving: poses at least 0.1 s apart over the last init_window_s.
+    std::vector<BodyPose> poses;
+    for (auto it = history_.rbegin(); it != history_.rend(); ++it) {
+      if (ns_to_seconds(last.t_ns - it->t_ns) > params_.init_window_s) break;
+      if (poses.empty() || ns_to_seconds(poses.front().t_ns - it->t_ns) >= 0.1) poses.insert(poses.begin(), *it);
+    }
+    if (poses.size() < 2 || ns_to_seconds(poses.back().t_ns - poses.front().t_ns) < 0.9 * params_.init_window_s) return;
+    MovingInitOptions options;
+    options.position_noise_m = params_.visual_position_noise_m;
+    result = initialise_moving(poses, camera_.samples(), noise_, options);
+    if (result->ok) {
+      nav_.v_wb = result->velocities.back();
+      state_t_ns_ = poses.back().t_ns;
+    }
+  }
+  if (!result) return;
+  ++init_attempts_;
+  if (!result->ok) {
+    init_last_reason_ = result->mode + ": " + result->reason;
+    return;
+  }
+  init_ = result;
+  init_t_s_ = t_s;
+  gravity_w_ = result->gravity_w;
+  guard_.emplace(params_, noise_, rate_hz_, result->bias,
+                 result->mode == "stationary" ? 0.05 : 0.1);
+  have_state_ = true;
+  if (result->mode == "stationary") {
+    nav_.v_wb.setZero();
+    state_t_ns_ = last.t_ns;
+  }
+  const double after = motion_start_s_ ? t_s - *motion_start_s_ : 0.0;
+  say("imu: initialised " + result->mode + " at t = " + fixed(t_s - first_frame_s_, 2) + " s" +
+      (motion_start_s_ ? " (" + fixed(after, 2) + " s after motion started)" : " (before moving)") +
+      ", gravity vs specific force " + fixed(result->gravity_vs_specific_force_deg, 2) + " deg, gyro bias " +
+      fixed(result->bias.gyro.norm(), 5) + " rad/s");
+}
+
+void ImuFusion::update_state(const BodyPose& pose) {
+  nav_.R_wb = pose.R_wb;
+  nav_.p_wb = pose.p_wb;
+  // Velocity: the oldest pose within the window and the preintegration
+  // between it and now give v at both ends exactly (given the bias):
+  //   v_i = (p_j - p_i - g dt^2/2 - R_i dP) / dt,  v_j = v_i + g dt + R_i dV
+  const double t = ns_to_seconds(pose.t_ns);
+  const BodyPose* oldest = nullptr;
+  for (const BodyPose& p : history_)
+    if (t - ns_to_seconds(p.t_ns) <= params_.velocity_window_s) {
+      oldest = &p;
+      break;
+    }
+  const ImuBias bias = guard_->bias();
+  if (oldest && t - ns_to_seconds(oldest->t_ns) >= 0.5 * params_.velocity_window_s) {
+    try {
+      const Preintegration pim = camera_.preintegrate(oldest->t_ns, pose.t_ns, bias, noise_);
+      const double dt = pim.dt();
+      const Eigen::Vector3d v_i = (pose.p_wb - oldest->p_wb - 0.5 * gravity_w_ * dt * dt -
+                                   oldest->R_wb * pim.corrected_delta_P(bias)) / dt;
+      nav_.v_wb = v_i + gravity_w_ * dt + oldest->R_wb * pim.corrected_delta_V(bias);
+      have_state_ = true;
+    } catch (const std::exception&) {
+      have_state_ = false;  // an IMU gap: no prediction until the window is whole again
+    }
+  } else if (have_state_) {
+    // Too short a history (just after a correction): carry the velocity on.
+    try {
+      nav_.v_wb = predict_state(nav_, state_t_ns_, pose.t_ns).v_wb;
+    } catch (const std::exception&) {
+      have_state_ = false;
+    }
+  }
+  state_t_ns_ = pose.t_ns;
+}
+
+NavState ImuFusion::predict_state(const NavState& from, TimestampNs t0, TimestampNs t1) const {
+  if (t1 <= t0) return from;
+  const ImuBias bias = guard_->bias();
+  return slam::predict(from, camera_.preintegrate(t0, t1, bias, noise_), gravity_w_, bias);
+}
+
+void ImuFusion::on_frame(TimestampNs t_ns, const std::optional<Pose>& T_cw, long epoch) {
+  const double t_s = ns_to_seconds(t_ns);
+  if (first_frame_s_ < 0) first_frame_s_ = t_s;
+  if (fallback_s_ || !T_cw) return;
+  const BodyPose pose = body_pose(t_ns, *T_cw);
+  if (epoch != epoch_) {
+    history_.clear();
+    epoch_ = epoch;
+  }
+  history_.push_back(pose);
+  while (!history_.empty() && t_s - ns_to_seconds(history_.front().t_ns) > history_span_s(params_)) history_.pop_front();
+  if (!start_pose_) start_pose_ = pose;
+  if (!motion_start_s_ && (pose.p_wb - start_pose_->p_wb).norm() > 0.05) motion_start_s_ = t_s;
+
+  if (!offset_fixed_) {
+    if (offset_frames_.empty()) offset_first_s_ = t_s;
+    offset_frames_.push_back({t_ns, pose.R_wb});
+    update_time_offset(t_s);
+  }
+  if (!initialised()) {
+    try_initialise(t_s);
+    if (!initialised()) return;
+  }
+  update_state(pose);
+  if (const auto fault = guard_->update(t_s, history_, camera_.samples(), gravity_w_)) {
+    fallback_s_ = t_s;
+    say("warning: imu: " + fault->message + " at t = " + fixed(t_s - first_frame_s_, 2) +
+        " s; the IMU is dropped, tracking goes on stereo only");
+    return;
+  }
+  if (t_s - last_state_record_s_ >= 1.0) {
+    last_state_record_s_ = t_s;
+    const ImuBias b = guard_->bias();
+    states_.push_back({{"t_s", t_s - first_frame_s_}, {"velocity", vec_json(nav_.v_wb)},
+                       {"gyro_bias", vec_json(b.gyro)}, {"accel_bias", vec_json(b.accel)}});
+  }
+}
+
+std::optional<Pose> ImuFusion::predict(TimestampNs t_ns) const {
+  if (!usable() || !have_state_) return std::nullopt;
+  if (ns_to_seconds(t_ns - state_t_ns_) > params_.bridge_max_s + 0.5) return std::nullopt;
+  try {
+    const NavState s = predict_state(nav_, state_t_ns_, t_ns);
+    Pose T_wb = Pose::Identity();
+    T_wb.linear() = s.R_wb;
+    T_wb.translation() = s.p_wb;
+    return normalised(Pose(T_wb * T_bc_).inverse());
+  } catch (const std::exception&) {
+    return std::nullopt;  // the IMU does not cover t
+  }
+}
+
+Json ImuFusion::report() const {
+  Json j = {{"enabled", true},
+            {"source", raw_.source()},
+            {"samples", raw_.samples().size()},
+            {"rate_hz", rate_hz_},
+            {"warnings", raw_.warnings()},
+            {"time_offset_s", offset_s_},
+            {"time_offset_estimated", params_.estimate_time_offset}};
+  if (offset_estimate_)
+    j["time_offset_estimate"] = {{"ok", offset_estimate_->ok},
+                                 {"offset_s", offset_estimate_->offset_s},
+                                 {"contrast", offset_estimate_->contrast},
+                                 {"intervals", offset_estimate_->intervals},
+                                 {"rotation_rms_rad_s", offset_estimate_->rotation_rms_rad_s},
+                                 {"reason", offset_estimate_->reason}};
+  Json init = {{"initialised", initialised()}, {"attempts", init_attempts_}};
+  if (motion_start_s_) init["motion_start_s"] = *motion_start_s_ - first_frame_s_;
+  if (initialised()) {
+    init["mode"] = init_->mode;
+    init["t_s"] = init_t_s_ - first_frame_s_;
+    if (motion_start_s_) init["after_motion_s"] = std::max(0.0, init_t_s_ - *motion_start_s_);
+    init["gravity_w"] = vec_json(init_->gravity_w);
+    init["gyro_bias"] = vec_json(init_->bias.gyro);
+    init["accel_bias"] = vec_json(init_->bias.accel);
+    init["gravity_vs_specific_force_deg"] = init_->gravity_vs_specific_force_deg;
+  } else if (!init_last_reason_.empty()) {
+    init["last_failure"] = init_last_reason_;
+  }
+  j["initialisation"] = init;
+  if (guard_) j["health"] = guard_->report();
+  j["fallback_s"] = fallback_s_ ? Json(*fallback_s_ - first_frame_s_) : Json(nullptr);
+  j["gravity_w"] = vec_json(gravity_w_);
+  j["states"] = states_;
+  return j;
+}
+
+}  // namespace firebot::slam
