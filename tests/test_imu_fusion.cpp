@@ -17,26 +17,8 @@ namespace {
 
 constexpr double kRate = 100.0;
 
-// The simulator's (table 2) densities and their per-sample sigmas at 100 Hz.
-ImuNoise table2_noise() {
-  ImuNoise n;
-  n.gyro_noise_density = 1.07e-4;
-  n.accel_noise_density = 4.38e-4;
-  n.gyro_random_walk = 1.54e-6;
-  n.accel_random_walk = 1.13e-5;
-  return n;
-}
-
-ImuNoiseSpec table2_spec(unsigned seed) {
-  ImuNoiseSpec s;
-  s.gyro_sigma = 1.07e-4 * std::sqrt(kRate);
-  s.accel_sigma = 4.38e-4 * std::sqrt(kRate);
-  s.gyro_bias = Eigen::Vector3d(0.002, -0.001, 0.0015);
-  s.accel_bias = Eigen::Vector3d(0.01, -0.02, 0.015);
-  s.seed = seed;
-  return s;
-}
-
+// The simulator's (table 2) densities, as sensor.yaml gives them, and as
+// preintegration takes them.
 ImuModel table2_model() {
   ImuModel m;
   m.gyroscope_noise_density = 1.07e-4;
@@ -45,6 +27,22 @@ ImuModel table2_model() {
   m.accelerometer_random_walk = 1.13e-5;
   m.rate_hz = kRate;
   return m;
+}
+
+ImuNoise table2_noise() {
+  const ImuModel m = table2_model();
+  return {m.gyroscope_noise_density, m.accelerometer_noise_density, m.gyroscope_random_walk,
+          m.accelerometer_random_walk};
+}
+
+ImuNoiseSpec table2_spec(unsigned seed) {
+  ImuNoiseSpec s;
+  s.gyro_sigma = table2_model().gyroscope_noise_density * std::sqrt(kRate);
+  s.accel_sigma = table2_model().accelerometer_noise_density * std::sqrt(kRate);
+  s.gyro_bias = Eigen::Vector3d(0.002, -0.001, 0.0015);
+  s.accel_bias = Eigen::Vector3d(0.01, -0.02, 0.015);
+  s.seed = seed;
+  return s;
 }
 
 std::vector<VisualRotation> rotations(const std::vector<BodyPose>& poses) {
