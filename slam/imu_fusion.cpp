@@ -90,7 +90,9 @@ void ImuFusion::update_time_offset(double t_s) {
   offset_estimate_ = e;
   if (e.ok && std::abs(e.offset_s - offset_s_) > 1e-4) {
     offset_s_ = e.offset_s;
-    camera_ = raw_.shift(static_cast<TimestampNs>(std::llround(offset_s_ * 1e9)));
+    ImuStream shifted = raw_.shift(static_cast<TimestampNs>(std::llround(offset_s_ * 1e9)));
+    std::lock_guard<std::mutex> lock(stream_mutex_);
+    camera_ = std::move(shifted);
   }
   if ((window_full && e.ok) || last_try) {
     offset_fixed_ = true;
@@ -145,6 +147,7 @@ void ImuFusion::try_initialise(double t_s) {
   guard_.emplace(params_, noise_, rate_hz_, result->bias,
                  result->mode == "stationary" ? 0.05 : 0.1);
   have_state_ = true;
+  usable_.store(true, std::memory_order_release);
   if (result->mode == "stationary") {
     nav_.v_wb.setZero();
     state_t_ns_ = last.t_ns;
@@ -224,6 +227,7 @@ void ImuFusion::on_frame(TimestampNs t_ns, const std::optional<Pose>& T_cw, long
   update_state(pose);
   if (const auto fault = guard_->update(t_s, history_, camera_.samples(), gravity_w_)) {
     fallback_s_ = t_s;
+    usable_.store(false, std::memory_order_release);
     say("warning: imu: " + fault->message + " at t = " + fixed(t_s - first_frame_s_, 2) +
         " s; the IMU is dropped, tracking goes on stereo only");
     return;
@@ -234,6 +238,22 @@ void ImuFusion::on_frame(TimestampNs t_ns, const std::optional<Pose>& T_cw, long
     states_.push_back({{"t_s", t_s - first_frame_s_}, {"velocity", vec_json(nav_.v_wb)},
                        {"gyro_bias", vec_json(b.gyro)}, {"accel_bias", vec_json(b.accel)}});
   }
+}
+
+std::optional<InertialContext> ImuFusion::mapping_context() const {
+  if (!params_.inertial_ba || !usable()) return std::nullopt;
+  InertialContext c;
+  c.T_cb = T_cb_;
+  c.gravity_w = gravity_w_;
+  c.preintegrate = [this](TimestampNs t0, TimestampNs t1, const ImuBias& bias) -> std::optional<Preintegration> {
+    std::lock_guard<std::mutex> lock(stream_mutex_);
+    try {
+      return camera_.preintegrate(t0, t1, bias, noise_);
+    } catch (const std::exception&) {
+      return std::nullopt;  // a gap: no edge
+    }
+  };
+  return c;
 }
 
 std::optional<Pose> ImuFusion::predict(TimestampNs t_ns) const {

@@ -20,7 +20,9 @@
 // (body) frame into it. Times: the IMU's stamps minus the offset are the
 // camera clock.
 
+#include <atomic>
 #include <deque>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,6 +34,7 @@
 #include "slam/inertial_initialisation.h"
 #include "slam/slam_config.h"
 #include "slam/stereo_camera.h"
+#include "slam/window_bundle_adjustment.h"
 
 namespace firebot::slam {
 
@@ -51,7 +54,7 @@ class ImuFusion {
   // the initialisation, after the fall-back, when the IMU does not cover t,
   // or longer than bridge_max_s after the last tracked frame.
   std::optional<Pose> predict(TimestampNs t_ns) const;
-  bool usable() const { return initialised() && !guard_->flagged(); }
+  bool usable() const { return usable_.load(std::memory_order_acquire); }
   bool initialised() const { return init_.has_value() && init_->ok; }
   double bridge_s() const { return params_.bridge_max_s; }
 
@@ -64,6 +67,10 @@ class ImuFusion {
   const Eigen::Vector3d& gravity_w() const { return gravity_w_; }
   ImuBias bias() const { return guard_ ? guard_->bias() : ImuBias{}; }
   const NavState& state() const { return nav_; }
+
+  // For local mapping's thread: the IMU edges of visual-inertial bundle
+  // adjustment, while the IMU is usable and imu.inertial_ba is on.
+  std::optional<InertialContext> mapping_context() const;
 
  private:
   BodyPose body_pose(TimestampNs t_ns, const Pose& T_cw) const;
@@ -78,7 +85,9 @@ class ImuFusion {
   ImuNoise noise_;
   double rate_hz_ = 0;
   ImuStream raw_;     // IMU stamps
-  ImuStream camera_;  // camera clock (raw - offset)
+  ImuStream camera_;  // camera clock (raw - offset); replaced under stream_mutex_
+  mutable std::mutex stream_mutex_;  // camera_ for local mapping's thread
+  std::atomic<bool> usable_{false};  // initialised and not flagged (gravity_w_ is set before)
   Pose T_cb_, T_bc_;
 
   double offset_s_ = 0;

@@ -9,6 +9,13 @@
 namespace firebot::slam {
 namespace {
 
+// Median over minimum cost of the search that counts as a clear minimum.
+// Measured: pure noise (a body that never turns) gives 1.0-1.05; the
+// simulated garage drives' vibration and first turns 1.24-1.32 with the
+// minimum within 1 ms of the true offset (an ideal detector) or at the
+// thermal lag below it (sec. note in README).
+constexpr double kMinContrast = 1.15;
+
 // The gyroscope's integral G(t) = int w dt, exact for rates linear between
 // samples, so that the rotation vector over [a, b] is G(b) - G(a) (small
 // rotations: 50 ms of a 0.5 rad/s turn is 0.025 rad, its second-order term
@@ -143,7 +150,7 @@ TimeOffsetEstimate estimate_time_offset(const std::vector<VisualRotation>& frame
   e.offset_s = centre_s + (refined - steps) * step_s;
   if (best == 0 || best == n - 1)
     e.reason = "the best offset lies on the edge of the search (widen imu.time_offset_search_s)";
-  else if (e.contrast < 1.5)
+  else if (e.contrast < kMinContrast)
     e.reason = "no clear minimum (the body has hardly turned: rotation rate spread " +
                std::to_string(e.rotation_rms_rad_s) + " rad/s)";
   else

@@ -249,8 +249,10 @@ void LocalMapper::bundle_adjust(Map& map, Id keyframe_id) {
     std::lock_guard<std::mutex> lock(map.mutex());
     for (Id n : neighbour_ids(map, keyframe_id, config_.mapping.covisible_keyframes)) free.push_back(n);
   }
+  const std::optional<InertialContext> inertial = inertial_ ? inertial_() : std::nullopt;
   const WindowBaOutcome outcome = bundle_adjust_window(map, free, camera_, levels_, config_.mapping.ba_iterations,
-                                                       8.0 * config_.frontend.max_depth_baselines * camera_.baseline);
+                                                       8.0 * config_.frontend.max_depth_baselines * camera_.baseline,
+                                                       inertial ? &*inertial : nullptr);
   if (!outcome.ran) return;
   stats_.ba_ms += outcome.solve_ms;
   ++stats_.ba_runs;

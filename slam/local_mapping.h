@@ -11,9 +11,12 @@
 // The map's mutex is held except while the solver runs on a copy.
 
 #include <deque>
+#include <functional>
+#include <optional>
 
 #include "slam/map.h"
 #include "slam/slam_config.h"
+#include "slam/window_bundle_adjustment.h"
 
 namespace firebot::slam {
 
@@ -33,6 +36,9 @@ class LocalMapper {
  public:
   LocalMapper(const SlamConfig& config, const StereoCamera& camera, const ScaleLevels& levels, Atlas& atlas);
   void process(Map& map, Id keyframe);
+  // Thermal-inertial mode: where local bundle adjustment gets its IMU edges
+  // (none while the function returns none).
+  void set_inertial(std::function<std::optional<InertialContext>()> context) { inertial_ = std::move(context); }
   const MappingStats& stats() const { return stats_; }
 
  private:
@@ -55,6 +61,7 @@ class LocalMapper {
   StereoCamera camera_;
   const ScaleLevels& levels_;
   Atlas& atlas_;  // for new ids
+  std::function<std::optional<InertialContext>()> inertial_;
   double max_distance_ = 0;
   struct Recent {
     Id point;

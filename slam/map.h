@@ -22,6 +22,7 @@
 
 #include "places/vocabulary.h"
 #include "slam/frontend.h"
+#include "slam/imu_preintegration.h"
 #include "slam/stereo_camera.h"
 
 namespace firebot::slam {
@@ -52,6 +53,12 @@ struct KeyFrame {
   // Bag of words and direct index (loop closing; empty without a vocabulary).
   places::BowVector bow;
   places::FeatureVector bow_nodes;
+  // Thermal-inertial mode, once the IMU is initialised: the body's world
+  // velocity and the IMU biases here (visual-inertial bundle adjustment
+  // refines them with the pose).
+  bool has_inertial = false;
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
+  ImuBias bias;
   Pose T_wc() const { return T_cw.inverse(); }
 };
 

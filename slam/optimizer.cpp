@@ -1,6 +1,7 @@
 #include "slam/optimizer.h"
 
 #include "slam/ceres_factors.h"
+#include "slam/imu_factors.h"
 
 #include <cmath>
 
@@ -206,6 +207,46 @@ int optimise_pose(const StereoCamera& camera, Pose& T_cw, std::vector<PoseObserv
 
 // ---- local bundle adjustment ---------------------------------------------------------
 
+namespace {
+
+// The IMU edges of a visual-inertial window: an inertial factor and a bias
+// random-walk factor per edge. A window without a fixed inertial state gets
+// a weak prior on its oldest bias, so the biases have a gauge.
+void add_inertial_terms(const BaProblem& problem, ceres::Problem& cp, std::vector<double>& poses,
+                        std::vector<double>& velocities, std::vector<double>& biases) {
+  bool anchored = false;
+  for (std::size_t i = 0; i < problem.velocities.size(); ++i) {
+    for (int k = 0; k < 3; ++k) velocities[i * 3 + static_cast<std::size_t>(k)] = problem.velocities[i][k];
+    bias_to_array(problem.biases[i], &biases[i * 6]);
+  }
+  std::vector<bool> used(problem.velocities.size(), false);
+  for (const BaInertialEdge& e : problem.inertial_edges) {
+    const auto i = static_cast<std::size_t>(e.pose_i), j = static_cast<std::size_t>(e.pose_j);
+    cp.AddResidualBlock(new InertialFactor(e.preintegration, problem.T_cb, problem.gravity_w), nullptr, &poses[i * 7],
+                        &velocities[i * 3], &biases[i * 6], &poses[j * 7], &velocities[j * 3], &biases[j * 6]);
+    cp.AddResidualBlock(new BiasWalkFactor(e.preintegration.bias_walk_covariance()), nullptr, &biases[i * 6],
+                        &biases[j * 6]);
+    used[i] = used[j] = true;
+  }
+  std::size_t oldest = problem.velocities.size();
+  for (std::size_t i = 0; i < used.size(); ++i) {
+    if (!used[i]) continue;
+    if (oldest == problem.velocities.size()) oldest = i;
+    if (problem.pose_fixed[i]) {
+      cp.SetParameterBlockConstant(&velocities[i * 3]);
+      cp.SetParameterBlockConstant(&biases[i * 6]);
+      anchored = true;
+    }
+  }
+  if (!anchored && oldest < problem.velocities.size()) {
+    Matrix6d prior = Matrix6d::Zero();
+    prior.diagonal() << 1e-4, 1e-4, 1e-4, 1e-2, 1e-2, 1e-2;  // (0.01 rad/s)^2, (0.1 m/s^2)^2
+    cp.AddResidualBlock(new BiasPriorFactor(problem.biases[oldest], prior), nullptr, &biases[oldest * 6]);
+  }
+}
+
+}  // namespace
+
 BaResult local_bundle_adjustment(const StereoCamera& camera, BaProblem& problem, int iterations) {
   BaResult result;
   std::vector<double> poses(problem.poses.size() * 7);
@@ -227,6 +268,9 @@ BaResult local_bundle_adjustment(const StereoCamera& camera, BaProblem& problem,
     cp.AddResidualBlock(new StereoReprojectionFactor(camera, o.obs, o.information), new ceres::HuberLoss(delta),
                         &poses[static_cast<std::size_t>(o.pose) * 7], &points[static_cast<std::size_t>(o.point) * 3]);
   }
+  // Inertial blocks: velocity (3) and bias (6) per pose with a state.
+  std::vector<double> velocities(problem.velocities.size() * 3), biases(problem.biases.size() * 6);
+  if (!problem.inertial_edges.empty()) add_inertial_terms(problem, cp, poses, velocities, biases);
   ceres::Solver::Options options;
   // A window of about ten keyframes: the reduced camera system (60 x 60)
   // is small enough that the dense Schur complement is the fastest.
@@ -243,6 +287,11 @@ BaResult local_bundle_adjustment(const StereoCamera& camera, BaProblem& problem,
   for (std::size_t i = 0; i < problem.poses.size(); ++i) problem.poses[i] = pose_from_array(&poses[i * 7]);
   for (std::size_t i = 0; i < problem.points.size(); ++i)
     problem.points[i] = Eigen::Vector3d(points[i * 3], points[i * 3 + 1], points[i * 3 + 2]);
+  if (!problem.inertial_edges.empty())
+    for (std::size_t i = 0; i < problem.velocities.size(); ++i) {
+      problem.velocities[i] = Eigen::Vector3d(velocities[i * 3], velocities[i * 3 + 1], velocities[i * 3 + 2]);
+      problem.biases[i] = bias_from_array(&biases[i * 6]);
+    }
   for (auto& o : problem.observations) {
     const Eigen::Vector3d pc = problem.poses[static_cast<std::size_t>(o.pose)] * problem.points[static_cast<std::size_t>(o.point)];
     if (pc.z() <= 1e-6) {

@@ -13,6 +13,7 @@
 
 #include <vector>
 
+#include "slam/imu_preintegration.h"
 #include "slam/stereo_camera.h"
 
 namespace firebot::slam {
@@ -49,11 +50,26 @@ struct BaObservation {
   bool outlier = false;  // set by local_bundle_adjustment
 };
 
+// Visual-inertial terms (thermal-inertial mode): poses with a velocity and
+// bias state, and preintegrated IMU edges between consecutive ones. A fixed
+// pose keeps its velocity and bias fixed too.
+struct BaInertialEdge {
+  int pose_i = 0, pose_j = 0;  // indices into BaProblem::poses, i before j
+  Preintegration preintegration;
+};
+
 struct BaProblem {
   std::vector<Pose> poses;
   std::vector<bool> pose_fixed;
   std::vector<Eigen::Vector3d> points;
   std::vector<BaObservation> observations;
+  // Inertial (empty in stereo mode): per pose, whether it has a state.
+  std::vector<bool> has_inertial;
+  std::vector<Eigen::Vector3d> velocities;
+  std::vector<ImuBias> biases;
+  std::vector<BaInertialEdge> inertial_edges;
+  Pose T_cb = Pose::Identity();  // camera <- body
+  Eigen::Vector3d gravity_w = Eigen::Vector3d::Zero();
 };
 
 struct BaResult {

@@ -126,6 +126,17 @@ Json loop_closing_json(const SlamSystem& system) {
           {"global_ba_runs", st.global_ba_runs}, {"events", events}};
 }
 
+// The IMU's report, with gravity also in the output frame (the first
+// frame's physical camera, as trajectory.tum), so it compares with the
+// ground truth directly.
+Json imu_json(const SlamSystem& system, const Eigen::Matrix3d& R1) {
+  if (!system.imu()) return {{"enabled", false}};
+  Json j = system.imu()->report();
+  const Eigen::Vector3d g = R1.transpose() * system.imu()->gravity_w();
+  j["gravity_output_frame"] = {g[0], g[1], g[2]};
+  return j;
+}
+
 }  // namespace
 
 Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const std::string& error) {
@@ -305,7 +316,7 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
               {"config", options_.config.effective},
               {"totals", totals},
               {"loop_closing", loop_closing_json(system)},
-              {"imu", system.imu() ? system.imu()->report() : Json{{"enabled", false}}},
+              {"imu", imu_json(system, R1_)},
               {"maps", maps},
               {"keyframes", keyframes},
               {"frames", frames}};

@@ -138,6 +138,7 @@ void SlamSystem::enable_imu(std::unique_ptr<ImuFusion> imu) {
   imu_ = std::move(imu);
   const ImuFusion* fusion = imu_.get();
   tracker_.set_motion_prior([fusion](TimestampNs t) { return fusion->predict(t); }, fusion->bridge_s());
+  mapper_.set_inertial([fusion] { return fusion->mapping_context(); });
 }
 
 std::vector<std::string> SlamSystem::take_imu_messages() {
@@ -179,6 +180,16 @@ FrameResult SlamSystem::track(FrameFeatures&& f) {
   const bool idle = mapping_idle();
   FrameResult r = tracker_.track(std::move(f), idle);
   feed_imu(r);
+  if (r.new_keyframe && imu_ && imu_->usable()) {
+    // The keyframe's inertial state, before local mapping sees it.
+    Map& map = atlas_.current();
+    std::lock_guard<std::mutex> lock(map.mutex());
+    if (KeyFrame* kf = map.keyframe(r.new_keyframe)) {
+      kf->has_inertial = true;
+      kf->velocity = imu_->state().v_wb;
+      kf->bias = imu_->bias();
+    }
+  }
   r.tracking_ms = ms_between(t0, std::chrono::steady_clock::now());
   if (r.new_keyframe) hand_to_mapping(atlas_.current(), r.new_keyframe);
   return r;

@@ -8,8 +8,40 @@
 
 namespace firebot::slam {
 
+namespace {
+
+// The inertial states and edges of the problem's keyframes (map locked).
+void add_inertial(const Map& map, const std::vector<Id>& pose_ids, const InertialContext& context, BaProblem& problem) {
+  std::vector<std::pair<TimestampNs, int>> by_time;
+  problem.has_inertial.assign(pose_ids.size(), false);
+  problem.velocities.assign(pose_ids.size(), Eigen::Vector3d::Zero());
+  problem.biases.assign(pose_ids.size(), ImuBias{});
+  for (std::size_t i = 0; i < pose_ids.size(); ++i) {
+    const KeyFrame* kf = map.keyframe(pose_ids[i]);
+    if (!kf || !kf->has_inertial) continue;
+    problem.has_inertial[i] = true;
+    problem.velocities[i] = kf->velocity;
+    problem.biases[i] = kf->bias;
+    by_time.emplace_back(kf->features.t_ns, static_cast<int>(i));
+  }
+  std::sort(by_time.begin(), by_time.end());
+  for (std::size_t k = 1; k < by_time.size(); ++k) {
+    const auto [t0, i] = by_time[k - 1];
+    const auto [t1, j] = by_time[k];
+    if (t1 <= t0 || ns_to_seconds(t1 - t0) > context.max_edge_s) continue;
+    if (problem.pose_fixed[static_cast<std::size_t>(i)] && problem.pose_fixed[static_cast<std::size_t>(j)]) continue;
+    if (auto pim = context.preintegrate(t0, t1, problem.biases[static_cast<std::size_t>(i)]))
+      problem.inertial_edges.push_back({i, j, std::move(*pim)});
+  }
+  problem.T_cb = context.T_cb;
+  problem.gravity_w = context.gravity_w;
+}
+
+}  // namespace
+
 WindowBaOutcome bundle_adjust_window(Map& map, const std::vector<Id>& free_keyframes, const StereoCamera& camera,
-                                     const ScaleLevels& levels, int iterations, double far_m) {
+                                     const ScaleLevels& levels, int iterations, double far_m,
+                                     const InertialContext* inertial) {
   WindowBaOutcome outcome;
   BaProblem problem;
   std::vector<Id> pose_ids, point_ids;
@@ -68,6 +100,7 @@ WindowBaOutcome bundle_adjust_window(Map& map, const std::vector<Id>& free_keyfr
         problem.observations.push_back(o);
       }
     }
+    if (inertial) add_inertial(map, pose_ids, *inertial, problem);
   }
   if (problem.observations.empty()) return outcome;
   const auto ba_start = std::chrono::steady_clock::now();
@@ -78,7 +111,13 @@ WindowBaOutcome bundle_adjust_window(Map& map, const std::vector<Id>& free_keyfr
   std::lock_guard<std::mutex> lock(map.mutex());
   for (std::size_t i = 0; i < pose_ids.size(); ++i)
     if (!problem.pose_fixed[i])
-      if (KeyFrame* kf = map.keyframe(pose_ids[i])) kf->T_cw = normalised(problem.poses[i]);
+      if (KeyFrame* kf = map.keyframe(pose_ids[i])) {
+        kf->T_cw = normalised(problem.poses[i]);
+        if (!problem.inertial_edges.empty() && problem.has_inertial[i]) {
+          kf->velocity = problem.velocities[i];
+          kf->bias = problem.biases[i];
+        }
+      }
   for (std::size_t i = 0; i < point_ids.size(); ++i)
     if (MapPoint* p = map.point(point_ids[i])) p->position = problem.points[i];
   // A point the solver pushed far beyond anything the rig can measure had

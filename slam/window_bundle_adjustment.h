@@ -11,6 +11,8 @@
 // observations beyond the chi-square limit are erased and points pushed
 // farther than `far_m` from their reference keyframe are dropped.
 
+#include <functional>
+#include <optional>
 #include <vector>
 
 #include "slam/map.h"
@@ -27,7 +29,20 @@ struct WindowBaOutcome {
   double solve_ms = 0;
 };
 
+// Thermal-inertial mode: keyframes of the window with an inertial state,
+// consecutive in time and at most max_edge_s apart, are joined by their
+// preintegrated IMU (slam/imu_factors.h); their velocities and biases are
+// optimised with the poses.
+struct InertialContext {
+  // The IMU between two camera times at a bias; none where it has a gap.
+  std::function<std::optional<Preintegration>(TimestampNs, TimestampNs, const ImuBias&)> preintegrate;
+  Pose T_cb = Pose::Identity();
+  Eigen::Vector3d gravity_w = Eigen::Vector3d::Zero();
+  double max_edge_s = 3.0;
+};
+
 WindowBaOutcome bundle_adjust_window(Map& map, const std::vector<Id>& free_keyframes, const StereoCamera& camera,
-                                     const ScaleLevels& levels, int iterations, double far_m);
+                                     const ScaleLevels& levels, int iterations, double far_m,
+                                     const InertialContext* inertial = nullptr);
 
 }  // namespace firebot::slam

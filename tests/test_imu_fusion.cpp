@@ -6,6 +6,7 @@
 #include "slam/imu_health.h"
 #include "slam/imu_time_offset.h"
 #include "slam/inertial_initialisation.h"
+#include "slam/optimizer.h"
 #include "tests/ground_vehicle_imu.h"
 
 using namespace firebot;
@@ -70,7 +71,9 @@ TEST_CASE("time offset: a body that never turns gives no estimate, with the reas
   const auto imu = test::imu_samples(motion, 0, 12, kRate, table2_spec(4), 0.05);
   const auto poses = test::body_poses(motion, 0.5, 10.5, 20, 0.002, 0.0005);
   const TimeOffsetEstimate e = estimate_time_offset(rotations(poses), imu, 0.0, 0.15);
+  INFO("contrast " << e.contrast);
   CHECK_FALSE(e.ok);
+  CHECK(e.contrast < 1.1);
   CHECK_FALSE(e.reason.empty());
 }
 
@@ -301,4 +304,54 @@ TEST_CASE("camera_from_imu composes T_BS of cam0 and imu0 with the rectification
   // The IMU origin in the camera: -R_bc^T t = (0, 0.1, 0) before rectification.
   const Eigen::Vector3d expected = R1 * Eigen::Vector3d(0, 0.1, 0);
   CHECK((T_cb.translation() - expected).norm() < 1e-12);
+}
+
+TEST_CASE("visual-inertial bundle adjustment: IMU edges alone pull perturbed poses back to the motion") {
+  // Four keyframes 0.5 s apart; the first is fixed with its true velocity
+  // and bias, the others start 5 cm and 1 degree off. No points: only the
+  // preintegrated IMU can move them back.
+  GroundMotion motion;
+  ImuNoiseSpec spec;
+  spec.gyro_bias = Eigen::Vector3d(0.001, 0, -0.002);
+  const auto imu = test::imu_samples(motion, 0, 6, kRate, spec);
+  Pose T_cb = Pose::Identity();
+  T_cb.linear() = exp_so3(Eigen::Vector3d(1.2, 0.1, -0.3));
+  T_cb.translation() = Eigen::Vector3d(0.04, 0.01, -0.02);
+  BaProblem problem;
+  problem.T_cb = T_cb;
+  problem.gravity_w = test::kGravityW;
+  std::vector<Pose> truth;
+  for (int k = 0; k < 4; ++k) {
+    const TimestampNs t = static_cast<TimestampNs>((2.0 + 0.5 * k) * 1e9);
+    truth.push_back(camera_pose(true_pose(motion, t), T_cb));
+    Pose start = truth.back();
+    if (k > 0) {
+      start.linear() = exp_so3(Eigen::Vector3d(0.0, 0.0175, 0.0)) * start.linear();
+      start.translation() += Eigen::Vector3d(0.05, -0.03, 0.02);
+    }
+    problem.poses.push_back(start);
+    problem.pose_fixed.push_back(k == 0);
+    problem.has_inertial.push_back(true);
+    problem.velocities.push_back(k == 0 ? motion.velocity(ns_to_seconds(t)) : Eigen::Vector3d::Zero());
+    ImuBias b;
+    b.gyro = spec.gyro_bias;
+    problem.biases.push_back(b);
+    if (k > 0) {
+      const TimestampNs t0 = static_cast<TimestampNs>((2.0 + 0.5 * (k - 1)) * 1e9);
+      problem.inertial_edges.push_back({k - 1, k, preintegrate(imu, t0, t, b, table2_noise())});
+    }
+  }
+  StereoCamera camera;
+  camera.fx = camera.fy = 400;
+  camera.cx = 320;
+  camera.cy = 256;
+  camera.baseline = 0.08;
+  camera.size = cv::Size(640, 512);
+  local_bundle_adjustment(camera, problem, 30);
+  for (int k = 1; k < 4; ++k) {
+    const Pose& T = problem.poses[static_cast<std::size_t>(k)];
+    INFO("keyframe " << k);
+    CHECK((T.inverse().translation() - truth[static_cast<std::size_t>(k)].inverse().translation()).norm() < 0.005);
+    CHECK(log_so3(T.rotation() * truth[static_cast<std::size_t>(k)].rotation().transpose()).norm() < 0.002);
+  }
 }
