@@ -262,21 +262,34 @@ std::vector<ImuSample> read_imu_csv(const fs::path& data_csv) {
   return samples;
 }
 
-std::vector<PoseStamped> read_groundtruth_asl(const fs::path& data_csv) {
+std::vector<BodyState> read_body_groundtruth_asl(const fs::path& data_csv) {
   MonotonicCheck monotonic(data_csv);
-  std::vector<PoseStamped> poses;
+  std::vector<BodyState> states;
   for (const TextLine& line : read_data_lines(data_csv)) {
     const auto fields = split_on(line.text, ',');
-    PoseStamped p;
-    // EuRoC appends velocity and biases (17 columns); they must still be numbers.
+    BodyState s;
+    // Further columns must still be numbers, whether or not they are used.
     std::vector<double> v(fields.size() < 8 ? 0 : fields.size() - 1);
-    if (fields.size() < 8 || !parse_int64(fields[0], p.t_ns) || !parse_doubles(fields, 1, v.data(), v.size()))
+    if (fields.size() < 8 || !parse_int64(fields[0], s.t_ns) || !parse_doubles(fields, 1, v.data(), v.size()))
       throw_malformed(data_csv, line, "at least 8 numbers 't [ns], p_x, p_y, p_z, q_w, q_x, q_y, q_z'");
-    monotonic.check(p.t_ns, line.number);
-    p.position = {v[0], v[1], v[2]};
-    p.quaternion_wxyz = normalised_quaternion(v[3], v[4], v[5], v[6], data_csv, line);
-    poses.push_back(p);
+    monotonic.check(s.t_ns, line.number);
+    s.position = {v[0], v[1], v[2]};
+    s.quaternion_wxyz = normalised_quaternion(v[3], v[4], v[5], v[6], data_csv, line);
+    // EuRoC's 17 columns: then velocity (world), gyro bias, accelerometer bias.
+    if (v.size() >= 16) {
+      s.velocity = {v[7], v[8], v[9]};
+      s.gyro_bias = {v[10], v[11], v[12]};
+      s.accel_bias = {v[13], v[14], v[15]};
+      s.has_velocity = s.has_bias = true;
+    }
+    states.push_back(s);
   }
+  return states;
+}
+
+std::vector<PoseStamped> read_groundtruth_asl(const fs::path& data_csv) {
+  std::vector<PoseStamped> poses;
+  for (const BodyState& s : read_body_groundtruth_asl(data_csv)) poses.push_back(s.pose());
   return poses;
 }
 
@@ -429,6 +442,97 @@ std::optional<StereoCalibration> read_stereo_calibration(const fs::path& mav0) {
 
 }  // namespace
 
+namespace {
+
+cv::Matx33d rotation_of(const cv::Vec4d& q) {
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  return {1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
+          2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+          2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
+}
+
+// Shepperd's method (the largest of the four squares first, for precision); w >= 0.
+cv::Vec4d quaternion_of(const cv::Matx33d& R) {
+  const double tr = R(0, 0) + R(1, 1) + R(2, 2);
+  cv::Vec4d q;
+  if (tr > 0) {
+    const double s = 2 * std::sqrt(tr + 1.0);
+    q = {0.25 * s, (R(2, 1) - R(1, 2)) / s, (R(0, 2) - R(2, 0)) / s, (R(1, 0) - R(0, 1)) / s};
+  } else if (R(0, 0) > R(1, 1) && R(0, 0) > R(2, 2)) {
+    const double s = 2 * std::sqrt(1.0 + R(0, 0) - R(1, 1) - R(2, 2));
+    q = {(R(2, 1) - R(1, 2)) / s, 0.25 * s, (R(0, 1) + R(1, 0)) / s, (R(0, 2) + R(2, 0)) / s};
+  } else if (R(1, 1) > R(2, 2)) {
+    const double s = 2 * std::sqrt(1.0 + R(1, 1) - R(0, 0) - R(2, 2));
+    q = {(R(0, 2) - R(2, 0)) / s, (R(0, 1) + R(1, 0)) / s, 0.25 * s, (R(1, 2) + R(2, 1)) / s};
+  } else {
+    const double s = 2 * std::sqrt(1.0 + R(2, 2) - R(0, 0) - R(1, 1));
+    q = {(R(1, 0) - R(0, 1)) / s, (R(0, 2) + R(2, 0)) / s, (R(1, 2) + R(2, 1)) / s, 0.25 * s};
+  }
+  if (q[0] < 0) q = -q;
+  return q / cv::norm(q);
+}
+
+// The inverse of a rigid transform: [R^T, -R^T t].
+cv::Matx44d inverse_rigid(const cv::Matx44d& T) {
+  cv::Matx44d inv = cv::Matx44d::eye();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) inv(r, c) = T(c, r);
+  for (int r = 0; r < 3; ++r) inv(r, 3) = -(inv(r, 0) * T(0, 3) + inv(r, 1) * T(1, 3) + inv(r, 2) * T(2, 3));
+  return inv;
+}
+
+}  // namespace
+
+PoseStamped compose(const PoseStamped& pose, const cv::Matx44d& T) {
+  const cv::Matx33d R_wp = rotation_of(pose.quaternion_wxyz);
+  const cv::Matx33d R_ps = T.get_minor<3, 3>(0, 0);
+  PoseStamped out;
+  out.t_ns = pose.t_ns;
+  out.position = pose.position + R_wp * cv::Vec3d(T(0, 3), T(1, 3), T(2, 3));
+  out.quaternion_wxyz = quaternion_of(R_wp * R_ps);
+  return out;
+}
+
+cv::Matx44d read_cam0_T_BS(const fs::path& root) {
+  const fs::path yaml = root / "mav0" / "cam0" / "sensor.yaml";
+  return file_exists(yaml) ? read_euroc_camera(yaml).T_BS : cv::Matx44d::eye();
+}
+
+SequenceGroundTruth read_sequence_groundtruth(const fs::path& root, const cv::Matx44d& T_BS_cam0) {
+  SequenceGroundTruth truth;
+  const fs::path asl = root / "mav0" / "state_groundtruth_estimate0" / "data.csv";
+  const fs::path tum = root / "groundtruth.tum";
+  if (file_exists(asl)) {
+    truth.body = read_body_groundtruth_asl(asl);
+    truth.body_file = asl;
+  }
+  if (file_exists(tum)) {
+    truth.camera = read_groundtruth_tum(tum);
+    truth.camera_file = tum;
+  }
+  // Each frame from its own file when there is one: no interpolation, no
+  // extrinsics in between. Only a missing one is derived from the other.
+  if (truth.camera_file.empty() && !truth.body_file.empty()) {
+    for (const BodyState& s : truth.body) truth.camera.push_back(compose(s.pose(), T_BS_cam0));
+    truth.camera_file = asl;
+    truth.camera_derived = true;
+  }
+  if (truth.body_file.empty() && !truth.camera_file.empty()) {
+    const cv::Matx44d T_cam0_body = inverse_rigid(T_BS_cam0);
+    for (const PoseStamped& p : truth.camera) {
+      const PoseStamped b = compose(p, T_cam0_body);
+      BodyState s;
+      s.t_ns = b.t_ns;
+      s.position = b.position;
+      s.quaternion_wxyz = b.quaternion_wxyz;
+      truth.body.push_back(s);
+    }
+    truth.body_file = tum;
+    truth.body_derived = true;
+  }
+  return truth;
+}
+
 AslDataset::AslDataset(const fs::path& root, const PairingOptions& pairing) : root_(root) {
   std::error_code ec;
   if (!fs::is_directory(root, ec)) throw DataError(root, "sequence folder not found");
@@ -443,10 +547,10 @@ AslDataset::AslDataset(const fs::path& root, const PairingOptions& pairing) : ro
   const fs::path imu_yaml = mav0 / "imu0" / "sensor.yaml";
   if (file_exists(imu_yaml)) imu_model_ = read_euroc_imu(imu_yaml);
 
-  const fs::path gt_asl = mav0 / "state_groundtruth_estimate0" / "data.csv";
-  const fs::path gt_tum = root / "groundtruth.tum";
-  if (file_exists(gt_asl)) groundtruth_ = read_groundtruth_asl(gt_asl);
-  else if (file_exists(gt_tum)) groundtruth_ = read_groundtruth_tum(gt_tum);
+  const cv::Matx44d T_BS_cam0 = calibration_ ? calibration_->left.T_BS : cv::Matx44d::eye();
+  SequenceGroundTruth truth = read_sequence_groundtruth(root, T_BS_cam0);
+  groundtruth_.camera = std::move(truth.camera);
+  groundtruth_.body = std::move(truth.body);
 }
 
 std::vector<std::size_t> AslDataset::select(const FrameSelection& selection) const {
@@ -622,6 +726,29 @@ void write_groundtruth_asl(const fs::path& file, const std::vector<PoseStamped>&
   check_stream(out, file);
 }
 
+constexpr const char* kBodyStateColumns =
+    ", v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], b_w_RS_S_y [rad s^-1], "
+    "b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], b_a_RS_S_z [m s^-2]";
+
+// EuRoC's 17 columns, or the 8 pose columns when any state lacks velocity or bias.
+void write_body_groundtruth_asl(const fs::path& file, const std::vector<BodyState>& states) {
+  const bool full = std::all_of(states.begin(), states.end(),
+                                [](const BodyState& s) { return s.has_velocity && s.has_bias; });
+  std::ofstream out;
+  open_for_writing(out, file, std::string(kGroundtruthHeader) + (full ? kBodyStateColumns : ""));
+  for (const BodyState& s : states) {
+    out << s.t_ns;
+    for (int k = 0; k < 3; ++k) out << ',' << format_double(s.position[k]);
+    for (int k = 0; k < 4; ++k) out << ',' << format_double(s.quaternion_wxyz[k]);
+    if (full)
+      for (const cv::Vec3d* v : {&s.velocity, &s.gyro_bias, &s.accel_bias})
+        for (int k = 0; k < 3; ++k) out << ',' << format_double((*v)[k]);
+    out << '\n';
+  }
+  out.close();
+  check_stream(out, file);
+}
+
 void write_groundtruth_tum(const fs::path& file, const std::vector<PoseStamped>& poses) {
   std::ofstream out;
   open_for_writing(out, file, "# timestamp[s] tx ty tz qx qy qz qw");
@@ -702,6 +829,22 @@ void AslWriter::write_groundtruth(const std::vector<PoseStamped>& poses) {
   create_folder(folder);
   write_groundtruth_asl(asl, poses);
   write_groundtruth_tum(impl_->root / "groundtruth.tum", poses);
+}
+
+void AslWriter::write_camera_groundtruth(const std::vector<PoseStamped>& poses) {
+  const fs::path tum = impl_->root / "groundtruth.tum";
+  std::optional<TimestampNs> last;
+  for (const PoseStamped& p : poses) check_increasing(last, p.t_ns, tum);
+  write_groundtruth_tum(tum, poses);
+}
+
+void AslWriter::write_body_groundtruth(const std::vector<BodyState>& states) {
+  const fs::path folder = impl_->mav0 / "state_groundtruth_estimate0";
+  const fs::path asl = folder / "data.csv";
+  std::optional<TimestampNs> last;
+  for (const BodyState& s : states) check_increasing(last, s.t_ns, asl);
+  create_folder(folder);
+  write_body_groundtruth_asl(asl, states);
 }
 
 void AslWriter::flush() {

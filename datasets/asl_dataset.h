@@ -7,7 +7,15 @@
 //   <seq>/mav0/cam1/...               right camera
 //   <seq>/mav0/imu0/data.csv          t_ns, w_x w_y w_z [rad/s], a_x a_y a_z [m/s^2]
 //   <seq>/mav0/imu0/sensor.yaml
-//   <seq>/mav0/state_groundtruth_estimate0/data.csv  (ASL) or <seq>/groundtruth.tum
+//   <seq>/mav0/state_groundtruth_estimate0/data.csv  body (IMU) state, EuRoC's columns
+//   <seq>/groundtruth.tum             left camera poses (TUM)
+//
+// Frames (EuRoC): every sensor.yaml's T_BS is the sensor in the body frame;
+// in EuRoC and the simulator the body is the IMU (imu0 T_BS = identity), in
+// older firebot sequences it was the left camera (cam0 T_BS = identity).
+// The ASL ground truth is the body, groundtruth.tum the left camera; when a
+// sequence has only one of them the other is derived through cam0's T_BS:
+// T_w_cam0 = T_w_body * T_BS_cam0.
 //
 // Every error is a DataError naming the file (and the line for CSV files).
 
@@ -33,12 +41,30 @@ struct ImuSample {
   cv::Vec3d accel;  // m/s^2
 };
 
-// A pose of the body in the world frame at time t.
+// A pose of a frame (the body or a camera) in the world frame at time t.
 struct PoseStamped {
   TimestampNs t_ns = 0;
   cv::Vec3d position;
   cv::Vec4d quaternion_wxyz{1, 0, 0, 0};  // unit quaternion w, x, y, z
 };
+
+// One row of an ASL/EuRoC ground truth: the body pose, and where the file
+// has EuRoC's 17 columns, its velocity in the world and the IMU biases.
+struct BodyState {
+  TimestampNs t_ns = 0;
+  cv::Vec3d position;
+  cv::Vec4d quaternion_wxyz{1, 0, 0, 0};
+  cv::Vec3d velocity;    // world frame [m/s]
+  cv::Vec3d gyro_bias;   // IMU frame [rad/s]
+  cv::Vec3d accel_bias;  // IMU frame [m/s^2]
+  bool has_velocity = false;
+  bool has_bias = false;
+  PoseStamped pose() const { return {t_ns, position, quaternion_wxyz}; }
+};
+
+// T_w_s = T_w_p * T_ps: a pose composed with a rigid transform on the right
+// (e.g. the body pose with cam0's T_BS gives the camera pose).
+PoseStamped compose(const PoseStamped& pose, const cv::Matx44d& T);
 
 // One image listed in a camera's data.csv.
 struct ImageEntry {
@@ -76,6 +102,10 @@ struct FrameSelection {
 // DataError with the 1-based line number.
 std::vector<ImageEntry> read_camera_csv(const std::filesystem::path& data_csv);
 std::vector<ImuSample> read_imu_csv(const std::filesystem::path& data_csv);
+// ASL ground truth: 't_ns, p, q_wxyz' and more columns; with 17 or more,
+// columns 9-17 are EuRoC's velocity, gyro bias and accelerometer bias.
+std::vector<BodyState> read_body_groundtruth_asl(const std::filesystem::path& data_csv);
+// The poses of read_body_groundtruth_asl().
 std::vector<PoseStamped> read_groundtruth_asl(const std::filesystem::path& data_csv);
 std::vector<PoseStamped> read_groundtruth_tum(const std::filesystem::path& tum_file);
 
@@ -89,6 +119,20 @@ PairingResult pair_by_timestamp(const std::vector<ImageEntry>& left, const std::
 Frame load_thermal_png(const std::filesystem::path& file, TimestampNs t_ns);
 
 // An opened ASL sequence.
+// The ground truth of a sequence folder in both frames, and where each came
+// from (a file of that frame, or derived from the other through T_BS_cam0).
+// Missing files give empty lists; malformed ones throw DataError.
+struct SequenceGroundTruth {
+  std::vector<PoseStamped> camera;  // left camera
+  std::vector<BodyState> body;
+  std::filesystem::path camera_file, body_file;  // the file each was read or derived from
+  bool camera_derived = false, body_derived = false;
+};
+SequenceGroundTruth read_sequence_groundtruth(const std::filesystem::path& root, const cv::Matx44d& T_BS_cam0);
+// cam0's T_BS of a sequence folder (mav0/cam0/sensor.yaml), identity
+// without that file: the body is then taken to be the left camera.
+cv::Matx44d read_cam0_T_BS(const std::filesystem::path& root);
+
 class AslDataset {
  public:
   // Throws DataError when <root>/mav0/cam0 or cam1 (or their data.csv) is
@@ -102,7 +146,12 @@ class AslDataset {
   std::optional<StereoCalibration> calibration() const { return calibration_; }
   std::optional<ImuModel> imu_model() const { return imu_model_; }
   const std::vector<ImuSample>& imu() const { return imu_; }
-  const std::vector<PoseStamped>& groundtruth() const { return groundtruth_; }
+  // The left camera in the world: groundtruth.tum, else the ASL body ground
+  // truth through cam0's T_BS. Empty without ground truth.
+  const std::vector<PoseStamped>& camera_groundtruth() const { return groundtruth_.camera; }
+  // The body (IMU) in the world: the ASL file (with velocity and biases when
+  // it has EuRoC's columns), else groundtruth.tum through cam0's T_BS^-1.
+  const std::vector<BodyState>& body_groundtruth() const { return groundtruth_.body; }
 
   // Indices into pairs() selected by `selection` (range and stride).
   std::vector<std::size_t> select(const FrameSelection& selection) const;
@@ -118,7 +167,10 @@ class AslDataset {
   std::optional<StereoCalibration> calibration_;
   std::optional<ImuModel> imu_model_;
   std::vector<ImuSample> imu_;
-  std::vector<PoseStamped> groundtruth_;
+  struct GroundTruth {
+    std::vector<PoseStamped> camera;
+    std::vector<BodyState> body;
+  } groundtruth_;
   mutable std::mutex depth_mutex_;
   mutable int sequence_bit_depth_ = 0;  // set by the first pair loaded
 };
@@ -168,8 +220,14 @@ class AslWriter {
   void add_imu(const ImuSample& sample);
   void write_calibration(const StereoCalibration& stereo);  // cam0/cam1 sensor.yaml
   void write_imu_model(const ImuModel& imu);                // imu0/sensor.yaml
-  // state_groundtruth_estimate0/data.csv (ASL) and groundtruth.tum.
+  // Both ground-truth files with the same poses: only for sequences whose
+  // body is the left camera (cam0 T_BS = identity).
   void write_groundtruth(const std::vector<PoseStamped>& poses);
+  // groundtruth.tum: the left camera.
+  void write_camera_groundtruth(const std::vector<PoseStamped>& poses);
+  // state_groundtruth_estimate0/data.csv: EuRoC's 17 columns when every
+  // state has velocity and bias, else the 8 pose columns.
+  void write_body_groundtruth(const std::vector<BodyState>& states);
   void flush();
 
  private:

@@ -34,8 +34,7 @@ CameraTrack::CameraTrack(std::vector<PoseStamped> body, const cv::Matx44d& T_BS)
 }
 
 CameraTrack CameraTrack::of(const AslDataset& dataset) {
-  const cv::Matx44d T_BS = dataset.calibration() ? dataset.calibration()->left.T_BS : cv::Matx44d::eye();
-  return CameraTrack(dataset.groundtruth(), T_BS);
+  return CameraTrack(dataset.camera_groundtruth(), cv::Matx44d::eye());
 }
 
 std::optional<CameraPlace> CameraTrack::at(TimestampNs t, TimestampNs max_gap_ns) const {

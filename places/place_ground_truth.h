@@ -3,9 +3,10 @@
 // ground truth, to judge loop candidates: two images show the same place
 // when the camera centres are close and the optical axes point the same way.
 //
-// The ground truth gives body poses T_WB; the camera is T_WC = T_WB * T_BS
-// with cam0's T_BS from the calibration (identity without one: the
-// simulator's body is its left camera).
+// A track is built from body poses T_WB and the camera's T_BS: the camera is
+// T_WC = T_WB * T_BS. A dataset's track is its camera ground truth (which
+// the reader already derives through cam0's T_BS where only the body's is
+// stored), with T_BS = identity.
 
 #include <optional>
 #include <vector>
@@ -25,7 +26,7 @@ class CameraTrack {
   CameraTrack() = default;
   // `body` sorted by time (the dataset readers guarantee it).
   CameraTrack(std::vector<PoseStamped> body, const cv::Matx44d& T_BS);
-  // The dataset's ground truth and cam0's T_BS; empty without ground truth.
+  // The dataset's camera ground truth; empty without ground truth.
   static CameraTrack of(const AslDataset& dataset);
 
   bool empty() const { return body_.empty(); }

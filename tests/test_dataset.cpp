@@ -215,29 +215,38 @@ TEST_CASE("ground truth round-trips in ASL and TUM form with their quaternion or
   REQUIRE(fs::exists(asl));
   REQUIRE(fs::exists(tum));
 
-  SECTION("ASL file read directly and preferred by the dataset") {
+  SECTION("ASL file read directly, the dataset's body ground truth") {
     const auto poses = read_groundtruth_asl(asl);
     REQUIRE(poses.size() == expected.size());
     for (std::size_t k = 0; k < poses.size(); ++k) check_pose_equal(poses[k], expected[k]);
     const AslDataset dataset(dir.path());
-    REQUIRE(dataset.groundtruth().size() == expected.size());
-    check_pose_equal(dataset.groundtruth()[3], expected[3]);
+    REQUIRE(dataset.body_groundtruth().size() == expected.size());
+    check_pose_equal(dataset.body_groundtruth()[3].pose(), expected[3]);
+    CHECK_FALSE(dataset.body_groundtruth()[3].has_velocity);  // 8 columns
   }
-  SECTION("TUM file read directly, timestamps exact to the nanosecond") {
+  SECTION("TUM file read directly, timestamps exact to the nanosecond, the dataset's camera ground truth") {
     const auto poses = read_groundtruth_tum(tum);
     REQUIRE(poses.size() == expected.size());
     for (std::size_t k = 0; k < poses.size(); ++k) check_pose_equal(poses[k], expected[k]);
-  }
-  SECTION("the dataset falls back to groundtruth.tum") {
-    fs::remove(asl);
     const AslDataset dataset(dir.path());
-    REQUIRE(dataset.groundtruth().size() == expected.size());
-    for (std::size_t k = 0; k < expected.size(); ++k) check_pose_equal(dataset.groundtruth()[k], expected[k]);
+    REQUIRE(dataset.camera_groundtruth().size() == expected.size());
+    check_pose_equal(dataset.camera_groundtruth()[3], expected[3]);
+  }
+  SECTION("either file alone gives both (cam0 T_BS = identity here)") {
+    fs::remove(GENERATE(true, false) ? asl : tum);
+    const AslDataset dataset(dir.path());
+    REQUIRE(dataset.camera_groundtruth().size() == expected.size());
+    REQUIRE(dataset.body_groundtruth().size() == expected.size());
+    for (std::size_t k = 0; k < expected.size(); ++k) {
+      check_pose_equal(dataset.camera_groundtruth()[k], expected[k]);
+      check_pose_equal(dataset.body_groundtruth()[k].pose(), expected[k]);
+    }
   }
   SECTION("no ground truth at all is fine") {
     fs::remove(asl);
     fs::remove(tum);
-    CHECK(AslDataset(dir.path()).groundtruth().empty());
+    CHECK(AslDataset(dir.path()).camera_groundtruth().empty());
+    CHECK(AslDataset(dir.path()).body_groundtruth().empty());
   }
 }
 

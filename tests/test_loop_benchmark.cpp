@@ -328,7 +328,7 @@ RevisitSequence write_revisit_sequence(const fs::path& root) {
     const sim::CameraState s = sim.trajectory().state(sim.frame_time_s(f));
     poses.push_back({sim.frame_stamp_ns(f), s.position, sim::quaternion_wxyz(s.R_wc)});
   }
-  writer.write_groundtruth(poses);
+  writer.write_camera_groundtruth(poses);
   writer.flush();
   return {root, std::vector<int>(frames.begin(), frames.end()), first, again};
 }

@@ -450,7 +450,7 @@ TEST_CASE("simulator FFC: frozen frames repeat bit for bit and the detector find
   REQUIRE(data.pairs().size() == 80);
   REQUIRE(data.calibration().has_value());
   REQUIRE(data.imu_model().has_value());
-  REQUIRE(data.groundtruth().size() == 80);
+  REQUIRE(data.camera_groundtruth().size() == 80);
   REQUIRE(!data.imu().empty());
   int events_checked = 0;
   for (int cam = 0; cam < 2; ++cam) {

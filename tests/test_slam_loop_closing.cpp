@@ -51,7 +51,7 @@ fs::path there_and_back(const fs::path& from, std::size_t n) {
   if (fs::exists(to)) return to;
   const AslDataset source(from);
   REQUIRE(source.pairs().size() >= n);
-  const auto& gt = source.groundtruth();
+  const auto& gt = source.camera_groundtruth();
   AslWriter writer(to);
   writer.write_calibration(*source.calibration());
   std::vector<PoseStamped> truth;
@@ -68,7 +68,7 @@ fs::path there_and_back(const fs::path& from, std::size_t n) {
     p.t_ns = t;
     truth.push_back(p);
   }
-  writer.write_groundtruth(truth);
+  writer.write_camera_groundtruth(truth);
   return to;
 }
 

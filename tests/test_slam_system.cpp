@@ -100,7 +100,7 @@ void derive(const fs::path& from, const fs::path& to, const DeriveOptions& optio
         writer.add_image(camera, entry.t_ns, image);
       }
     }
-    writer.write_groundtruth(source.groundtruth());
+    writer.write_camera_groundtruth(source.camera_groundtruth());
   }
   if (!options.right_camera) fs::remove_all(to / "mav0" / "cam1");
 }
