@@ -61,6 +61,8 @@ const std::map<std::string, Bounds>& option_bounds() {
       {"speed_mps", {0.2, 0.8, "cruise speed [m/s]"}},
       {"camera_height_m", {0.1, 2.5, "camera height above the floor [m]"}},
       {"vibration_deg", {0.0, 2.0, "roll/pitch vibration amplitude [deg]"}},
+      {"stationary_start_s", {0.0, 600.0, "stand still this long [s] before the drive starts (no motion, no vibration)"}},
+      {"imu_vibration_mps2", {0.0, 50.0, "high-frequency (23-37 Hz) vibration of the vehicle: acceleration amplitude per axis [m/s^2]"}},
       {"heat_level", {{}, {}, "fire stage, like TSC 1-3", {"cold", "warm", "hot"}}},
       {"smoke_haze", {{}, {}, "smoke haze lowers contrast with distance"}},
       {"counts_at_15c", {0.0, 65535.0, "16-bit counts of a 15 degC surface"}},
@@ -243,6 +245,8 @@ Json to_json(const SimOptions& o) {
               {"speed_mps", o.speed_mps},
               {"camera_height_m", o.camera_height_m},
               {"vibration_deg", o.vibration_deg},
+              {"stationary_start_s", o.stationary_start_s},
+              {"imu_vibration_mps2", o.imu_vibration_mps2},
               {"heat_level", to_string(o.heat)},
               {"smoke_haze", o.smoke_haze},
               {"counts_at_15c", o.counts_at_15c},
@@ -323,6 +327,8 @@ SimOptions resolve_options(const std::string& preset, const Json& overrides) {
   o.speed_mps = j["speed_mps"].get<double>();
   o.camera_height_m = j["camera_height_m"].get<double>();
   o.vibration_deg = j["vibration_deg"].get<double>();
+  o.stationary_start_s = j["stationary_start_s"].get<double>();
+  o.imu_vibration_mps2 = j["imu_vibration_mps2"].get<double>();
   o.heat = heat_from_string(j["heat_level"].get<std::string>());
   o.smoke_haze = j["smoke_haze"].get<bool>();
   o.counts_at_15c = j["counts_at_15c"].get<double>();

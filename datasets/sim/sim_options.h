@@ -52,6 +52,13 @@ struct SimOptions {
   double speed_mps = 0.6;
   double camera_height_m = 0.5;
   double vibration_deg = 0.15;
+  // Seconds standing still before the drive starts (IMU initialisation);
+  // the drive follows shifted by them.
+  double stationary_start_s = 0.0;
+  // Engine-like vibration of the whole vehicle, per world axis at 23-37 Hz
+  // (amplitude of the acceleration [m/s^2]; the displacement is microns):
+  // what the IMU feels, the images hardly.
+  double imu_vibration_mps2 = 0.0;
 
   // Thermal scene and radiometry. What the scene looks like at each heat
   // level (smoke layer, plume, heated structure, texture) is set in

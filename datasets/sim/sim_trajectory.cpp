@@ -134,14 +134,18 @@ cv::Vec4d quaternion_wxyz(const cv::Matx33d& R) {
 }
 
 Trajectory::Trajectory(const SimOptions& options, std::vector<KeyPose> keys)
-    : keys_(std::move(keys)), height_(options.camera_height_m), vib_rad_(options.vibration_deg * M_PI / 180.0) {
+    : keys_(std::move(keys)),
+      stationary_s_(options.stationary_start_s),
+      shake_mps2_(options.imu_vibration_mps2),
+      height_(options.camera_height_m),
+      vib_rad_(options.vibration_deg * M_PI / 180.0) {
   if (keys_.size() < 2) throw ConfigError("simulate: a drive needs at least two key poses");
   Rng rng(options.seed ^ 0x7261'6a65'6374ULL);
   for (double& p : phase_) p = rng.uniform(0.0, 2 * M_PI);
 }
 
 Trajectory::Planar Trajectory::planar(double t) const {
-  t = std::clamp(t, 0.0, duration());
+  t = std::clamp(t, 0.0, drive_duration());
   std::size_t i = 1;
   while (i + 1 < keys_.size() && keys_[i].t < t) ++i;
   const KeyPose& a = keys_[i - 1];
@@ -191,13 +195,35 @@ cv::Vec3d Trajectory::vehicle_omega(double t) const {
 }
 
 CameraState Trajectory::state(double t) const {
-  t = std::clamp(t, 0.0, duration());
+  // Without a standstill every t (also before 0, which clamps) is the drive's, as it always was.
+  if (stationary_s_ <= 0.0 || t >= stationary_s_) return drive_state(t - stationary_s_);
+  // Standing at the drive's first pose, vibration frozen: every rate is zero,
+  // so the IMU measures gravity and its noise only. The vibration's rates
+  // start with a small step when the drive does (the engine starting).
+  CameraState s = drive_state(0.0);
+  s.velocity = s.acceleration = s.omega_c = s.omega_dot_c = cv::Vec3d();
+  return s;
+}
+
+CameraState Trajectory::drive_state(double t) const {
+  t = std::clamp(t, 0.0, drive_duration());
   const Planar p = planar(t);
   const Vibration v = vibration(t, vib_rad_, phase_);
   CameraState s;
   s.position = {p.x, p.y, height_ + v.bob};
   s.velocity = {p.dx, p.dy, v.dbob};
   s.acceleration = {p.ddx, p.ddy, v.ddbob};
+  if (shake_mps2_ > 0) {
+    // a = A sin(w t + phi) per axis, so v = -A/w cos(w t + phi) and
+    // p = -A/w^2 sin(w t + phi): position, velocity and the IMU agree.
+    const double hz[3] = {23.3, 29.7, 37.1};
+    for (int k = 0; k < 3; ++k) {
+      const double w = 2 * M_PI * hz[k], phase = w * t + phase_[k + 1];
+      s.position[k] -= shake_mps2_ / (w * w) * std::sin(phase);
+      s.velocity[k] -= shake_mps2_ / w * std::cos(phase);
+      s.acceleration[k] += shake_mps2_ * std::sin(phase);
+    }
+  }
   const double cy = std::cos(p.yaw), sy = std::sin(p.yaw);
   const double cp = std::cos(v.pitch), sp = std::sin(v.pitch);
   const double cr = std::cos(v.roll), sr = std::sin(v.roll);
@@ -211,7 +237,7 @@ CameraState Trajectory::state(double t) const {
   // The angular acceleration only enters the IMU through its ~5 cm lever
   // arm; a central difference of the exact rates is accurate to ~1e-9.
   const double h = 1e-5;
-  const double t0 = std::max(0.0, t - h), t1 = std::min(duration(), t + h);
+  const double t0 = std::max(0.0, t - h), t1 = std::min(drive_duration(), t + h);
   s.omega_dot_c = t1 > t0 ? R_vc.t() * (vehicle_omega(t1) - vehicle_omega(t0)) * (1.0 / (t1 - t0)) : cv::Vec3d();
   return s;
 }

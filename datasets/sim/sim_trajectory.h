@@ -8,6 +8,9 @@
 // segments between key poses (position, velocity and zero acceleration at
 // each key), so position, velocity and acceleration are continuous and known
 // exactly; small roll/pitch vibration and a vertical bob are sums of sines.
+// With stationary_start_s > 0 the vehicle first stands still (engine off: no
+// vibration either) at the drive's first pose for that long, and the drive
+// follows shifted by it.
 
 #include <opencv2/core.hpp>
 #include <vector>
@@ -35,17 +38,24 @@ struct CameraState {
 class Trajectory {
  public:
   Trajectory(const SimOptions& options, std::vector<KeyPose> keys);
-  double duration() const { return keys_.back().t; }
+  // The standstill and the drive [s].
+  double duration() const { return stationary_s_ + keys_.back().t; }
   CameraState state(double t) const;   // t in seconds from the start, clamped to the drive
+  double stationary_start_s() const { return stationary_s_; }
   const std::vector<KeyPose>& keys() const { return keys_; }
 
  private:
   struct Planar {
     double x, y, yaw, dx, dy, dyaw, ddx, ddy, ddyaw;
   };
+  // These take the time from the drive's start (after the standstill).
+  double drive_duration() const { return keys_.back().t; }
+  CameraState drive_state(double t) const;
   Planar planar(double t) const;
   cv::Vec3d vehicle_omega(double t) const;  // body rates in the vehicle frame
   std::vector<KeyPose> keys_;
+  double stationary_s_;
+  double shake_mps2_;  // imu_vibration_mps2
   double height_;
   double vib_rad_;
   double phase_[4];

@@ -100,6 +100,16 @@ Simulator::Simulator(SimOptions options)
   // Eqs. 52-53: IMU axes in the camera frame and the IMU origin in the camera frame.
   R_ci_ = orthonormalise(cv::Matx33d(-0.1080, 0.9858, 0.1284, -0.9941, -0.1054, -0.02631, -0.01241, -0.1305, 0.9914));
   t_ci_ = cv::Vec3d(0.0477, -0.0068, -0.01524);
+  // EuRoC's convention: the body is the IMU, each camera's T_BS its pose in
+  // it (AslWriter derives cam1's from cam0's and R, T). Only the files see it:
+  // rendering uses R, T and the trajectory of the left camera.
+  calibration_.left.T_BS = T_imu_cam0();
+  cv::Matx44d T_right_left = cv::Matx44d::eye();  // x_right = R x_left + T
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) T_right_left(r, c) = calibration_.R(r, c);
+    T_right_left(r, 3) = calibration_.T[r];
+  }
+  calibration_.right.T_BS = calibration_.left.T_BS * T_right_left.inv();
   frames_ = o.frames > 0 ? o.frames : static_cast<int>(std::floor((trajectory_.duration() - 0.01) * o.fps));
   if (frames_ < 1) throw ConfigError("simulate: the drive is too short for one frame");
   ffc_ = ffc_schedule(o, frame_time_s(frames_ - 1) + 1.0);
@@ -187,12 +197,20 @@ ImuModel Simulator::imu_model() const {
   m.accelerometer_noise_density = options_.accel_noise_density;
   m.accelerometer_random_walk = options_.accel_random_walk;
   m.rate_hz = options_.imu_rate_hz;
-  // T_BS: the IMU in the body (= left camera) frame, p_c = R_ci p_i + t_ci.
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) m.T_BS(r, c) = R_ci_(r, c);
-    m.T_BS(r, 3) = t_ci_[r];
-  }
+  // T_BS stays the identity: the IMU is the body.
   return m;
+}
+
+cv::Matx44d Simulator::T_imu_cam0() const {
+  // p_c = R_ci p_i + t_ci, so p_i = R_ci^T p_c - R_ci^T t_ci.
+  const cv::Matx33d R_ic = R_ci_.t();
+  const cv::Vec3d t_ic = -(R_ic * t_ci_);
+  cv::Matx44d T = cv::Matx44d::eye();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) T(r, c) = R_ic(r, c);
+    T(r, 3) = t_ic[r];
+  }
+  return T;
 }
 
 double Simulator::frame_time_s(int frame) const {
@@ -565,7 +583,7 @@ ImuTruth Simulator::imu_truth(double t_true_s) const {
   return m;
 }
 
-std::vector<ImuSample> Simulator::imu_samples(bool noisy) const {
+std::vector<ImuSample> Simulator::imu_samples(bool noisy, std::vector<ImuBias>* biases) const {
   const SimOptions& o = options_;
   const double dt = 1.0 / o.imu_rate_hz;
   const double t0 = frame_time_s(0), t1 = frame_time_s(frames_ - 1);
@@ -588,6 +606,7 @@ std::vector<ImuSample> Simulator::imu_samples(bool noisy) const {
     s.t_ns = kStartNs + static_cast<TimestampNs>(std::llround(t * 1e9));
     s.gyro = truth.gyro;
     s.accel = truth.accel;
+    if (biases) biases->push_back(noisy && o.imu_noise ? ImuBias{bg, ba} : ImuBias{});
     if (noisy && o.imu_noise) {
       for (int a = 0; a < 3; ++a) {
         // The defective axis of sec. 5.2.2: far more noise and drift.
@@ -601,6 +620,27 @@ std::vector<ImuSample> Simulator::imu_samples(bool noisy) const {
     samples.push_back(s);
   }
   return samples;
+}
+
+std::vector<BodyState> Simulator::body_groundtruth() const {
+  std::vector<ImuBias> biases;
+  const std::vector<ImuSample> samples = imu_samples(true, &biases);
+  std::vector<BodyState> states;
+  states.reserve(samples.size());
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    // The stamp is on the camera clock: the truth at that true instant.
+    const ImuTruth truth = imu_truth(static_cast<double>(samples[k].t_ns - kStartNs) * 1e-9);
+    BodyState s;
+    s.t_ns = samples[k].t_ns;
+    s.position = truth.position;
+    s.quaternion_wxyz = quaternion_wxyz(truth.R_wi);
+    s.velocity = truth.velocity;
+    s.gyro_bias = biases[k].gyro;
+    s.accel_bias = biases[k].accel;
+    s.has_velocity = s.has_bias = true;
+    states.push_back(s);
+  }
+  return states;
 }
 
 std::vector<std::pair<int, int>> Simulator::loop_closures() const {
@@ -651,7 +691,10 @@ Json Simulator::scene_json() const {
   j["heat_level"] = to_string(options_.heat);
   j["frames"] = frames_;
   j["duration_s"] = frame_time_s(frames_ - 1) - frame_time_s(0);
-  j["groundtruth_frame"] = "cam0 (body = left camera; world: x along the garage, z up)";
+  j["groundtruth_frame"] =
+      "mav0/state_groundtruth_estimate0/data.csv: body = imu0 at the IMU rate (EuRoC columns: pose, world velocity, "
+      "true biases), stamped in the camera clock (true time, without imu_time_offset_s); groundtruth.tum: cam0 at "
+      "the image stamps; T_BS of cam0/cam1 = the camera in the body frame; world: x along the garage, z up";
   j["imu_time_offset_s"] = options_.imu_time_offset_s;
   j["ffc_events"] = ffc;
   j["loop_closures"] = loops;
@@ -670,7 +713,8 @@ void Simulator::write(const fs::path& root, const std::function<void(int, int)>&
     const CameraState s = trajectory_.state(frame_time_s(i));
     poses.push_back({frame_stamp_ns(i), s.position, quaternion_wxyz(s.R_wc)});
   }
-  writer.write_groundtruth(poses);
+  writer.write_camera_groundtruth(poses);
+  writer.write_body_groundtruth(body_groundtruth());
   const fs::path depth_dir = root / "mav0" / "depth0" / "data";
   if (options_.depth_every > 0) fs::create_directories(depth_dir);
 

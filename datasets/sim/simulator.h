@@ -3,10 +3,13 @@
 // garage with exact ground truth, written in the ASL layout.
 //
 //   <out>/mav0/cam0|cam1/data/<t_ns>.png   16-bit (14-bit data << 2)
-//   <out>/mav0/cam0|cam1/sensor.yaml       the exact calibration used to render
-//   <out>/mav0/imu0/data.csv, sensor.yaml  100 Hz, noise of table 2
-//   <out>/mav0/state_groundtruth_estimate0/data.csv and <out>/groundtruth.tum
-//                                          pose of the left camera (= body) in the world
+//   <out>/mav0/cam0|cam1/sensor.yaml       the exact calibration used to render;
+//                                          T_BS = the camera in the IMU (body) frame
+//   <out>/mav0/imu0/data.csv, sensor.yaml  100 Hz, noise of table 2; T_BS = identity
+//   <out>/mav0/state_groundtruth_estimate0/data.csv
+//                                          the body (IMU) state at the IMU rate, EuRoC's
+//                                          17 columns: pose, world velocity, true biases
+//   <out>/groundtruth.tum                  pose of the left camera at the image stamps
 //   <out>/mav0/depth0/data/<t_ns>.png      optional: left depth [mm], uint16
 //   <out>/scene.json                       objects, heat level, FFC events, loop closures
 //
@@ -39,6 +42,11 @@ struct FfcEvent {
 };
 
 // Kinematic truth of the IMU at a true instant.
+// The biases an IMU sample carries (zero for a noiseless one).
+struct ImuBias {
+  cv::Vec3d gyro, accel;
+};
+
 struct ImuTruth {
   cv::Matx33d R_wi;  // IMU -> world
   cv::Vec3d position, velocity;
@@ -90,8 +98,16 @@ class Simulator {
 
   ImuTruth imu_truth(double t_true_s) const;
   // IMU samples from the first to the last frame; each stamp t measures the
-  // motion at t - imu_time_offset_s.
-  std::vector<ImuSample> imu_samples(bool noisy) const;
+  // motion at t - imu_time_offset_s. With `biases`, biases[k] is the bias
+  // added to samples[k] (drawing them changes no random number).
+  std::vector<ImuSample> imu_samples(bool noisy, std::vector<ImuBias>* biases = nullptr) const;
+  // The body (= IMU) ground truth at the IMU rate: one state per sample of
+  // imu_samples(true), stamped like it but in the camera clock (true time:
+  // the pose at that instant, not at the instant the sample measured), with
+  // the world velocity and the sample's true biases.
+  std::vector<BodyState> body_groundtruth() const;
+  // The left camera in the IMU (body) frame: cam0's T_BS.
+  cv::Matx44d T_imu_cam0() const;
 
   // Frame pairs (i < j) observing the same place from nearby poses.
   std::vector<std::pair<int, int>> loop_closures() const;
