@@ -18,6 +18,7 @@ struct EvalArgs {
   std::string estimate;
   std::string groundtruth;
   std::string align = "se3";
+  std::string frame;  // empty: from the estimate's file name
   std::vector<std::string> deltas;  // empty: 1m and 1s
   double max_dt_ms = 20.0;
   std::string scene;
@@ -57,10 +58,22 @@ void print_table(const Json& e, const std::vector<slam::RpeDelta>& deltas) {
   }
 }
 
+// The frame asked for, else the one the file name says (trajectory_body.tum: body).
+slam::TrajectoryFrame frame_of(const EvalArgs& args, std::string& why) {
+  if (!args.frame.empty()) {
+    why = "--frame";
+    return slam::parse_frame(args.frame);
+  }
+  why = "from the file name; --frame to choose";
+  return slam::frame_of_file(args.estimate);
+}
+
 int run(const EvalArgs& args) {
   slam::EvalOptions options;
   options.estimate = args.estimate;
   options.groundtruth = args.groundtruth;
+  std::string why;
+  options.frame = frame_of(args, why);
   options.scene = args.scene;
   options.out_dir = args.out;
   options.write_svg = !args.no_plot;
@@ -76,6 +89,10 @@ int run(const EvalArgs& args) {
   }
   const Json e = slam::evaluate_files(options);
   if (!args.quiet) {
+    std::printf("eval: %s frame (%s): ground truth %s%s%s\n", slam::to_string(options.frame).c_str(), why.c_str(),
+                e["groundtruth_file"].get<std::string>().c_str(),
+                e["groundtruth_derived"].get<bool>() ? ", derived through cam0's T_BS" : "",
+                e["groundtruth_interpolated"].get<bool>() ? ", interpolated to the estimate's stamps" : "");
     print_table(e, options.settings.deltas);
     const std::filesystem::path out = args.out.empty() ? std::filesystem::path(args.estimate).parent_path() : std::filesystem::path(args.out);
     std::cout << "eval: wrote " << (out.empty() ? std::filesystem::path(".") : out).string() << "/eval.json"
@@ -89,9 +106,15 @@ void add_eval_command(CLI::App& app, Action& action) {
   auto args = std::make_shared<EvalArgs>();
   cmd->add_option("estimate", args->estimate, "Estimated trajectory (TUM, or ASL csv)")->required();
   cmd->add_option("groundtruth", args->groundtruth,
-                  "Ground truth: TUM or ASL csv file, or a dataset folder (mav0/state_groundtruth_estimate0/data.csv "
-                  "or groundtruth.tum inside)")
+                  "Ground truth: TUM or ASL csv file (taken to be of the estimate's frame), or a dataset folder "
+                  "(camera: groundtruth.tum, body: mav0/state_groundtruth_estimate0/data.csv; either derived from the "
+                  "other through cam0's T_BS when missing)")
       ->required();
+  cmd->add_option("--frame", args->frame,
+                  "Frame of the estimate: camera (left camera, trajectory.tum; against groundtruth.tum) or body "
+                  "(IMU, trajectory_body.tum; against the ASL ground truth, interpolated to the estimate's stamps). "
+                  "Default: body for a file name ending in _body, else camera")
+      ->check(CLI::IsMember({"camera", "body"}, CLI::ignore_case));
   cmd->add_option("--align", args->align, "Alignment of the estimate onto the ground truth: se3, sim3 or none")
       ->capture_default_str();
   cmd->add_option("--delta", args->deltas, "RPE spacing, metres of path or seconds, e.g. 1m, 1s (repeatable; default both)")

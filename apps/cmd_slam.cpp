@@ -190,7 +190,10 @@ int run(const SlamArgs& args) {
   if (!gt.empty()) {
     slam::EvalOptions eo;
     eo.estimate = std::filesystem::path(args.out) / "trajectory.tum";
-    eo.groundtruth = gt;
+    // The folder, not the file found: the camera's ground truth is derived
+    // through cam0's T_BS where the dataset has only the body's (EuRoC).
+    eo.groundtruth = args.dataset;
+    eo.frame = slam::TrajectoryFrame::Camera;
     eo.out_dir = args.out;
     try {
       eval = slam::evaluate_files(eo);

@@ -14,6 +14,7 @@
 #include <tuple>
 
 #include "core/error.h"
+#include "datasets/asl_dataset.h"
 #include "slam/map_evaluation.h"
 
 namespace fs = std::filesystem;
@@ -177,6 +178,43 @@ IndexPairs associate(const std::vector<StampedPose>& estimate, const std::vector
   return pairs;
 }
 
+std::vector<StampedPose> interpolate_groundtruth(const std::vector<StampedPose>& groundtruth,
+                                                 const std::vector<StampedPose>& estimate,
+                                                 TimestampNs max_difference_ns) {
+  std::vector<StampedPose> out;
+  const auto tolerance = static_cast<std::uint64_t>(std::max<TimestampNs>(max_difference_ns, 0));
+  // An end pose near enough, once (the output must stay strictly in time order).
+  auto end_pose = [&](const StampedPose& end, TimestampNs t) {
+    if (time_distance(end.t_ns, t) <= tolerance && (out.empty() || out.back().t_ns != end.t_ns)) out.push_back(end);
+  };
+  for (const StampedPose& e : estimate) {
+    const auto after = std::lower_bound(groundtruth.begin(), groundtruth.end(), e.t_ns,
+                                        [](const StampedPose& p, TimestampNs v) { return p.t_ns < v; });
+    if (after == groundtruth.end()) {
+      if (!groundtruth.empty()) end_pose(groundtruth.back(), e.t_ns);
+      continue;
+    }
+    if (after->t_ns == e.t_ns) {
+      end_pose(*after, e.t_ns);  // once, though an earlier stamp may have taken it as the first pose
+      continue;
+    }
+    if (after == groundtruth.begin()) {
+      end_pose(*after, e.t_ns);
+      continue;
+    }
+    const StampedPose& a = *(after - 1);
+    const StampedPose& b = *after;
+    if (time_distance(b.t_ns, a.t_ns) > 2 * tolerance) continue;
+    const double s = static_cast<double>(e.t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+    StampedPose p;
+    p.t_ns = e.t_ns;
+    p.position = (1.0 - s) * a.position + s * b.position;
+    p.orientation = a.orientation.slerp(s, b.orientation).normalized();
+    out.push_back(p);
+  }
+  return out;
+}
+
 StampedPose AlignmentResult::apply(const StampedPose& pose) const {
   StampedPose out = pose;
   out.position = apply(pose.position);
@@ -332,7 +370,12 @@ TrajectoryEvaluation evaluate_trajectories(const std::vector<StampedPose>& estim
   ev.estimate_poses = estimate.size();
   ev.groundtruth_poses = groundtruth.size();
   ev.ffc_windows = settings.ffc_windows.size();
-  ev.pairs = associate(estimate, groundtruth, settings.max_difference_ns);
+  // Interpolated poses pair with the stamp they were made for.
+  const std::vector<StampedPose> interpolated =
+      settings.interpolate_groundtruth ? interpolate_groundtruth(groundtruth, estimate, settings.max_difference_ns)
+                                       : std::vector<StampedPose>();
+  const std::vector<StampedPose>& reference = settings.interpolate_groundtruth ? interpolated : groundtruth;
+  ev.pairs = associate(estimate, reference, settings.max_difference_ns);
   if (ev.pairs.size() < 3)
     throw DataError(estimate_file, "only " + std::to_string(ev.pairs.size()) + " of its " +
                                        std::to_string(estimate.size()) + " poses lie within " +
@@ -343,8 +386,8 @@ TrajectoryEvaluation evaluate_trajectories(const std::vector<StampedPose>& estim
   std::vector<StampedPose> gt, est;
   for (auto [i, j] : ev.pairs) {
     from.push_back(estimate[i].position);
-    to.push_back(groundtruth[j].position);
-    gt.push_back(groundtruth[j]);
+    to.push_back(reference[j].position);
+    gt.push_back(reference[j]);
   }
   try {
     ev.alignment = align(from, to, settings.alignment);
@@ -403,13 +446,67 @@ Json evaluate(const std::vector<StampedPose>& estimate, const std::vector<Stampe
 
 // ---- files ---------------------------------------------------------------------
 
-fs::path find_groundtruth(const fs::path& path) {
+std::string to_string(TrajectoryFrame frame) { return frame == TrajectoryFrame::Body ? "body" : "camera"; }
+
+TrajectoryFrame parse_frame(const std::string& text) {
+  const std::string t = lower(text);
+  if (t == "camera") return TrajectoryFrame::Camera;
+  if (t == "body") return TrajectoryFrame::Body;
+  throw ConfigError("frame \"" + text + "\": valid are camera, body");
+}
+
+TrajectoryFrame frame_of_file(const fs::path& trajectory_file) {
+  const std::string stem = trajectory_file.stem().string();
+  const std::string suffix = "_body";
+  const bool body = stem.size() >= suffix.size() && stem.compare(stem.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return body ? TrajectoryFrame::Body : TrajectoryFrame::Camera;
+}
+
+fs::path find_groundtruth(const fs::path& path, TrajectoryFrame frame) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw DataError(path, "does not exist");
   if (!fs::is_directory(path, ec)) return path;
-  for (const fs::path& candidate : {path / "mav0" / "state_groundtruth_estimate0" / "data.csv", path / "groundtruth.tum"})
+  const fs::path body = path / "mav0" / "state_groundtruth_estimate0" / "data.csv";
+  const fs::path camera = path / "groundtruth.tum";
+  const bool body_first = frame == TrajectoryFrame::Body;
+  for (const fs::path& candidate : {body_first ? body : camera, body_first ? camera : body})
     if (fs::is_regular_file(candidate, ec)) return candidate;
   throw DataError(path, "no ground truth in the folder (neither mav0/state_groundtruth_estimate0/data.csv nor groundtruth.tum)");
+}
+
+namespace {
+
+StampedPose stamped_pose(const PoseStamped& p) {
+  StampedPose s;
+  s.t_ns = p.t_ns;
+  s.position = Eigen::Vector3d(p.position[0], p.position[1], p.position[2]);
+  const cv::Vec4d& q = p.quaternion_wxyz;
+  s.orientation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized();
+  return s;
+}
+
+}  // namespace
+
+GroundTruth load_groundtruth(const fs::path& path, TrajectoryFrame frame) {
+  GroundTruth truth;
+  truth.file = find_groundtruth(path, frame);  // also the "does not exist" and "no ground truth" errors
+  std::error_code ec;
+  if (!fs::is_directory(path, ec)) {
+    truth.poses = read_trajectory(truth.file);
+    return truth;
+  }
+  const SequenceGroundTruth sequence = read_sequence_groundtruth(path, read_cam0_T_BS(path));
+  if (frame == TrajectoryFrame::Body) {
+    for (const BodyState& s : sequence.body) truth.poses.push_back(stamped_pose(s.pose()));
+    truth.file = sequence.body_file;
+    truth.derived = sequence.body_derived;
+  } else {
+    for (const PoseStamped& p : sequence.camera) truth.poses.push_back(stamped_pose(p));
+    truth.file = sequence.camera_file;
+    truth.derived = sequence.camera_derived;
+  }
+  if (truth.poses.empty()) throw DataError(truth.file, "no pose");
+  return truth;
 }
 
 fs::path find_scene(const fs::path& groundtruth_file) {
@@ -438,11 +535,14 @@ std::vector<TimeWindow> ffc_windows_from_scene(const Json& scene, const fs::path
 }
 
 Json evaluate_files(const EvalOptions& options) {
-  const fs::path gt_file = find_groundtruth(options.groundtruth);
+  const GroundTruth truth = load_groundtruth(options.groundtruth, options.frame);
+  const fs::path& gt_file = truth.file;
   const std::vector<StampedPose> estimate = read_trajectory(options.estimate);
-  const std::vector<StampedPose> groundtruth = read_trajectory(gt_file);
+  const std::vector<StampedPose>& groundtruth = truth.poses;
   const fs::path scene_file = options.scene.empty() ? find_scene(gt_file) : options.scene;
   EvalSettings settings = options.settings;
+  // The body's ground truth comes at the IMU rate, not at the image stamps.
+  if (options.frame == TrajectoryFrame::Body) settings.interpolate_groundtruth = true;
   std::optional<SceneGeometry> geometry;
   if (!scene_file.empty()) {
     const Json scene = read_json_file(scene_file.string());
@@ -452,6 +552,9 @@ Json evaluate_files(const EvalOptions& options) {
   const TrajectoryEvaluation ev = evaluate_trajectories(estimate, groundtruth, settings, options.estimate, gt_file);
   Json j = to_json(ev, settings, options.estimate, gt_file);
   j["scene_file"] = scene_file.empty() ? Json(nullptr) : Json(scene_file.string());
+  j["frame"] = to_string(options.frame);
+  j["groundtruth_derived"] = truth.derived;  // through cam0's T_BS from the other frame's file
+  j["groundtruth_interpolated"] = settings.interpolate_groundtruth;
 
   fs::path out = options.out_dir.empty() ? options.estimate.parent_path() : options.out_dir;
   if (out.empty()) out = ".";

@@ -68,7 +68,21 @@ struct EvalSettings {
   std::vector<RpeDelta> deltas = default_deltas();
   TimestampNs max_difference_ns = 20'000'000;  // association tolerance (20 ms)
   std::vector<TimeWindow> ffc_windows;         // empty: no split of the RPE
+  // Interpolate the ground truth to the estimate's stamps before the
+  // association (interpolate_groundtruth()): for ground truth at another
+  // rate, e.g. the body's at the IMU rate against 20 Hz camera poses.
+  bool interpolate_groundtruth = false;
 };
+
+// The ground truth at the stamps of `estimate`, in time order: the pose at
+// the very stamp, or between the two around it (linear position, slerp
+// orientation) when they are at most 2 max_difference_ns apart (the gaps
+// nearest association bridges). Before its first or after its last pose,
+// that pose itself (with its own stamp, once) when within max_difference_ns:
+// the pair nearest association would make. Other stamps get none.
+std::vector<StampedPose> interpolate_groundtruth(const std::vector<StampedPose>& groundtruth,
+                                                 const std::vector<StampedPose>& estimate,
+                                                 TimestampNs max_difference_ns);
 
 // (estimate index, ground-truth index) pairs as defined above.
 using IndexPairs = std::vector<std::pair<std::size_t, std::size_t>>;
@@ -168,10 +182,35 @@ struct SceneGeometry;  // slam/map_evaluation.h
 std::string trajectory_svg(const std::vector<StampedPose>& groundtruth, const std::vector<StampedPose>& aligned_estimate,
                            const SceneGeometry* scene, const std::string& title);
 
+// Which frame a trajectory (and the ground truth it is compared with) is of:
+// the left camera (trajectory.tum, groundtruth.tum) or the body = IMU
+// (trajectory_body.tum, mav0/state_groundtruth_estimate0/data.csv).
+enum class TrajectoryFrame { Camera, Body };
+std::string to_string(TrajectoryFrame frame);  // "camera", "body"
+// From "camera" or "body" (any case); ConfigError naming the valid ones.
+TrajectoryFrame parse_frame(const std::string& text);
+// By the file name: a stem ending in "_body" (trajectory_body.tum) is the
+// body's, anything else the camera's.
+TrajectoryFrame frame_of_file(const std::filesystem::path& trajectory_file);
+
 // The ground-truth file of `path`: the path itself if it is a file, else in
-// a dataset folder mav0/state_groundtruth_estimate0/data.csv or
-// groundtruth.tum. DataError naming the folder when it has neither.
-std::filesystem::path find_groundtruth(const std::filesystem::path& path);
+// a dataset folder the file of `frame` when it has one (camera:
+// groundtruth.tum, body: mav0/state_groundtruth_estimate0/data.csv), else
+// the other. DataError naming the folder when it has neither.
+std::filesystem::path find_groundtruth(const std::filesystem::path& path,
+                                       TrajectoryFrame frame = TrajectoryFrame::Camera);
+
+struct GroundTruth {
+  std::vector<StampedPose> poses;
+  std::filesystem::path file;  // what they were read from
+  bool derived = false;        // from the other frame's file through cam0's T_BS
+};
+// The ground truth of `path` in `frame`. A file is read as it is (the caller
+// says which frame it holds); a dataset folder gives its camera or body
+// ground truth, derived from the other frame's through cam0's T_BS
+// (mav0/cam0/sensor.yaml; identity without it) when the folder lacks that
+// frame's own file (datasets/asl_dataset.h: read_sequence_groundtruth).
+GroundTruth load_groundtruth(const std::filesystem::path& path, TrajectoryFrame frame);
 // The dataset folder's scene.json next to a ground-truth file
 // (DATASET/groundtruth.tum or DATASET/mav0/state_groundtruth_estimate0/data.csv);
 // empty when there is none.
@@ -184,6 +223,9 @@ std::vector<TimeWindow> ffc_windows_from_scene(const Json& scene, const std::fil
 struct EvalOptions {
   std::filesystem::path estimate;     // TUM or ASL file
   std::filesystem::path groundtruth;  // TUM or ASL file, or a dataset folder
+  // The estimate's frame: which ground truth of a dataset folder it is
+  // compared with. The body's is interpolated to the estimate's stamps.
+  TrajectoryFrame frame = TrajectoryFrame::Camera;
   std::filesystem::path scene;        // empty: find_scene() of the ground truth
   std::filesystem::path out_dir;      // empty: the estimate's folder
   EvalSettings settings;              // ffc_windows are filled from the scene

@@ -442,13 +442,15 @@ AlignmentResult map_alignment(const TrajectoryEvaluation& ev, const std::vector<
 }  // namespace
 
 Json evaluate_map_files(const MapEvalOptions& options) {
-  const fs::path gt_file = find_groundtruth(options.groundtruth);
+  // The map is of the camera's trajectory: its ground truth is the camera's.
+  const GroundTruth truth = load_groundtruth(options.groundtruth, TrajectoryFrame::Camera);
+  const fs::path& gt_file = truth.file;
   const fs::path scene_file = options.scene.empty() ? find_scene(gt_file) : options.scene;
   if (scene_file.empty())
     throw DataError(gt_file, "no scene.json in its dataset folder: give the simulator's scene with --scene");
   const SceneGeometry scene = read_scene_geometry(scene_file);
   const std::vector<StampedPose> trajectory = read_trajectory(options.trajectory);
-  const std::vector<StampedPose> groundtruth = read_trajectory(gt_file);
+  const std::vector<StampedPose>& groundtruth = truth.poses;
   EvalSettings settings;
   settings.alignment = options.alignment;
   settings.deltas.clear();

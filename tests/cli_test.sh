@@ -131,9 +131,17 @@ json_check "$work/est/eval.json" "d['schema']=='firebot.eval/1' and d['associate
   && pass "eval.json next to the estimate: 12 poses, ATE ~1 cm, scene found, short drive flagged" || fail "eval.json content: $(cat "$work/est/eval.json")"
 python3 -c "import sys,xml.etree.ElementTree as E; r=E.parse(sys.argv[1]).getroot(); s=open(sys.argv[1]).read(); sys.exit(0 if r.tag.endswith('svg') and 'polyline' in s and 'pillar' in s else 1)" "$work/est/eval.svg" \
   && pass "eval.svg is well-formed with paths and the floor plan" || fail "eval.svg"
-expect_ok "eval sim3, one delta, another folder" "$firebot" eval "$work/est/est.tum" "$work/sim/mav0/state_groundtruth_estimate0/data.csv" --align sim3 --delta 0.2s --out "$work/eval_sim3" --quiet
+expect_ok "eval sim3, one delta, another folder" "$firebot" eval "$work/est/est.tum" "$work/sim/groundtruth.tum" --align sim3 --delta 0.2s --out "$work/eval_sim3" --quiet
 json_check "$work/eval_sim3/eval.json" "d['alignment']['type']=='sim3' and list(d['rpe'])==['0.2s'] and d['rpe']['0.2s']['pairs']>0" \
   && pass "eval: sim3 and --delta recorded" || fail "eval sim3 content"
+# The body (IMU) ground truth as a TUM body trajectory: the frame comes from the name, ATE 0.
+awk -F, '!/^#/ {printf "%.9f %s %s %s %s %s %s %s\n", $1 / 1e9, $2, $3, $4, $6, $7, $8, $5}' \
+  "$work/sim/mav0/state_groundtruth_estimate0/data.csv" >"$work/est/est_body.tum"
+expect_ok "eval of a body trajectory" "$firebot" eval "$work/est/est_body.tum" "$work/sim" --out "$work/eval_body"
+grep -q "eval: body frame (from the file name" "$work/out" && pass "eval names the body frame" || fail "eval frame line: $(cat "$work/out")"
+json_check "$work/eval_body/eval.json" "d['frame']=='body' and d['groundtruth_file'].endswith('data.csv') and d['associated']>=50 and d['ate']['rmse']<1e-6" \
+  && pass "eval --frame body (detected): against the ASL body ground truth" || fail "eval body: $(head -c 600 "$work/eval_body/eval.json")"
+expect_error "eval: unknown frame" "frame" "$firebot" eval "$work/est/est.tum" "$work/sim" --frame imu
 expect_error "eval: missing estimate names it" "error: .*nothere.tum: cannot open" "$firebot" eval "$work/nothere.tum" "$work/sim"
 { echo "# t x y z qx qy qz qw"; echo "1.0 0 0 0 0 0 0 1"; echo "2.0 0 0 0 0 0 1"; } >"$work/est/bad.tum"
 expect_error "eval: malformed line names file and line" "bad.tum:3: expected 8" "$firebot" eval "$work/est/bad.tum" "$work/sim"
@@ -173,6 +181,9 @@ json_check "$work/slam20/slam.json" "d['schema']=='firebot.slam-run/1' and d['co
   && pass "slam.json: 20 frames tracked, one map, no timings in deterministic mode" || fail "slam.json content: $(head -c 600 "$work/slam20/slam.json")"
 [[ $(grep -vc '^#' "$work/slam20/trajectory.tum") -eq 20 ]] && pass "trajectory.tum has 20 poses" || fail "trajectory.tum poses"
 json_check "$work/slam20/eval.json" "d['associated']==20 and d['ate']['rmse']<0.008" && pass "eval.json: 20 poses, ATE < 8 mm (measured 6.4 mm)" || fail "eval.json: $(head -c 400 "$work/slam20/eval.json")"
+expect_ok "eval of the SLAM's body trajectory" "$firebot" eval "$work/slam20/trajectory_body.tum" "$work/garage-hot-20" --out "$work/slam20_body" --quiet
+json_check "$work/slam20_body/eval.json" "d['frame']=='body' and d['groundtruth_interpolated'] and d['associated']==20 and d['ate']['rmse']<0.01" \
+  && pass "trajectory_body.tum against the body ground truth: 20 poses, ATE < 1 cm" || fail "body eval: $(head -c 400 "$work/slam20_body/eval.json")"
 expect_ok "slam with --pipeline-config thesis.json --pipeline ORB-BRIEF" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/slam_orb" --pipeline-config "$src/configs/thesis.json" --pipeline ORB-BRIEF --frames 10 --quiet
 json_check "$work/slam_orb/slam.json" "d['completed'] and d['config']['pipeline']['name']=='ORB-BRIEF' and d['totals']['frames']==10" \
   && pass "slam.json records the ORB-BRIEF row" || fail "slam ORB-BRIEF slam.json"

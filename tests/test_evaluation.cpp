@@ -417,6 +417,9 @@ TEST_CASE("evaluate_files: a dataset folder as ground truth, scene next to it, e
   CHECK(j["alignment"]["rotation"].size() == 3);
   CHECK(j["path_length_m"].get<double>() == Approx(3.0));
   CHECK(j["groundtruth_file"].get<std::string>().find("state_groundtruth_estimate0") != std::string::npos);
+  CHECK(j["frame"] == "camera");
+  CHECK(j["groundtruth_derived"] == true);  // no groundtruth.tum: the body's through T_BS (identity)
+  CHECK(j["groundtruth_interpolated"] == false);
   CHECK(j["scene_file"] == (dataset / "scene.json").string());
   CHECK(j["ffc_windows"] == 1);
   CHECK(j["rpe"]["1s"]["ffc"]["touching"]["pairs"] == 8);
@@ -454,6 +457,11 @@ TEST_CASE("find_groundtruth and find_scene know both dataset layouts", "[evaluat
   write_text(asl, "1,0,0,0,1,0,0,0\n");
   CHECK(find_groundtruth(dir.path() / "asl") == asl);
   CHECK(find_scene(asl).empty());
+  // With both files each frame finds its own: the camera TUM, the body ASL.
+  write_text(dir.path() / "asl" / "groundtruth.tum", "1.0 0 0 0 0 0 0 1\n");
+  CHECK(find_groundtruth(dir.path() / "asl", TrajectoryFrame::Camera) == dir.path() / "asl" / "groundtruth.tum");
+  CHECK(find_groundtruth(dir.path() / "asl", TrajectoryFrame::Body) == asl);
+  CHECK(find_groundtruth(dir.path() / "tum", TrajectoryFrame::Body) == dir.path() / "tum" / "groundtruth.tum");
   write_text(dir.path() / "asl" / "scene.json", "{}");
   CHECK(find_scene(asl) == dir.path() / "asl" / "scene.json");
   fs::create_directories(dir.path() / "empty");
