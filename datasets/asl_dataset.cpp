@@ -245,20 +245,60 @@ std::vector<ImageEntry> read_camera_csv(const fs::path& data_csv) {
   return entries;
 }
 
+namespace {
+// A number, or nan / inf as a recorder may write them (the IMU stream drops
+// such samples with a warning, which says more than "malformed").
+bool parse_number_or_nan(std::string_view field, double& v) {
+  const std::string t(trim(field));
+  if (t.empty()) return false;
+  char* end = nullptr;
+  v = std::strtod(t.c_str(), &end);
+  return end == t.c_str() + t.size();
+}
+
+bool parse_imu_line(const std::string& text, ImuSample& s) {
+  const auto fields = split_on(text, ',');
+  double v[6];
+  if (fields.size() != 7 || !parse_int64(fields[0], s.t_ns)) return false;
+  for (std::size_t i = 0; i < 6; ++i)
+    if (!parse_number_or_nan(fields[i + 1], v[i])) return false;
+  s.gyro = {v[0], v[1], v[2]};
+  s.accel = {v[3], v[4], v[5]};
+  return true;
+}
+}  // namespace
+
 std::vector<ImuSample> read_imu_csv(const fs::path& data_csv) {
   MonotonicCheck monotonic(data_csv);
   std::vector<ImuSample> samples;
   for (const TextLine& line : read_data_lines(data_csv)) {
-    const auto fields = split_on(line.text, ',');
     ImuSample s;
-    double v[6];
-    if (fields.size() != 7 || !parse_int64(fields[0], s.t_ns) || !parse_doubles(fields, 1, v, 6))
+    if (!parse_imu_line(line.text, s))
       throw_malformed(data_csv, line, "7 numbers 't [ns], w_x, w_y, w_z [rad/s], a_x, a_y, a_z [m/s^2]'");
     monotonic.check(s.t_ns, line.number);
-    s.gyro = {v[0], v[1], v[2]};
-    s.accel = {v[3], v[4], v[5]};
     samples.push_back(s);
   }
+  return samples;
+}
+
+std::vector<ImuSample> read_imu_csv_tolerant(const fs::path& data_csv, std::vector<std::string>& warnings) {
+  std::vector<ImuSample> samples;
+  std::size_t malformed = 0, first_bad = 0;
+  const std::vector<TextLine> lines = read_data_lines(data_csv);
+  for (const TextLine& line : lines) {
+    ImuSample s;
+    if (!parse_imu_line(line.text, s)) {
+      if (malformed++ == 0) first_bad = line.number;
+      continue;
+    }
+    samples.push_back(s);
+  }
+  if (malformed == 1 && !lines.empty() && first_bad == lines.back().number)
+    warnings.push_back(data_csv.string() + ":" + std::to_string(first_bad) +
+                       ": the last line is cut short (an interrupted recording?); the complete records before it are used");
+  else if (malformed > 0)
+    warnings.push_back(data_csv.string() + ": " + std::to_string(malformed) + " malformed line(s) skipped (first: line " +
+                       std::to_string(first_bad) + "; expected 7 numbers 't [ns], w_x, w_y, w_z, a_x, a_y, a_z')");
   return samples;
 }
 
@@ -543,9 +583,19 @@ AslDataset::AslDataset(const fs::path& root, const PairingOptions& pairing) : ro
   calibration_ = read_stereo_calibration(mav0);
 
   const fs::path imu_csv = mav0 / "imu0" / "data.csv";
-  if (file_exists(imu_csv)) imu_ = read_imu_csv(imu_csv);
+  // The IMU is optional for most commands: a damaged IMU file is reported
+  // (imu_warnings(), imu_error()) and only refused by what needs the IMU.
+  try {
+    if (file_exists(imu_csv)) imu_ = read_imu_csv_tolerant(imu_csv, imu_warnings_);
+  } catch (const std::exception& e) {
+    imu_error_ = e.what();
+  }
   const fs::path imu_yaml = mav0 / "imu0" / "sensor.yaml";
-  if (file_exists(imu_yaml)) imu_model_ = read_euroc_imu(imu_yaml);
+  try {
+    if (file_exists(imu_yaml)) imu_model_ = read_euroc_imu(imu_yaml);
+  } catch (const std::exception& e) {
+    if (imu_error_.empty()) imu_error_ = e.what();
+  }
 
   const cv::Matx44d T_BS_cam0 = calibration_ ? calibration_->left.T_BS : cv::Matx44d::eye();
   SequenceGroundTruth truth = read_sequence_groundtruth(root, T_BS_cam0);

@@ -102,6 +102,12 @@ struct FrameSelection {
 // DataError with the 1-based line number.
 std::vector<ImageEntry> read_camera_csv(const std::filesystem::path& data_csv);
 std::vector<ImuSample> read_imu_csv(const std::filesystem::path& data_csv);
+// The same for a recording that may be damaged: malformed lines (a last line
+// cut short by an interrupted recording, mostly) are skipped with one
+// warning naming the file and line; the order and non-finite values are left
+// to the consumer (slam/imu_stream.h sorts, de-duplicates and drops them,
+// each with a warning).
+std::vector<ImuSample> read_imu_csv_tolerant(const std::filesystem::path& data_csv, std::vector<std::string>& warnings);
 // ASL ground truth: 't_ns, p, q_wxyz' and more columns; with 17 or more,
 // columns 9-17 are EuRoC's velocity, gyro bias and accelerometer bias.
 std::vector<BodyState> read_body_groundtruth_asl(const std::filesystem::path& data_csv);
@@ -145,6 +151,10 @@ class AslDataset {
 
   std::optional<StereoCalibration> calibration() const { return calibration_; }
   std::optional<ImuModel> imu_model() const { return imu_model_; }
+  // Samples in file order (read_imu_csv_tolerant); what was skipped; and why
+  // the IMU could not be read at all (empty when it could).
+  const std::vector<std::string>& imu_warnings() const { return imu_warnings_; }
+  const std::string& imu_error() const { return imu_error_; }
   const std::vector<ImuSample>& imu() const { return imu_; }
   // The left camera in the world: groundtruth.tum, else the ASL body ground
   // truth through cam0's T_BS. Empty without ground truth.
@@ -166,6 +176,8 @@ class AslDataset {
   PairingResult pairing_;
   std::optional<StereoCalibration> calibration_;
   std::optional<ImuModel> imu_model_;
+  std::vector<std::string> imu_warnings_;
+  std::string imu_error_;
   std::vector<ImuSample> imu_;
   struct GroundTruth {
     std::vector<PoseStamped> camera;

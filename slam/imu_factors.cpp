@@ -136,11 +136,13 @@ Eigen::Matrix<double, 9, 6> pose_tangent_jacobian(const Eigen::Matrix<double, 9,
 
 // ---- the inertial factor ---------------------------------------------------------------------
 
-InertialFactor::InertialFactor(const Preintegration& pim, const Pose& T_cb, const Eigen::Vector3d& gravity_w)
+InertialFactor::InertialFactor(const Preintegration& pim, const Pose& T_cb, const Eigen::Vector3d& gravity_w,
+                               double sigma_scale)
     : pim_(pim),
       T_cb_(T_cb),
       gravity_w_(gravity_w),
-      sqrt_info_(sqrt_information(pim.covariance(), "inertial factor over " + std::to_string(pim.dt()) + " s")) {}
+      sqrt_info_(sqrt_information(pim.covariance(), "inertial factor over " + std::to_string(pim.dt()) + " s") /
+                 sigma_scale) {}
 
 bool InertialFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const Pose T_cw_i = pose_from_array(parameters[0]);

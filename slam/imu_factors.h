@@ -61,7 +61,10 @@ Eigen::MatrixXd sqrt_information(const Eigen::MatrixXd& covariance, const std::s
 // information. bias_j gets a zero Jacobian: it enters through BiasWalkFactor.
 class InertialFactor : public ceres::SizedCostFunction<9, 7, 3, 6, 7, 3, 6> {
  public:
-  InertialFactor(const Preintegration& pim, const Pose& T_cb, const Eigen::Vector3d& gravity_w);
+  // sigma_scale > 1 widens the preintegration's standard deviations (for
+  // what the noise model leaves out: gravity and bias errors, image lag).
+  InertialFactor(const Preintegration& pim, const Pose& T_cb, const Eigen::Vector3d& gravity_w,
+                 double sigma_scale = 1.0);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
   const Preintegration& preintegration() const { return pim_; }
 

@@ -64,6 +64,13 @@ ImuFusion::ImuFusion(const ImuParams& params, const ImuModel& model, std::vector
   camera_ = raw_.shift(static_cast<TimestampNs>(std::llround(offset_s_ * 1e9)));
 }
 
+void ImuFusion::add_read_warnings(const std::vector<std::string>& warnings) {
+  for (const std::string& w : warnings) {
+    read_warnings_.push_back(w);
+    say("warning: " + w);
+  }
+}
+
 std::vector<std::string> ImuFusion::take_messages() {
   std::vector<std::string> out;
   out.swap(messages_);
@@ -245,6 +252,7 @@ std::optional<InertialContext> ImuFusion::mapping_context() const {
   InertialContext c;
   c.T_cb = T_cb_;
   c.gravity_w = gravity_w_;
+  c.sigma_scale = params_.inertial_ba_sigma_scale;
   c.preintegrate = [this](TimestampNs t0, TimestampNs t1, const ImuBias& bias) -> std::optional<Preintegration> {
     std::lock_guard<std::mutex> lock(stream_mutex_);
     try {
@@ -270,12 +278,18 @@ std::optional<Pose> ImuFusion::predict(TimestampNs t_ns) const {
   }
 }
 
+std::vector<std::string> ImuFusion::all_warnings() const {
+  std::vector<std::string> all = read_warnings_;
+  for (const std::string& w : raw_.warnings()) all.push_back(w);
+  return all;
+}
+
 Json ImuFusion::report() const {
   Json j = {{"enabled", true},
             {"source", raw_.source()},
             {"samples", raw_.samples().size()},
             {"rate_hz", rate_hz_},
-            {"warnings", raw_.warnings()},
+            {"warnings", all_warnings()},
             {"time_offset_s", offset_s_},
             {"time_offset_estimated", params_.estimate_time_offset}};
   if (offset_estimate_)

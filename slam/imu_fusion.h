@@ -58,6 +58,9 @@ class ImuFusion {
   bool initialised() const { return init_.has_value() && init_->ok; }
   double bridge_s() const { return params_.bridge_max_s; }
 
+  // Problems found while reading the file (datasets/asl_dataset.h), kept
+  // with the stream's own warnings in slam.json.
+  void add_read_warnings(const std::vector<std::string>& warnings);
   // Lines for the console since the last call (initialisation, fault, ...).
   std::vector<std::string> take_messages();
   // slam.json's "imu" section.
@@ -80,6 +83,7 @@ class ImuFusion {
   // The state propagated by the IMU from t0 to t1 (throws where the IMU does not cover it).
   NavState predict_state(const NavState& from, TimestampNs t0, TimestampNs t1) const;
   void say(const std::string& line) { messages_.push_back(line); }
+  std::vector<std::string> all_warnings() const;
 
   ImuParams params_;
   ImuNoise noise_;
@@ -115,6 +119,7 @@ class ImuFusion {
   Json states_ = Json::array();  // sampled body states for slam.json
   double last_state_record_s_ = -1e300;
   std::vector<std::string> messages_;
+  std::vector<std::string> read_warnings_;
 };
 
 // camera <- IMU for the rectified left camera: the EuRoC T_BS of cam0 and

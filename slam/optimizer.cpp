@@ -222,7 +222,7 @@ void add_inertial_terms(const BaProblem& problem, ceres::Problem& cp, std::vecto
   std::vector<bool> used(problem.velocities.size(), false);
   for (const BaInertialEdge& e : problem.inertial_edges) {
     const auto i = static_cast<std::size_t>(e.pose_i), j = static_cast<std::size_t>(e.pose_j);
-    cp.AddResidualBlock(new InertialFactor(e.preintegration, problem.T_cb, problem.gravity_w), nullptr, &poses[i * 7],
+    cp.AddResidualBlock(new InertialFactor(e.preintegration, problem.T_cb, problem.gravity_w, problem.inertial_sigma_scale), nullptr, &poses[i * 7],
                         &velocities[i * 3], &biases[i * 6], &poses[j * 7], &velocities[j * 3], &biases[j * 6]);
     cp.AddResidualBlock(new BiasWalkFactor(e.preintegration.bias_walk_covariance()), nullptr, &biases[i * 6],
                         &biases[j * 6]);

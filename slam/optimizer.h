@@ -70,6 +70,7 @@ struct BaProblem {
   std::vector<BaInertialEdge> inertial_edges;
   Pose T_cb = Pose::Identity();  // camera <- body
   Eigen::Vector3d gravity_w = Eigen::Vector3d::Zero();
+  double inertial_sigma_scale = 1.0;  // widens the preintegration's sigmas
 };
 
 struct BaResult {

@@ -124,7 +124,11 @@ const ParamSchema& imu_schema() {
       {"health_max_gyro_bias", 0.05, "a gyroscope bias beyond this is a fault [rad/s]", 0.001, 10},
       {"health_noise_ratio", 10.0, "an axis this many times noisier than its noise density and than the other axes is a fault", 2, 1000},
       {"health_flag_after_s", 1.0, "a fault must persist this long before the IMU is dropped [s]", 0, 60},
-      {"inertial_ba", true, "visual-inertial local bundle adjustment: preintegrated IMU edges between the window's keyframes (false: the IMU only predicts, bridges and is guarded)"},
+      {"inertial_ba", false,
+       "visual-inertial local bundle adjustment: preintegrated IMU edges between the window's keyframes. Off by "
+       "default: measured on the simulated garages it makes the trajectory worse (README, thermal-inertial mode); "
+       "off, the IMU predicts, bridges and is guarded"},
+      {"inertial_ba_sigma_scale", 1.0, "the IMU edges' standard deviations times this (what the noise densities leave out: gravity and bias errors, image lag)", 1, 10000},
   };
   return s;
 }
@@ -264,7 +268,7 @@ SlamConfig slam_config_from_json(const Json& json_in, const std::string& file) {
            im["time_offset_window_s"], im["init_window_s"], im["stationary_min_s"], im["stationary_max_motion_m"],
            im["bridge_max_s"], im["velocity_window_s"], im["visual_position_noise_m"], im["health_window_s"],
            im["health_sigma"], im["health_max_accel_bias"], im["health_max_gyro_bias"], im["health_noise_ratio"],
-           im["health_flag_after_s"], im["inertial_ba"]};
+           im["health_flag_after_s"], im["inertial_ba"], im["inertial_ba_sigma_scale"]};
   const Json mf = section(json, "map_filter", map_filter_schema(), file);
   c.map_filter = {mf["min_height_above_floor_m"], mf["neighbour_radius_m"], mf["min_neighbours"],
                   mf["camera_height_m"], mf["floor_from_trajectory"], mf["floor_height_m"]};

@@ -107,7 +107,8 @@ struct ImuParams {
   double health_max_gyro_bias = 0;   // rad/s
   double health_noise_ratio = 0;     // an axis this much noisier than its model and the other axes
   double health_flag_after_s = 0;    // a fault must persist this long before the fall-back
-  bool inertial_ba = true;           // IMU edges in local bundle adjustment
+  bool inertial_ba = false;          // IMU edges in local bundle adjustment (measured: worse, README)
+  double inertial_ba_sigma_scale = 1;  // widens their standard deviations
 };
 
 struct MapFilterConfig {

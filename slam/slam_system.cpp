@@ -285,6 +285,7 @@ void blank_if_blacked_out(StereoFrame& pair, double t_s, const std::vector<std::
 // says what is missing.
 std::unique_ptr<ImuFusion> open_imu(const ImuParams& params, const AslDataset& dataset, const Rectification& rect) {
   const fs::path folder = dataset.root() / "mav0" / "imu0";
+  if (!dataset.imu_error().empty()) throw Error("thermal-inertial mode (--imu): " + dataset.imu_error());
   if (!dataset.imu_model())
     throw DataError(folder / "sensor.yaml", "thermal-inertial mode (--imu) needs the IMU's sensor.yaml (noise densities, T_BS)");
   if (dataset.imu().empty())
@@ -294,6 +295,7 @@ std::unique_ptr<ImuFusion> open_imu(const ImuParams& params, const AslDataset& d
     for (int c = 0; c < 3; ++c) R1(r, c) = rect.R1(r, c);
   const Pose T_cb = camera_from_imu(*dataset.calibration(), *dataset.imu_model(), R1);
   auto fusion = std::make_unique<ImuFusion>(params, *dataset.imu_model(), dataset.imu(), (folder / "data.csv").string(), T_cb);
+  fusion->add_read_warnings(dataset.imu_warnings());
   for (const std::string& line : fusion->take_messages()) std::cerr << line << "\n";
   return fusion;
 }

@@ -35,6 +35,7 @@ void add_inertial(const Map& map, const std::vector<Id>& pose_ids, const Inertia
   }
   problem.T_cb = context.T_cb;
   problem.gravity_w = context.gravity_w;
+  problem.inertial_sigma_scale = context.sigma_scale;
 }
 
 }  // namespace

@@ -39,6 +39,7 @@ struct InertialContext {
   Pose T_cb = Pose::Identity();
   Eigen::Vector3d gravity_w = Eigen::Vector3d::Zero();
   double max_edge_s = 3.0;
+  double sigma_scale = 1.0;  // imu.inertial_ba_sigma_scale
 };
 
 WindowBaOutcome bundle_adjust_window(Map& map, const std::vector<Id>& free_keyframes, const StereoCamera& camera,

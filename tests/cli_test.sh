@@ -195,6 +195,26 @@ json_check "$work/slam_imu/slam.json" "d['completed'] and d['imu']['enabled'] an
   && pass "slam.json has the imu section" || fail "slam --imu slam.json: $(head -c 300 "$work/slam_imu/slam.json")"
 cp -r "$work/garage-hot-20" "$work/no-imu-20" && rm -rf "$work/no-imu-20/mav0/imu0"
 expect_error "slam --imu without an IMU names what is missing" "no-imu-20/mav0/imu0/sensor.yaml: thermal-inertial mode" "$firebot" slam --dataset "$work/no-imu-20" --out "$work/x" --imu
+# A damaged IMU file: out of order, a duplicate, a NaN, a 0.3 s gap, a last line cut short.
+cp -r "$work/garage-hot-20" "$work/bad-imu-20"
+python3 - "$work/bad-imu-20/mav0/imu0/data.csv" <<'PY'
+import sys
+path = sys.argv[1]
+lines = open(path).read().splitlines()
+head, rows = [l for l in lines if l.startswith('#')], [l for l in lines if l and not l.startswith('#')]
+rows[10], rows[11] = rows[11], rows[10]            # out of order
+rows.insert(20, rows[20])                          # duplicated stamp
+f = rows[30].split(','); f[4] = 'nan'; rows[30] = ','.join(f)
+del rows[40:70]                                    # a 0.3 s gap at 100 Hz
+rows.append(rows[-1].split(',')[0][:-3] + '999,0.1,0.2')  # cut short
+open(path, 'w').write('\n'.join(head + rows) + '\n')
+PY
+expect_ok "slam (stereo) is not stopped by a damaged IMU file" "$firebot" slam --dataset "$work/bad-imu-20" --out "$work/slam_badimu_st" --frames 5 --deterministic --quiet
+expect_ok "slam --imu on a damaged IMU file runs with warnings" "$firebot" slam --dataset "$work/bad-imu-20" --out "$work/slam_badimu" --imu --deterministic --quiet
+for what in "last line is cut short" "earlier than the sample before" "stamp of an earlier sample" "NaN or infinite" "no IMU sample for 0.3"; do
+  grep -qi "$what" "$work/err" && pass "slam --imu warns: $what" || fail "slam --imu warning '$what' missing: $(cat "$work/err")"
+done
+json_check "$work/slam_badimu/slam.json" "d['completed'] and len(d['imu']['warnings'])>=4" && pass "slam.json lists the IMU warnings" || fail "imu warnings in slam.json"
 expect_error "slam: missing dataset folder names it" "error: .*/no_such_seq: sequence folder not found" "$firebot" slam --dataset "$work/no_such_seq" --out "$work/x"
 expect_error "slam: a missing vocabulary names the file" "no_such.voc: no such file" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --vocabulary "$work/no_such.voc"
 expect_error "slam: a malformed --blackout says what is expected" "expected START:DURATION" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --blackout 5
