@@ -256,12 +256,14 @@ bool parse_number_or_nan(std::string_view field, double& v) {
   return end == t.c_str() + t.size();
 }
 
-bool parse_imu_line(const std::string& text, ImuSample& s) {
+bool parse_imu_line(const std::string& text, ImuSample& s, bool allow_non_finite) {
   const auto fields = split_on(text, ',');
   double v[6];
   if (fields.size() != 7 || !parse_int64(fields[0], s.t_ns)) return false;
-  for (std::size_t i = 0; i < 6; ++i)
-    if (!parse_number_or_nan(fields[i + 1], v[i])) return false;
+  if (!allow_non_finite && !parse_doubles(fields, 1, v, 6)) return false;
+  if (allow_non_finite)
+    for (std::size_t i = 0; i < 6; ++i)
+      if (!parse_number_or_nan(fields[i + 1], v[i])) return false;
   s.gyro = {v[0], v[1], v[2]};
   s.accel = {v[3], v[4], v[5]};
   return true;
@@ -273,7 +275,7 @@ std::vector<ImuSample> read_imu_csv(const fs::path& data_csv) {
   std::vector<ImuSample> samples;
   for (const TextLine& line : read_data_lines(data_csv)) {
     ImuSample s;
-    if (!parse_imu_line(line.text, s))
+    if (!parse_imu_line(line.text, s, false))
       throw_malformed(data_csv, line, "7 numbers 't [ns], w_x, w_y, w_z [rad/s], a_x, a_y, a_z [m/s^2]'");
     monotonic.check(s.t_ns, line.number);
     samples.push_back(s);
@@ -287,7 +289,7 @@ std::vector<ImuSample> read_imu_csv_tolerant(const fs::path& data_csv, std::vect
   const std::vector<TextLine> lines = read_data_lines(data_csv);
   for (const TextLine& line : lines) {
     ImuSample s;
-    if (!parse_imu_line(line.text, s)) {
+    if (!parse_imu_line(line.text, s, true)) {
       if (malformed++ == 0) first_bad = line.number;
       continue;
     }
@@ -586,7 +588,8 @@ AslDataset::AslDataset(const fs::path& root, const PairingOptions& pairing) : ro
   // The IMU is optional for most commands: a damaged IMU file is reported
   // (imu_warnings(), imu_error()) and only refused by what needs the IMU.
   try {
-    if (file_exists(imu_csv)) imu_ = read_imu_csv_tolerant(imu_csv, imu_warnings_);
+    std::error_code exists_error;
+    if (fs::exists(imu_csv, exists_error)) imu_ = read_imu_csv_tolerant(imu_csv, imu_warnings_);
   } catch (const std::exception& e) {
     imu_error_ = e.what();
   }

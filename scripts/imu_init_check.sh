@@ -9,6 +9,7 @@
 #
 #   bash scripts/imu_init_check.sh                # 3 presets x 10 seeds, 160 pairs each
 #   SEEDS=3 FRAMES=120 OUT=/tmp/ic bash scripts/imu_init_check.sh
+#   STATIONARY=3 FRAMES=200 bash scripts/imu_init_check.sh   # the robot still for 3 s first (no vibration)
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 firebot="${FIREBOT:-$here/build/release/firebot}"
@@ -16,11 +17,16 @@ seeds="${SEEDS:-10}"
 frames="${FRAMES:-160}"
 out="${OUT:-$here/out/imu_init_check}"
 mkdir -p "$out"
+sim_config=()
+if [[ -n "${STATIONARY:-}" ]]; then
+  echo "{\"stationary_start_s\": $STATIONARY}" >"$out/stationary.json"
+  sim_config=(--config "$out/stationary.json")
+fi
 for preset in garage-cold garage-warm garage-hot; do
   for seed in $(seq 1 "$seeds"); do
     run="$out/$preset-$seed"
     if [[ ! -f "$run/seq/scene.json" ]]; then
-      "$firebot" simulate --preset "$preset" --seed "$seed" --frames "$frames" --out "$run/seq" >/dev/null 2>&1
+      "$firebot" simulate --preset "$preset" --seed "$seed" --frames "$frames" --out "$run/seq" "${sim_config[@]}" >/dev/null 2>&1
     fi
     "$firebot" slam --dataset "$run/seq" --out "$run/slam" --imu --deterministic --quiet --no-eval 2>"$run/slam.log" || true
     rm -rf "$run/seq/mav0/cam0/data" "$run/seq/mav0/cam1/data"  # keep the disk small

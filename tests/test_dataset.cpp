@@ -604,15 +604,51 @@ TEST_CASE("non-monotonic timestamps name the file and line", "[dataset][errors]"
   }
   SECTION("imu csv") {
     write_sequence(dir.path());
-    write_text(dir.path() / "mav0" / "imu0" / "data.csv", "#t\n10,0,0,0,0,0,9.8\n20,0,0,0,0,0,9.8\n15,0,0,0,0,0,9.8\n");
-    CHECK_THROWS_AS(AslDataset(dir.path()), DataError);
-    CHECK_THROWS_WITH(AslDataset(dir.path()), Catch::Contains("imu0/data.csv:4") &&
-                                                  Catch::Contains("timestamp 15 is not after previous 20"));
+    const fs::path imu = dir.path() / "mav0" / "imu0" / "data.csv";
+    write_text(imu, "#t\n10,0,0,0,0,0,9.8\n20,0,0,0,0,0,9.8\n15,0,0,0,0,0,9.8\n");
+    // The strict reader refuses it, naming file and line ...
+    CHECK_THROWS_AS(read_imu_csv(imu), DataError);
+    CHECK_THROWS_WITH(read_imu_csv(imu), Catch::Contains("imu0/data.csv:4") &&
+                                             Catch::Contains("timestamp 15 is not after previous 20"));
+    // ... but the sequence opens: the IMU's order is the IMU stream's to
+    // repair (slam/imu_stream.h), and commands without the IMU need none.
+    const AslDataset data(dir.path());
+    CHECK(data.imu().size() == 3);
+    CHECK(data.imu_error().empty());
   }
   SECTION("ground truth") {
     const fs::path tum = dir.path() / "gt.tum";
     write_text(tum, "1 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n");
     CHECK_THROWS_WITH(read_groundtruth_tum(tum), Catch::Contains("gt.tum:2"));
+  }
+}
+
+TEST_CASE("a damaged IMU recording: complete records kept, each problem one warning with file and line", "[dataset][errors]") {
+  TempDir dir("firebot-dataset");
+  const fs::path imu = dir.path() / "data.csv";
+  std::vector<std::string> warnings;
+  SECTION("a last line cut short") {
+    write_text(imu, "#t\n10,0,0,0,0,0,9.8\n20,0,0,0,0,0,9.8\n30,0,0.1\n");
+    const auto samples = read_imu_csv_tolerant(imu, warnings);
+    CHECK(samples.size() == 2);
+    REQUIRE(warnings.size() == 1);
+    CHECK_THAT(warnings[0], Catch::Contains("data.csv:4") && Catch::Contains("cut short"));
+  }
+  SECTION("malformed lines in the middle, NaN kept for the stream") {
+    write_text(imu, "10,0,0,0,0,0,9.8\nabc\n20,0,nan,0,0,0,9.8\n30,0,0\n40,0,0,0,0,0,9.8\n");
+    const auto samples = read_imu_csv_tolerant(imu, warnings);
+    CHECK(samples.size() == 3);
+    CHECK(std::isnan(samples[1].gyro[1]));
+    REQUIRE(warnings.size() == 1);
+    CHECK_THAT(warnings[0], Catch::Contains("2 malformed") && Catch::Contains("line 2"));
+  }
+  SECTION("a damaged IMU file does not stop the sequence, it is reported") {
+    write_sequence(dir.path());
+    fs::remove(dir.path() / "mav0" / "imu0" / "data.csv");
+    fs::create_directories(dir.path() / "mav0" / "imu0" / "data.csv");  // a folder: unreadable
+    const AslDataset data(dir.path());
+    CHECK(data.imu().empty());
+    CHECK_THAT(data.imu_error(), Catch::Contains("imu0/data.csv"));
   }
 }
 

@@ -1,0 +1,97 @@
+#!/usr/bin/env bash
+# Stereo vs thermal-inertial on simulated garage drives, the numbers of the
+# thermal-inertial closing note: per preset ATE, RPE (1 s), maps, median ms
+# per frame and the initialisation; a 3 s blackout in the middle of the hot
+# drive (both modes, with the largest position error inside the blackout);
+# the faulty accelerometer axis of sec. 5.2.2 (when the guard flagged it,
+# ATE against stereo only).
+#
+#   bash scripts/imu_drives.sh                     # whole drives in data/
+#   FRAMES=600 DATA=/tmp/d OUT=/tmp/o bash scripts/imu_drives.sh
+# Drives are simulated into DATA when missing (about 1.5 GB each).
+set -euo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+firebot="${FIREBOT:-$here/build/release/firebot}"
+data="${DATA:-$here/data}"
+out="${OUT:-$here/out/imu_drives}"
+frames="${FRAMES:-0}"
+blackout="${BLACKOUT:-60:3}"
+mkdir -p "$data" "$out"
+limit=()
+[[ "$frames" != 0 ]] && limit=(--frames "$frames")
+
+simulate() {  # preset folder [config]
+  if [[ ! -f "$2/scene.json" ]]; then
+    local extra=()
+    [[ -n "${3:-}" ]] && extra=(--config "$3")
+    "$firebot" simulate --preset "$1" --out "$2" "${extra[@]}" >/dev/null
+  fi
+}
+run() {  # name dataset args...
+  local name=$1 dataset=$2; shift 2
+  "$firebot" slam --dataset "$dataset" --out "$out/$name" --deterministic --quiet "${limit[@]}" "$@" 2>"$out/$name.log" || true
+}
+
+for preset in cold warm hot; do
+  simulate "garage-$preset" "$data/garage-$preset"
+  run "$preset-stereo" "$data/garage-$preset"
+  run "$preset-imu" "$data/garage-$preset" --imu
+done
+run "hot-stereo-blackout" "$data/garage-hot" --blackout "$blackout"
+run "hot-imu-blackout" "$data/garage-hot" --imu --blackout "$blackout"
+echo '{"imu_faulty_axis": 2}' >"$out/faulty.json"
+simulate garage-hot "$data/garage-hot-faulty-z" "$out/faulty.json"
+run "faulty-stereo" "$data/garage-hot-faulty-z"
+run "faulty-imu" "$data/garage-hot-faulty-z" --imu
+
+python3 - "$out" "$blackout" "$data" <<'EOF'
+import json, os, sys
+import numpy as np
+out, blackout, data = sys.argv[1], sys.argv[2], sys.argv[3]
+b_start, b_len = map(float, blackout.split(":"))
+
+def load(name):
+    d = os.path.join(out, name)
+    try:
+        return json.load(open(os.path.join(d, "slam.json"))), json.load(open(os.path.join(d, "eval.json")))
+    except (OSError, ValueError):
+        return None, None
+
+def blackout_error(name, gt_dir):
+    """Largest position error of the frames inside the blackout, after the SE3 alignment of the whole run."""
+    est = np.loadtxt(os.path.join(out, name, "trajectory.tum"))
+    gt = np.loadtxt(os.path.join(gt_dir, "groundtruth.tum"))
+    idx = np.searchsorted(gt[:, 0], est[:, 0]).clip(1, len(gt) - 1)
+    idx = np.where(np.abs(gt[idx - 1, 0] - est[:, 0]) < np.abs(gt[idx, 0] - est[:, 0]), idx - 1, idx)
+    ok = np.abs(gt[idx, 0] - est[:, 0]) < 0.02
+    A, B, t = est[ok, 1:4], gt[idx[ok], 1:4], est[ok, 0]
+    ma, mb = A.mean(0), B.mean(0)
+    U, _, Vt = np.linalg.svd((B - mb).T @ (A - ma))
+    S = np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))])
+    R = U @ S @ Vt
+    err = np.linalg.norm((A - ma) @ R.T + mb - B, axis=1)
+    t0 = est[0, 0]
+    inside = (t - t0 >= b_start) & (t - t0 < b_start + b_len)
+    return float(err[inside].max()) if inside.any() else float("nan"), int(inside.sum())
+
+print("| run | ATE RMSE [m] | ATE [% path] | RPE 1 s [m] | maps | bridged | median ms/frame | init | after motion [s] | offset [ms] | IMU fault |")
+print("|---|---|---|---|---|---|---|---|---|---|---|")
+for name in ["cold-stereo", "cold-imu", "warm-stereo", "warm-imu", "hot-stereo", "hot-imu",
+             "hot-stereo-blackout", "hot-imu-blackout", "faulty-stereo", "faulty-imu"]:
+    s, e = load(name)
+    if s is None:
+        print(f"| {name} | (no result) |"); continue
+    timing = s.get("timing") or json.load(open(os.path.join(out, name, "timing.json")))
+    imu = s["imu"]; init = imu.get("initialisation", {})
+    fault = (imu.get("health") or {}).get("fault")
+    print(f"| {name} | {e['ate']['rmse']:.4f} | {e['ate_percent_of_path']:.3f} | {e['rpe']['1s']['translation_m']['rmse']:.4f} | "
+          f"{s['totals']['maps']} | {s['totals'].get('bridged', 0)} | {timing['median_ms_per_frame']:.1f} | {init.get('mode', '-')} | "
+          f"{init.get('after_motion_s', float('nan')):.2f} | {1000 * imu.get('time_offset_s', float('nan')):.1f} | "
+          f"{(fault['message'] + ' at ' + format(imu['fallback_s'], '.2f') + ' s') if fault else '-'} |")
+for name, gt in [("hot-stereo-blackout", "garage-hot"), ("hot-imu-blackout", "garage-hot")]:
+    try:
+        worst, n = blackout_error(name, os.path.join(data, gt))
+        print(f"{name}: largest position error over the blackout {worst:.3f} m ({n} poses inside)")
+    except Exception as ex:  # no trajectory
+        print(f"{name}: {ex}")
+EOF
