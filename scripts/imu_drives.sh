@@ -8,6 +8,7 @@
 #
 #   bash scripts/imu_drives.sh                     # whole drives in data/
 #   FRAMES=600 DATA=/tmp/d OUT=/tmp/o bash scripts/imu_drives.sh
+#   REUSE=1 bash scripts/imu_drives.sh             # keep the runs already done
 # Drives are simulated into DATA when missing (about 1.5 GB each).
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -27,8 +28,9 @@ simulate() {  # preset folder [config]
     "$firebot" simulate --preset "$1" --out "$2" "${extra[@]}" >/dev/null
   fi
 }
-run() {  # name dataset args...
+run() {  # name dataset args...  (REUSE=1 keeps a run that has its slam.json)
   local name=$1 dataset=$2; shift 2
+  [[ "${REUSE:-0}" == 1 && -f "$out/$name/slam.json" ]] && return 0
   "$firebot" slam --dataset "$dataset" --out "$out/$name" --deterministic --quiet "${limit[@]}" "$@" 2>"$out/$name.log" || true
 }
 

@@ -134,9 +134,10 @@ void ImuFusion::try_initialise(double t_s) {
       if (poses.empty() || ns_to_seconds(poses.front().t_ns - it->t_ns) >= 0.1) poses.insert(poses.begin(), *it);
     }
     if (poses.size() < 2 || ns_to_seconds(poses.back().t_ns - poses.front().t_ns) < 0.9 * params_.init_window_s) return;
-    MovingInitOptions options;
-    options.position_noise_m = params_.visual_position_noise_m;
-    result = initialise_moving(poses, camera_.samples(), noise_, options);
+    // The initialisation's window is 1.5 s of tracking right after the map
+    // started: the frame-to-frame jitter (MovingInitOptions' 5 mm) applies,
+    // not the guard's allowance for the steps that later map corrections cause.
+    result = initialise_moving(poses, camera_.samples(), noise_);
     if (result->ok) {
       nav_.v_wb = result->velocities.back();
       state_t_ns_ = poses.back().t_ns;

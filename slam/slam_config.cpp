@@ -117,13 +117,16 @@ const ParamSchema& imu_schema() {
       {"stationary_max_motion_m", 0.005, "visual displacement below which the robot counts as at rest [m]", 0, 1},
       {"bridge_max_s", 3.0, "tracking lost up to this long: the IMU propagates the pose and the map is kept [s]", 0, 60},
       {"velocity_window_s", 0.5, "visual span of the velocity estimate (positions + preintegration) [s]", 0.1, 5},
-      {"visual_position_noise_m", 0.005, "per-frame position noise of stereo tracking that the health guard allows [m]", 0.0001, 1},
+      {"visual_position_noise_m", 0.015,
+       "position noise of a tracked pose that the health guard allows [m]: more than the frame-to-frame jitter (mm), as "
+       "tracked poses step when bundle adjustment moves the local map (5 mm flagged healthy garage drives at 8-9 sigma)",
+       0.0001, 1},
       {"health_window_s", 1.0, "half span of one accelerometer health test (three visual positions) [s]", 0.2, 10},
       {"health_sigma", 6.0, "an accelerometer residual beyond this many standard deviations of the model is a fault", 1, 100},
       {"health_max_accel_bias", 0.5, "an accelerometer bias beyond this is a fault [m/s^2]", 0.01, 10},
       {"health_max_gyro_bias", 0.05, "a gyroscope bias beyond this is a fault [rad/s]", 0.001, 10},
       {"health_noise_ratio", 10.0, "an axis this many times noisier than its noise density and than the other axes is a fault", 2, 1000},
-      {"health_flag_after_s", 1.0, "a fault must persist this long before the IMU is dropped [s]", 0, 60},
+      {"health_flag_after_s", 2.0, "a fault must persist this long (over consecutive tests) before the IMU is dropped [s]", 0, 60},
       {"inertial_ba", false,
        "visual-inertial local bundle adjustment: preintegrated IMU edges between the window's keyframes. Off by "
        "default: measured on the simulated garages it makes the trajectory worse (README, thermal-inertial mode); "
