@@ -48,7 +48,6 @@ run "faulty-imu" "$data/garage-hot-faulty-z" --imu
 
 python3 - "$out" "$blackout" "$data" <<'EOF'
 import json, os, sys
-import numpy as np
 out, blackout, data = sys.argv[1], sys.argv[2], sys.argv[3]
 b_start, b_len = map(float, blackout.split(":"))
 
@@ -59,22 +58,31 @@ def load(name):
     except (OSError, ValueError):
         return None, None
 
+def read_tum(path):
+    rows = []
+    for line in open(path):
+        if line.strip() and not line.startswith("#"):
+            v = [float(x) for x in line.split()]
+            rows.append((v[0], v[1:4]))
+    return rows
+
 def blackout_error(name, gt_dir):
-    """Largest position error of the frames inside the blackout, after the SE3 alignment of the whole run."""
-    est = np.loadtxt(os.path.join(out, name, "trajectory.tum"))
-    gt = np.loadtxt(os.path.join(gt_dir, "groundtruth.tum"))
-    idx = np.searchsorted(gt[:, 0], est[:, 0]).clip(1, len(gt) - 1)
-    idx = np.where(np.abs(gt[idx - 1, 0] - est[:, 0]) < np.abs(gt[idx, 0] - est[:, 0]), idx - 1, idx)
-    ok = np.abs(gt[idx, 0] - est[:, 0]) < 0.02
-    A, B, t = est[ok, 1:4], gt[idx[ok], 1:4], est[ok, 0]
-    ma, mb = A.mean(0), B.mean(0)
-    U, _, Vt = np.linalg.svd((B - mb).T @ (A - ma))
-    S = np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))])
-    R = U @ S @ Vt
-    err = np.linalg.norm((A - ma) @ R.T + mb - B, axis=1)
-    t0 = est[0, 0]
-    inside = (t - t0 >= b_start) & (t - t0 < b_start + b_len)
-    return float(err[inside].max()) if inside.any() else float("nan"), int(inside.sum())
+    """Largest position error of the frames inside the blackout, after eval's SE3 alignment of the whole run."""
+    align = json.load(open(os.path.join(out, name, "eval.json")))["alignment"]
+    R, t, sc = align["rotation"], align["translation"], align["scale"]
+    est = read_tum(os.path.join(out, name, "trajectory.tum"))
+    gt = read_tum(os.path.join(gt_dir, "groundtruth.tum"))
+    t0, worst, inside = est[0][0], 0.0, 0
+    for stamp, p in est:
+        if not (b_start <= stamp - t0 < b_start + b_len):
+            continue
+        g = min(gt, key=lambda r: abs(r[0] - stamp))
+        if abs(g[0] - stamp) > 0.02:
+            continue
+        q = [sc * sum(R[i][k] * p[k] for k in range(3)) + t[i] for i in range(3)]
+        worst = max(worst, sum((q[i] - g[1][i]) ** 2 for i in range(3)) ** 0.5)
+        inside += 1
+    return worst, inside
 
 print("| run | ATE RMSE [m] | ATE [% path] | RPE 1 s [m] | maps | bridged | median ms/frame | init | after motion [s] | offset [ms] | IMU fault |")
 print("|---|---|---|---|---|---|---|---|---|---|---|")
