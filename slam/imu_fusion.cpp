@@ -45,11 +45,12 @@ Pose camera_from_imu(const StereoCalibration& calibration, const ImuModel& imu, 
 
 ImuFusion::ImuFusion(const ImuParams& params, const ImuModel& model, std::vector<ImuSample> samples,
                      const std::string& source, const Pose& T_cb)
-    : params_(params), rate_hz_(model.rate_hz), raw_(std::move(samples), source), T_cb_(T_cb), T_bc_(T_cb.inverse()) {
-  noise_.gyro_noise_density = model.gyroscope_noise_density;
-  noise_.accel_noise_density = model.accelerometer_noise_density;
-  noise_.gyro_random_walk = model.gyroscope_random_walk;
-  noise_.accel_random_walk = model.accelerometer_random_walk;
+    : params_(params),
+      noise_(noise_of(model)),
+      rate_hz_(model.rate_hz),
+      raw_(std::move(samples), source),
+      T_cb_(T_cb),
+      T_bc_(T_cb.inverse()) {
   if (raw_.empty()) throw DataError(source, "thermal-inertial mode needs IMU samples and the file has none");
   if (!(rate_hz_ > 0)) {
     const auto& s = raw_.samples();

@@ -46,11 +46,12 @@ BiasResidual bias_residual(const BodyPose& i, const BodyPose& m, const BodyPose&
   r.accel_sigma.setConstant(std::hypot(visual, imu_part));
 
   // Gyro: the rotation from i to j; a bias error db turns it by about -db dt.
-  const Preintegration whole = preintegrate(imu, i.t_ns, j.t_ns, bias, noise);
-  const Eigen::Vector3d rot = log_so3(whole.delta_R().transpose() * i.R_wb.transpose() * j.R_wb);
-  r.gyro = -rot / whole.dt();
-  const double gyro_sigma = std::hypot(std::sqrt(2.0) * kVisualRotationNoiseRad / whole.dt(),
-                                       noise.gyro_noise_density / std::sqrt(whole.dt()));
+  // (the two halves' rotations compose: no third integration)
+  const double dt = dt1 + dt2;
+  const Eigen::Vector3d rot = log_so3((a.delta_R() * b.delta_R()).transpose() * i.R_wb.transpose() * j.R_wb);
+  r.gyro = -rot / dt;
+  const double gyro_sigma =
+      std::hypot(std::sqrt(2.0) * kVisualRotationNoiseRad / dt, noise.gyro_noise_density / std::sqrt(dt));
   r.gyro_sigma.setConstant(gyro_sigma);
   return r;
 }

@@ -11,6 +11,16 @@
 
 namespace firebot::slam {
 
+ImuNoise noise_of(const ImuModel& model) {
+  ImuNoise n;
+  n.gyro_noise_density = model.gyroscope_noise_density;
+  n.accel_noise_density = model.accelerometer_noise_density;
+  n.gyro_random_walk = model.gyroscope_random_walk;
+  n.accel_random_walk = model.accelerometer_random_walk;
+  return n;
+}
+
+
 namespace {
 
 Eigen::Vector3d to_eigen(const cv::Vec3d& v) { return {v[0], v[1], v[2]}; }

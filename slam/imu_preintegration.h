@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 
+#include "core/calibration.h"
 #include "core/frame.h"
 #include "datasets/asl_dataset.h"
 #include "slam/stereo_camera.h"
@@ -28,6 +29,9 @@ struct ImuNoise {
   double gyro_noise_density = 0, accel_noise_density = 0;  // rad/s/sqrt(Hz), m/s^2/sqrt(Hz)
   double gyro_random_walk = 0, accel_random_walk = 0;      // rad/s^2/sqrt(Hz), m/s^3/sqrt(Hz)
 };
+
+// The densities of an EuRoC imu0/sensor.yaml.
+ImuNoise noise_of(const ImuModel& model);
 
 struct ImuBias {
   Eigen::Vector3d gyro = Eigen::Vector3d::Zero(), accel = Eigen::Vector3d::Zero();

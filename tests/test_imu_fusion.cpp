@@ -8,6 +8,7 @@
 #include "slam/inertial_initialisation.h"
 #include "slam/optimizer.h"
 #include "tests/ground_vehicle_imu.h"
+#include "tests/slam_fixtures.h"
 
 using namespace firebot;
 using namespace firebot::slam;
@@ -30,11 +31,7 @@ ImuModel table2_model() {
   return m;
 }
 
-ImuNoise table2_noise() {
-  const ImuModel m = table2_model();
-  return {m.gyroscope_noise_density, m.accelerometer_noise_density, m.gyroscope_random_walk,
-          m.accelerometer_random_walk};
-}
+ImuNoise table2_noise() { return noise_of(table2_model()); }
 
 ImuNoiseSpec table2_spec(unsigned seed) {
   ImuNoiseSpec s;
@@ -341,13 +338,7 @@ TEST_CASE("visual-inertial bundle adjustment: IMU edges alone pull perturbed pos
       problem.inertial_edges.push_back({k - 1, k, preintegrate(imu, t0, t, b, table2_noise())});
     }
   }
-  StereoCamera camera;
-  camera.fx = camera.fy = 400;
-  camera.cx = 320;
-  camera.cy = 256;
-  camera.baseline = 0.08;
-  camera.size = cv::Size(640, 512);
-  local_bundle_adjustment(camera, problem, 30);
+  local_bundle_adjustment(testing::test_camera(), problem, 30);
   for (int k = 1; k < 4; ++k) {
     const Pose& T = problem.poses[static_cast<std::size_t>(k)];
     INFO("keyframe " << k);
