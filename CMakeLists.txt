@@ -36,6 +36,7 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Ceres REQUIRED)   # slam/: pose and bundle-adjustment optimisation (libceres-dev)
 find_package(ZLIB REQUIRED)  # datasets/png_writer.cpp (zlib1g-dev, pulled in by libopencv-dev)
+find_package(SQLite3 REQUIRED)  # datasets/import/ros2_bag.cpp (libsqlite3-dev)
 
 # ---- layers ------------------------------------------------------------------
 # One library per layer, each linking only the layers below it (DESIGN.md):
@@ -68,11 +69,44 @@ target_link_libraries(firebot_core
   PRIVATE firebot_warnings)
 target_compile_definitions(firebot_core PUBLIC FIREBOT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
-# datasets: ASL/EuRoC I/O, the PNG writer, the tiny sequence, the simulator.
-file(GLOB FIREBOT_DATASETS_SOURCES CONFIGURE_DEPENDS datasets/*.cpp datasets/sim/*.cpp)
+# datasets: ASL/EuRoC I/O, the PNG writer, the tiny sequence, the simulator,
+# the importers of recordings (datasets/import/).
+file(GLOB FIREBOT_DATASETS_SOURCES CONFIGURE_DEPENDS datasets/*.cpp datasets/sim/*.cpp datasets/import/*.cpp)
+list(REMOVE_ITEM FIREBOT_DATASETS_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/datasets/import/ros1_bag.cpp)
 add_library(firebot_datasets STATIC ${FIREBOT_DATASETS_SOURCES})
 firebot_layer(firebot_datasets datasets datasets)
-target_link_libraries(firebot_datasets PUBLIC firebot_core PRIVATE ZLIB::ZLIB firebot_warnings)
+target_link_libraries(firebot_datasets PUBLIC firebot_core PRIVATE ZLIB::ZLIB SQLite::SQLite3 firebot_warnings)
+
+# ROS 1 bags (datasets/import/ros1_bag.cpp) through Debian's rosbag_storage.
+# Its generated message headers use std::allocator<void>::rebind, which C++20
+# removed, so that one file is compiled as C++17 on its own; its objects join
+# firebot_datasets. ROS's own headers are system headers (no -Werror on them).
+# Without the libraries the file builds a stub whose functions say what to install.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ROS1 IMPORTED_TARGET roscpp_serialization rostime console_bridge)
+find_library(ROSBAG_STORAGE_LIBRARY rosbag_storage)
+find_library(ROSLZ4_LIBRARY roslz4)
+find_path(ROS1_TF2_MSGS_INCLUDE tf2_msgs/TFMessage.h)
+find_path(ROS1_SENSOR_MSGS_INCLUDE sensor_msgs/Image.h)
+add_library(firebot_ros1_objects OBJECT datasets/import/ros1_bag.cpp)
+set_target_properties(firebot_ros1_objects PROPERTIES CXX_STANDARD 17)
+target_include_directories(firebot_ros1_objects PRIVATE ${CMAKE_BINARY_DIR}/layers/datasets)
+target_link_libraries(firebot_ros1_objects PRIVATE firebot_core firebot_warnings)
+if(ROS1_FOUND AND ROSBAG_STORAGE_LIBRARY AND ROS1_TF2_MSGS_INCLUDE AND ROS1_SENSOR_MSGS_INCLUDE)
+  message(STATUS "ROS 1 bags: supported (${ROSBAG_STORAGE_LIBRARY})")
+  # rosbag/bag.h reaches pluginlib, which Debian installs ROS 2 style in
+  # folders of its own.
+  target_include_directories(firebot_ros1_objects SYSTEM PRIVATE
+    /usr/include/pluginlib /usr/include/class_loader /usr/include/rcpputils /usr/include/rcutils
+    /usr/include/ament_index_cpp)
+  target_compile_definitions(firebot_ros1_objects PRIVATE FIREBOT_HAVE_ROS1)
+  target_link_libraries(firebot_ros1_objects PRIVATE PkgConfig::ROS1)
+  target_link_libraries(firebot_datasets PRIVATE ${ROSBAG_STORAGE_LIBRARY} ${ROSLZ4_LIBRARY} PkgConfig::ROS1)
+  set(FIREBOT_HAVE_ROS1 ON)
+else()
+  message(STATUS "ROS 1 bags: not supported (install librosbag-storage-dev libsensor-msgs-dev libtf2-msgs-dev)")
+endif()
+target_sources(firebot_datasets PRIVATE $<TARGET_OBJECTS:firebot_ros1_objects>)
 # The simulator's 8-lane ray packets pass AVX vectors only between always-
 # inlined functions: GCC's note on the AVX calling convention never applies.
 set_source_files_properties(datasets/sim/sim_scene_packets.cpp PROPERTIES COMPILE_OPTIONS -Wno-psabi)

@@ -11,6 +11,7 @@ PACKAGES=(
   libopencv-dev libeigen3-dev libceres-dev libopengv-dev
   nlohmann-json3-dev libcli11-dev catch2 libbenchmark-dev
   python3-torch python3-onnx python3-numpy
+  librosbag-storage-dev libsensor-msgs-dev libtf2-msgs-dev libsqlite3-dev
 )
 
 missing=()
