@@ -41,6 +41,13 @@ endforeach()
 add_test(NAME "cli: end to end" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:firebot>)
 set_tests_properties("cli: end to end" PROPERTIES TIMEOUT 300)
 
+# `firebot import` end to end on bags written by tests/tools/make_test_bags.
+add_executable(make_test_bags tools/make_test_bags.cpp)
+target_link_libraries(make_test_bags PRIVATE firebot_datasets firebot_warnings)
+add_test(NAME "import: bags and folders end to end"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/import_cli_test.sh $<TARGET_FILE:firebot> $<TARGET_FILE:make_test_bags>)
+set_tests_properties("import: bags and folders end to end" PROPERTIES TIMEOUT 300)
+
 
 # The CNN descriptor's train -> export -> C++ load path (Debian's python3-torch):
 # one tiny training epoch, then the new ONNX model in test_cnn and `firebot bench`.

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <sstream>
@@ -251,6 +252,28 @@ TEST_CASE("stereo from ROS camera_info: R = R_r^T R_l, T = R_r^T (Tx/fx, Ty/fy, 
   right.P(0, 3) = 0.0;
   CHECK_FALSE(stereo_from_ros(left, right, why));
   CHECK(why.find("no baseline") != std::string::npos);
+}
+
+TEST_CASE("camera_info R and P from OpenCV's stereoRectify give back the stereo R and T", "[import][calibration]") {
+  StereoCalibration truth;
+  truth.left = camera_from_ros(camera_info(false));
+  truth.right = camera_from_ros(camera_info(true));
+  const cv::Vec3d rvec(0.02, -0.03, 0.01);
+  cv::Mat R;
+  cv::Rodrigues(rvec, R);
+  truth.R = cv::Matx33d(R);
+  truth.T = cv::Vec3d(-0.12, 0.004, -0.002);
+  const Rectification rect = build_rectification(truth, 0.0);
+  RosCameraInfo left = camera_info(false), right = camera_info(true);
+  left.R = rect.R1;
+  left.P = rect.P1;
+  right.R = rect.R2;
+  right.P = rect.P2;
+  std::string why;
+  const auto s = stereo_from_ros(left, right, why);
+  REQUIRE(s);
+  CHECK(cv::norm(s->R - truth.R) < 1e-9);
+  CHECK(cv::norm(s->T - truth.T) < 1e-9);
 }
 
 TEST_CASE("tf extrinsics: the right camera 0.1 m along x of the left gives T = (-0.1, 0, 0)", "[import][calibration]") {

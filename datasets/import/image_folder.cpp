@@ -208,28 +208,24 @@ StampsGuess stamps_from_numbers(const std::vector<std::string>& numbers, const s
   }
   std::vector<long double> values;
   for (const std::string& s : numbers) values.push_back(std::stold(s));
-  const long double largest = *std::max_element(values.begin(), values.end());
+  std::sort(values.begin(), values.end());
   const Unit* unit = nullptr;
-  if (largest >= 1e17L)
-    unit = &kUnits[0];
-  else if (largest >= 1e14L)
-    unit = &kUnits[1];
-  else if (largest >= 1e11L)
-    unit = &kUnits[2];
-  else if (largest >= 1e9L)  // epoch seconds since 2001
-    unit = &kUnits[3];
-  if (!unit) {
-    std::vector<long double> sorted = values;
-    std::sort(sorted.begin(), sorted.end());
-    const double step = median_interval(sorted);
+  if (values.size() < 2) {
+    // One image: only its size can tell (epoch stamps: 19 digits ns, 16 us, 13 ms).
+    const long double v = values.front();
+    unit = v >= 1e17L ? &kUnits[0] : v >= 1e14L ? &kUnits[1] : v >= 1e11L ? &kUnits[2] : &kUnits[3];
+  } else {
+    const double step = median_interval(values);
     if (step <= 1.0)
       throw ConfigError(where + ": the numbers in the file names (" + numbers.front() + ", ...) step by " +
                         std::to_string(static_cast<long long>(step)) +
                         ": frame numbers, not timestamps; pass --rate HZ or --stamps FILE");
-    // The unit that puts the frame interval between 1 ms and 1 s (1-1000 Hz).
+    // The unit that gives a frame interval of a thermal camera: 2.5 ms to
+    // 1 s (1-400 Hz); the size of the numbers cannot tell, since relative
+    // stamps (from 0, or from 1 s) are as common as epochs.
     for (const Unit& u : kUnits) {
       const double seconds = step * static_cast<double>(u.ns) * 1e-9;
-      if (seconds >= 1e-3 && seconds <= 1.0) {
+      if (seconds >= 2.5e-3 && seconds <= 1.0) {
         unit = &u;
         break;
       }

@@ -6,9 +6,9 @@
 //   sorted file names, or "timestamp,filename" lines matched by file name;
 // - a fixed rate (t = index / rate);
 // - the file names (the longest number in each name).
-// The unit of numbers without a decimal point is detected and stated:
-// epoch-sized values by their digits (19: ns, 16: us, 13: ms, 10: s),
-// relative ones by the frame interval they give (a rate of 1-1000 Hz).
+// The unit of numbers without a decimal point is detected and stated: the
+// unit whose median frame interval is that of a thermal camera (1-400 Hz;
+// ns tried first, then us, ms, s), the digits for a single image.
 // Numbers with a decimal point are seconds. File names 0, 1, 2, ... are
 // frame numbers, not stamps: the import then asks for --rate or --stamps.
 
