@@ -462,6 +462,39 @@ TEST_CASE("ROS 1 bad input: missing topic, rgb8, truncated bag, zero focal lengt
     CHECK_FALSE(fs::exists(dir.path() / "out" / "mav0" / "cam0" / "sensor.yaml"));
     CHECK(has_problem(dir.path() / "out", "calibration invalid"));
   }
+  SECTION("no baseline in camera_info: the extrinsics and the IMU's come from /tf_static") {
+    Recording mono = rec;
+    mono.info[1].P(0, 3) = 0.0;
+    write_ros1(dir.path() / "tf.bag", mono);
+    {
+      // The same recording again with /tf_static: right 0.1 m along the left's x,
+      // the left camera 0.05 m along the IMU's y.
+      Ros1BagWriter bag(dir.path() / "tf2.bag");
+      bag.tf_static(kStart, "left_optical", "right_optical", {1, 0, 0, 0}, {0.1, 0, 0});
+      bag.tf_static(kStart, "imu", "left_optical", {1, 0, 0, 0}, {0, 0.05, 0});
+      for (std::size_t i = 0; i < mono.stamps.size(); ++i) {
+        if (i == 0) {
+          bag.camera_info("/left/camera_info", mono.stamps[0], mono.info[0]);
+          bag.camera_info("/right/camera_info", mono.stamps[0], mono.info[1]);
+        }
+        bag.imu("/imu", mono.imu[i]);
+        bag.image("/left/image", mono.stamps[i], mono.left[i], "mono16", "left_optical");
+        bag.image("/right/image", mono.stamps[i] + kRightOffset, mono.right[i], "mono16", "right_optical");
+      }
+    }
+    ImportSink without(options_for(dir.path() / "out_no_tf"));
+    import_ros1_bags({dir.path() / "tf.bag"}, standard_topics(), without, 0);
+    CHECK_FALSE(without.finish().calibration_written);
+    CHECK(has_problem(dir.path() / "out_no_tf", "no stereo extrinsics"));
+    ImportSink with(options_for(dir.path() / "out_tf"));
+    import_ros1_bags({dir.path() / "tf2.bag"}, standard_topics(), with, 0);
+    CHECK(with.finish().calibration_written);
+    const StereoCalibration s = *AslDataset(dir.path() / "out_tf").calibration();
+    CHECK(s.T[0] == Approx(-0.1));
+    CHECK(s.left.T_BS(1, 3) == Approx(0.05));
+    CHECK(s.right.T_BS(0, 3) == Approx(0.1));  // x_imu of the right camera's origin
+    CHECK(s.right.T_BS(1, 3) == Approx(0.05));
+  }
   SECTION("--start and --duration keep a window of the stamps") {
     ImportOptions o = options_for(dir.path() / "out");
     o.start_s = 0.1;

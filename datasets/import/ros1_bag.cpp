@@ -169,6 +169,7 @@ class Ros1Importer {
         s.t_ns = topics_.receive_time ? to_ns(m.getTime()) : to_ns(imu->header.stamp);
         s.gyro = {imu->angular_velocity.x, imu->angular_velocity.y, imu->angular_velocity.z};
         s.accel = {imu->linear_acceleration.x, imu->linear_acceleration.y, imu->linear_acceleration.z};
+        if (calibration_.imu_frame.empty()) calibration_.imu_frame = imu->header.frame_id;
         sink_.add_imu(s, where);
       }
       return;
@@ -376,6 +377,7 @@ void Ros1BagWriter::compressed_png(const std::string& topic, TimestampNs stamp, 
 void Ros1BagWriter::imu(const std::string& topic, const ImuSample& s, TimestampNs delay_ns) {
   sensor_msgs::Imu m;
   m.header.stamp = to_ros_time(s.t_ns);
+  m.header.frame_id = "imu";
   m.orientation.w = 1.0;
   m.angular_velocity.x = s.gyro[0];
   m.angular_velocity.y = s.gyro[1];

@@ -173,6 +173,7 @@ class Ros2Importer {
       r.f64_array(s.gyro.val, 3);
       r.f64_array(covariance, 9);
       r.f64_array(s.accel.val, 3);
+      if (calibration_.imu_frame.empty()) calibration_.imu_frame = h.frame_id;
       sink_.add_imu(s, where);
       return;
     }

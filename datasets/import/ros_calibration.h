@@ -24,12 +24,20 @@ cv::Matx33d rotation_from_quaternion(double w, double x, double y, double z);
 struct RosCalibration {
   std::optional<RosCameraInfo> info[2];  // the first CameraInfo of each camera
   std::string frame[2];                  // the images' header.frame_id
+  std::string imu_frame;                 // the IMU messages' header.frame_id
   std::vector<RosTransform> tf_static;
 
   // Sets the sink's calibration from the CameraInfos (extrinsics from the
   // right P, else from /tf_static between the two frames) unless the sink
-  // already has one; otherwise lists a problem saying what to pass.
+  // already has one; otherwise lists a problem saying what to pass. The
+  // cameras' T_BS (body = IMU, as EuRoC) come from /tf_static between the
+  // IMU's frame and the left camera's when it has one.
   void apply_to(ImportSink& sink, const std::string& source) const;
+
+ private:
+  // The pose of frame `child` in frame `parent` from one direct /tf_static
+  // transform in either direction; empty when there is none.
+  std::optional<cv::Matx44d> pose_of(const std::string& child, const std::string& parent) const;
 };
 
 }  // namespace firebot
