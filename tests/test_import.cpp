@@ -335,6 +335,14 @@ TEST_CASE("Kalibr camchain and ROS camera_info YAML are read", "[import][calibra
   CHECK(imu.gyroscope_noise_density == Approx(0.00017));
 }
 
+TEST_CASE("the sensor.yaml templates of the guide read", "[import][calibration]") {
+  const fs::path templates = fs::path(FIREBOT_SOURCE_DIR) / "configs" / "templates";
+  const CameraModel camera = read_euroc_camera(templates / "camera_sensor.yaml");
+  CHECK(camera.resolution == cv::Size(640, 512));
+  CHECK(read_euroc_imu(templates / "imu_sensor.yaml").rate_hz == Approx(200.0));
+  CHECK(read_imu_noise_yaml(templates / "imu_sensor.yaml").gyroscope_noise_density == Approx(0.00017));
+}
+
 // ---------------------------------------------------------------------------
 // CDR
 // ---------------------------------------------------------------------------
