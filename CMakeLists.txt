@@ -67,6 +67,15 @@ target_link_libraries(firebot_core
   PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE firebot_warnings)
 target_compile_definitions(firebot_core PUBLIC FIREBOT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+# What the build is, for `firebot --version` and the run files' environment
+# block (core/run_environment.cpp), and where `cmake --install` puts the data
+# (core/data_paths.cpp). Per source file, so changing the build type or the
+# prefix recompiles two files, not the whole tree.
+set(FIREBOT_DATA_SUBDIR share/firebot)
+set_source_files_properties(core/run_environment.cpp PROPERTIES COMPILE_DEFINITIONS
+  "FIREBOT_VERSION=\"${PROJECT_VERSION}\";FIREBOT_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\";FIREBOT_CERES_VERSION=\"${Ceres_VERSION}\"")
+set_source_files_properties(core/data_paths.cpp PROPERTIES COMPILE_DEFINITIONS
+  "FIREBOT_INSTALL_DATADIR=\"${CMAKE_INSTALL_PREFIX}/${FIREBOT_DATA_SUBDIR}\"")
 
 # datasets: ASL/EuRoC I/O, the PNG writer, the tiny sequence, the simulator.
 file(GLOB FIREBOT_DATASETS_SOURCES CONFIGURE_DEPENDS datasets/*.cpp datasets/sim/*.cpp)
@@ -135,6 +144,18 @@ target_link_libraries(firebot_apps PUBLIC firebot_reports CLI11::CLI11 PRIVATE f
 
 add_executable(firebot apps/main.cpp)
 target_link_libraries(firebot PRIVATE firebot_apps firebot_plugins firebot_warnings)
+
+# ---- install -----------------------------------------------------------------
+# bin/firebot and the data it reads at run time under share/firebot, in the
+# same relative layout as the source tree, so core/data_paths.cpp finds them
+# beside the binary (<exe_dir>/../share/firebot) wherever the prefix is moved.
+install(TARGETS firebot RUNTIME DESTINATION bin)
+install(FILES features/plugins/data/brief_pattern_v1.txt features/plugins/data/freak_pairs_v1.txt
+        DESTINATION ${FIREBOT_DATA_SUBDIR}/features/plugins/data)
+install(DIRECTORY cnn/models/ DESTINATION ${FIREBOT_DATA_SUBDIR}/cnn/models FILES_MATCHING PATTERN "*.onnx" PATTERN "*.json")
+install(DIRECTORY configs/ DESTINATION ${FIREBOT_DATA_SUBDIR}/configs)
+install(FILES reports/thesis_tables.json DESTINATION ${FIREBOT_DATA_SUBDIR}/reports)
+install(FILES data_manifest.txt DESTINATION ${FIREBOT_DATA_SUBDIR})
 
 # ---- tests -----------------------------------------------------------------
 if(FIREBOT_BUILD_TESTS)

@@ -15,14 +15,16 @@
 #include "apps/commands.h"
 #include "bench/baseline.h"
 #include "bench/bench_runner.h"
+#include "core/data_paths.h"
 #include "core/error.h"
+#include "core/suggest.h"
 
 namespace firebot::cli {
 namespace {
 
 struct BenchArgs {
   std::vector<std::string> datasets;
-  std::string config = std::string(FIREBOT_SOURCE_DIR) + "/configs/thesis.json";
+  std::string config;  // empty: the shipped configs/thesis.json (core/data_paths.h)
   std::vector<std::string> only;  // pipeline names
   std::string thermal;
   std::string out;
@@ -60,11 +62,15 @@ void keep_only(std::vector<std::unique_ptr<Pipeline>>& pipelines, const std::vec
   std::set<std::string> wanted(names.begin(), names.end());
   std::vector<std::unique_ptr<Pipeline>> kept;
   std::string valid;
+  std::vector<std::string> all;
   for (auto& p : pipelines) {
     valid += (valid.empty() ? "" : ", ") + p->name();
+    all.push_back(p->name());
     if (wanted.erase(p->name())) kept.push_back(std::move(p));
   }
-  if (!wanted.empty()) throw ConfigError(config + ": no pipeline named \"" + *wanted.begin() + "\" (valid: " + valid + ")");
+  if (!wanted.empty())
+    throw ConfigError(config + ": no pipeline named \"" + *wanted.begin() + "\"" + did_you_mean(*wanted.begin(), all) +
+                      " (valid: " + valid + ")");
   pipelines = std::move(kept);
 }
 
@@ -85,10 +91,11 @@ void print_table(const Json& run) {
 int run(const BenchArgs& args) {
   BenchOptions options;
   for (const auto& d : args.datasets) options.datasets.emplace_back(d);
-  options.config_file = args.config;
-  options.config_text = read_text(args.config);
-  auto pipelines = load_pipelines(parse_json_text(options.config_text, args.config), args.config);
-  keep_only(pipelines, args.only, args.config);
+  const std::string config = args.config.empty() ? find_data_file("configs/thesis.json").string() : args.config;
+  options.config_file = config;
+  options.config_text = read_text(config);
+  auto pipelines = load_pipelines(parse_json_text(options.config_text, config), config);
+  keep_only(pipelines, args.only, config);
   if (!args.thermal.empty()) options.thermal = thermal_params_from_json(read_json_file(args.thermal));
   options.selection.first = args.first;
   if (args.frames > 0) options.selection.count = args.frames;
@@ -135,7 +142,7 @@ void add_bench_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("bench", "Thesis feature benchmark (sec. 4.4): RANSAC recall, efficiency, entropy");
   auto args = std::make_shared<BenchArgs>();
   cmd->add_option("--dataset", args->datasets, "ASL sequence folder (repeatable)")->required();
-  cmd->add_option("--config", args->config, "Pipelines JSON {\"pipelines\": [...]}")->capture_default_str();
+  cmd->add_option("--config", args->config, "Pipelines JSON {\"pipelines\": [...]} (default: the shipped configs/thesis.json)");
   cmd->add_option("--pipelines", args->only, "Run only these pipelines (names from the config)")->delimiter(',');
   cmd->add_option("--thermal", args->thermal, "Thermal JSON config (configs/thermal.json shape)");
   cmd->add_option("--out", args->out, "Run file to write (JSON, schema firebot.bench/1)")->required();

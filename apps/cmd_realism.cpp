@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "apps/commands.h"
+#include "core/data_paths.h"
 #include "core/error.h"
 #include "reports/realism_document.h"
 
@@ -16,7 +17,7 @@ namespace {
 
 struct RealismArgs {
   std::vector<std::string> runs;
-  std::string thesis = std::string(FIREBOT_SOURCE_DIR) + "/reports/thesis_tables.json";
+  std::string thesis;  // empty: the shipped reports/thesis_tables.json (core/data_paths.h)
   std::vector<std::string> image_stats;
   std::string markdown;
   std::string json;
@@ -37,8 +38,8 @@ int run(const RealismArgs& args) {
     runs.push_back(report::load_run_file(path));
     inputs.runs.emplace_back(path);
   }
-  inputs.thesis = args.thesis;
-  const report::ThesisTables thesis = report::load_thesis_tables(args.thesis);
+  inputs.thesis = args.thesis.empty() ? find_data_file("reports/thesis_tables.json").string() : args.thesis;
+  const report::ThesisTables thesis = report::load_thesis_tables(inputs.thesis);
   for (const auto& path : args.image_stats) inputs.image_stats.push_back(report::load_image_stats(path));
 
   const auto comparison = report::compare_with_thesis(report::merge_runs(runs), thesis, args.tolerances);
@@ -56,8 +57,8 @@ void add_realism_command(CLI::App& app, Action& action) {
                   "Run files of `firebot bench` (each dataset is compared with the thesis table of "
                   "its heat level: scene.json's, or cold/warm/hot in its name)")
       ->required();
-  cmd->add_option("--thesis", args->thesis, "The thesis tables (schema firebot.thesis-tables/1)")
-      ->capture_default_str();
+  cmd->add_option("--thesis", args->thesis,
+                  "The thesis tables (schema firebot.thesis-tables/1; default: the shipped reports/thesis_tables.json)");
   cmd->add_option("--image-stats", args->image_stats, "`firebot image-stats --json` files to add (repeatable)");
   cmd->add_option("--markdown", args->markdown, "Write the report as Markdown");
   cmd->add_option("--json", args->json, "Write the comparison as JSON (schema firebot.realism/1)");

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "apps/commands.h"
+#include "core/data_paths.h"
 #include "core/error.h"
 #include "slam/evaluation.h"
 #include "slam/slam_baseline.h"
@@ -64,8 +65,7 @@ class StopSignals {
 };
 
 slam::SlamConfig resolve_config(const SlamArgs& args) {
-  const std::string default_config = std::string(FIREBOT_SOURCE_DIR) + "/configs/slam/default.json";
-  const std::string file = args.config.empty() ? default_config : args.config;
+  const std::string file = args.config.empty() ? find_data_file("configs/slam/default.json").string() : args.config;
   Json json = read_json_file(file);
   if (!args.pipeline_config.empty() || !args.pipeline.empty()) {
     if (args.pipeline_config.empty() || args.pipeline.empty())

@@ -3,7 +3,9 @@
 #include <filesystem>
 #include <system_error>
 
+#include "core/data_paths.h"
 #include "core/error.h"
+#include "core/suggest.h"
 #include "slam/slam_config.h"
 
 namespace firebot::cli {
@@ -16,15 +18,18 @@ Json benchmark_row(const std::string& config_file, const std::string& name) {
   if (!config.is_object() || !config.contains("pipelines") || !config["pipelines"].is_array())
     throw ConfigError(config_file + ": not a pipeline config (no \"pipelines\" array)");
   std::string valid;
+  std::vector<std::string> names;
   for (const Json& row : config["pipelines"]) {
     const std::string row_name = row.is_object() ? row.value("name", "") : "";
     valid += (valid.empty() ? "" : ", ") + row_name;
+    names.push_back(row_name);
     if (row_name != name) continue;
     const std::string where = config_file + " pipeline \"" + name + "\"";
     places::require_descriptor(Pipeline(row, where), where);
     return row;
   }
-  throw ConfigError(config_file + ": no pipeline named \"" + name + "\" (valid: " + valid + ")");
+  throw ConfigError(config_file + ": no pipeline named \"" + name + "\"" + did_you_mean(name, names) +
+                    " (valid: " + valid + ")");
 }
 
 }  // namespace
@@ -47,7 +52,7 @@ void add_pipeline_options(CLI::App& cmd, PipelineArgs& args) {
 
 PlacePipeline resolve_place_pipeline(const PipelineArgs& args) {
   const std::string file =
-      args.config.empty() ? std::string(FIREBOT_SOURCE_DIR) + "/configs/slam/default.json" : args.config;
+      args.config.empty() ? find_data_file("configs/slam/default.json").string() : args.config;
   Json json = read_json_file(file);
   if (!json.is_object()) throw ConfigError(file + ": a SLAM config must be a JSON object");
   std::string source = file;

@@ -19,6 +19,7 @@
 
 #include "core/error.h"
 #include "core/params.h"
+#include "core/suggest.h"
 
 namespace firebot {
 
@@ -51,8 +52,8 @@ class Registry {
   const Entry& entry(const std::string& name) const {
     const auto found = entries_.find(name);
     if (found == entries_.end())
-      throw ConfigError(std::string("unknown ") + T::kind + " '" + name + "'; valid " + T::kind +
-                        "s: " + joined_names());
+      throw ConfigError(std::string("unknown ") + T::kind + " '" + name + "'" + did_you_mean(name, names()) +
+                        "; valid " + T::kind + "s: " + joined_names());
     return found->second;
   }
 
@@ -67,6 +68,12 @@ class Registry {
 
   // Sorted by name (std::map), so listings are deterministic.
   const std::map<std::string, Entry>& entries() const { return entries_; }
+
+  std::vector<std::string> names() const {
+    std::vector<std::string> list;
+    for (const auto& [name, unused] : entries_) list.push_back(name);
+    return list;
+  }
 
   std::string joined_names() const {
     std::string names;

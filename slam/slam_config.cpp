@@ -3,7 +3,9 @@
 #include <fstream>
 #include <set>
 
+#include "core/data_paths.h"
 #include "core/error.h"
+#include "core/suggest.h"
 #include "features/pipeline.h"
 
 namespace firebot::slam {
@@ -174,8 +176,10 @@ fs::path resolve_relative(const std::string& path, const std::string& config_fil
   if (p.is_absolute()) return p;
   const fs::path beside = fs::path(config_file).parent_path() / p;
   if (fs::exists(beside)) return beside;
-  const fs::path in_tree = fs::path(FIREBOT_SOURCE_DIR) / p;
-  if (fs::exists(in_tree)) return in_tree;
+  // A path relative to the shipped data (configs/..., a vocabulary shipped
+  // beside them): wherever the data roots put it (core/data_paths.h).
+  for (const auto& root : data_roots())
+    if (fs::exists(root / p)) return root / p;
   return p;
 }
 
@@ -201,15 +205,18 @@ Json pipeline_from_bench_config(const fs::path& bench_config, const std::string&
   if (!config.is_object() || !config.contains("pipelines") || !config["pipelines"].is_array())
     throw ConfigError(bench_config.string() + ": not a pipeline config (no \"pipelines\" array)");
   std::string valid;
+  std::vector<std::string> names;
   for (const Json& p : config["pipelines"]) {
     const std::string n = p.value("name", "");
     valid += (valid.empty() ? "" : ", ") + n;
+    names.push_back(n);
     if (n == name) {
       check_pipeline_for_slam(p, bench_config.string() + " pipeline \"" + name + "\"");
       return p;
     }
   }
-  throw ConfigError(bench_config.string() + ": no pipeline named \"" + name + "\" (valid: " + valid + ")");
+  throw ConfigError(bench_config.string() + ": no pipeline named \"" + name + "\"" + did_you_mean(name, names) +
+                    " (valid: " + valid + ")");
 }
 
 SlamConfig slam_config_from_json(const Json& json_in, const std::string& file) {

@@ -4,6 +4,7 @@
 #include <map>
 
 #include "core/error.h"
+#include "core/suggest.h"
 
 namespace firebot::sim {
 namespace {
@@ -208,7 +209,8 @@ SimOptions preset_options(const std::string& preset) {
   } else {
     std::string names;
     for (const auto& n : preset_names()) names += (names.empty() ? "" : ", ") + n;
-    throw ConfigError("simulate: unknown preset '" + preset + "' (valid: " + names + ")");
+    throw ConfigError("simulate: unknown preset '" + preset + "'" + did_you_mean(preset, preset_names()) +
+                      " (valid: " + names + ")");
   }
   return o;
 }

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/data_paths.h"
 #include "core/error.h"
 
 namespace firebot::binary {
@@ -182,7 +183,7 @@ BinaryPattern read_binary_pattern(const std::filesystem::path& file, const std::
 }
 
 std::filesystem::path shipped_data_file(const std::string& name) {
-  return std::filesystem::path(FIREBOT_SOURCE_DIR) / "features" / "plugins" / "data" / name;
+  return find_data_file(std::filesystem::path("features") / "plugins" / "data" / name);
 }
 
 std::filesystem::path pattern_path(const std::string& configured, const std::string& shipped_name) {

@@ -53,7 +53,8 @@ void write_binary_pattern(const std::filesystem::path& file, const std::string& 
 BinaryPattern read_binary_pattern(const std::filesystem::path& file, const std::string& expected_kind,
                                   int expected_version, int expected_columns);
 
-// FIREBOT_SOURCE_DIR "/features/plugins/data/" + name: where shipped patterns live.
+// features/plugins/data/<name> among the data roots (core/data_paths.h):
+// where shipped patterns live; DataError naming every place looked if absent.
 std::filesystem::path shipped_data_file(const std::string& name);
 // `configured` when not empty, else the shipped file `name`.
 std::filesystem::path pattern_path(const std::string& configured, const std::string& shipped_name);

@@ -24,6 +24,7 @@
 #include <opencv2/dnn.hpp>
 #include <thread>
 
+#include "core/data_paths.h"
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
@@ -34,11 +35,19 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The shipped model of a configuration: cnn/models/cnn<input>_d<size>.onnx.
+// The shipped model of a configuration: cnn/models/cnn<input>_d<size>.onnx,
+// found among the data roots (core/data_paths.h).
 fs::path model_path(const std::string& configured, int input_size, int descriptor_size) {
   if (!configured.empty()) return configured;
-  return fs::path(FIREBOT_SOURCE_DIR) / "cnn" / "models" /
-         ("cnn" + std::to_string(input_size) + "_d" + std::to_string(descriptor_size) + ".onnx");
+  const fs::path relative = fs::path("cnn") / "models" /
+                            ("cnn" + std::to_string(input_size) + "_d" + std::to_string(descriptor_size) + ".onnx");
+  try {
+    return find_data_file(relative);
+  } catch (const DataError& e) {
+    // Not every size is shipped: say how to make one, not only where we looked.
+    throw DataError(relative, std::string(e.what()).substr(relative.string().size() + 2) +
+                                  "; train one with scripts/train_cnn.sh, or set parameter 'model'");
+  }
 }
 
 cv::dnn::Net load_net(const fs::path& file) {
