@@ -332,18 +332,14 @@ std::string fnv1a64_hex(const std::string& text) {
 }
 
 Json run_header(const BenchOptions& options) {
-  const Json environment = {
-      {"cpu", cpu_model()},
-      {"cores", std::thread::hardware_concurrency()},
-      {"compiler", std::string("GCC ") + __VERSION__},
-      {"opencv", CV_VERSION},
-      {"git_commit", git_commit()},
+  Json environment = build_environment();
+  environment.update(Json{
       {"config_file", options.config_file.string()},
       {"config_hash", "fnv1a64:" + fnv1a64_hex(options.config_text)},
       {"jobs", options.jobs},
       {"timing_under_load", options.jobs > 1},
       {"opencv_threads", 1},
-  };
+  });
   const Json protocol = {
       {"ransac",
        {{"model", "fundamental"},

@@ -5,6 +5,10 @@
 #include <cstdio>
 #include <ctime>
 #include <fstream>
+#include <opencv2/core/version.hpp>
+#include <thread>
+
+#include "core/cpu_features.h"
 
 namespace firebot {
 namespace {
@@ -48,6 +52,28 @@ std::string utc_now() {
   char text[32];
   std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return text;
+}
+
+std::string simd_paths() {
+  std::string paths;
+  if (cpu_has_avx2()) paths += "avx2";
+  if (cpu_has_popcnt()) paths += std::string(paths.empty() ? "" : ", ") + "popcnt";
+  return paths.empty() ? "none (x86-64 baseline)" : paths;
+}
+
+Json build_environment() {
+  // Version, build type and the Ceres version are compiled into this file
+  // from CMake (CMakeLists.txt): core does not link Ceres, but a SLAM result
+  // depends on which Ceres solved it, so the build names it.
+  return {{"version", FIREBOT_VERSION},
+          {"git_commit", git_commit()},
+          {"build_type", FIREBOT_BUILD_TYPE},
+          {"compiler", std::string("GCC ") + __VERSION__},
+          {"opencv", CV_VERSION},
+          {"ceres", FIREBOT_CERES_VERSION},
+          {"cpu", cpu_model()},
+          {"cores", std::thread::hardware_concurrency()},
+          {"simd", simd_paths()}};
 }
 
 long long peak_rss_bytes() {

@@ -4,6 +4,8 @@
 
 #include <string>
 
+#include "core/params.h"  // Json
+
 namespace firebot {
 
 std::string cpu_model();  // /proc/cpuinfo's model name, "unknown" elsewhere
@@ -11,6 +13,14 @@ std::string cpu_model();  // /proc/cpuinfo's model name, "unknown" elsewhere
 // has uncommitted changes; "unknown" outside a git checkout.
 std::string git_commit();
 std::string utc_now();  // 2026-12-17T08:00:00Z
+// "avx2, popcnt": the SIMD paths this CPU takes (core/cpu_features.h), or
+// "none (x86-64 baseline)" when it takes none.
+std::string simd_paths();
+// The block every run file records as "environment" and `firebot --version`
+// prints: version, git commit, build type, compiler, OpenCV and Ceres
+// versions, CPU, cores, SIMD paths. Flat string/number values, so a report
+// can print each as a row.
+Json build_environment();
 // Peak resident set size of this process [bytes] (getrusage).
 long long peak_rss_bytes();
 

@@ -280,9 +280,7 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
                    {"ba_iterations", st.ba_iterations}, {"ba_outliers", st.ba_outliers}}}};
   const double mean_ms = ms.empty() ? 0.0 : std::accumulate(ms.begin(), ms.end(), 0.0) / static_cast<double>(ms.size());
   Json timing = {{"created_utc", utc_now()},
-                 {"environment",
-                  {{"cpu", cpu_model()}, {"cores", std::thread::hardware_concurrency()},
-                   {"compiler", std::string("GCC ") + __VERSION__}, {"opencv", CV_VERSION}, {"git_commit", git_commit()}}},
+                 {"environment", build_environment()},
                  {"median_ms_per_frame", percentile(ms, 0.5)},
                  {"mean_ms_per_frame", mean_ms},
                  {"p90_ms_per_frame", percentile(ms, 0.9)},
