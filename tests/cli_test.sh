@@ -31,9 +31,56 @@ json_check() {  # json_check FILE PYTHON-EXPRESSION-ON-d
 expect_ok "firebot --help" "$firebot" --help
 grep -q "agc" "$work/out" && pass "--help lists agc" || fail "--help lists agc"
 for sub in plugins agc calib make-tiny simulate train-freak image-stats realism; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
-expect_error "no subcommand" "subcommand" "$firebot"
-# CLI11 treats an unknown word as a missing subcommand (it does not name the word).
-expect_error "unknown subcommand" "A subcommand is required" "$firebot" frobnicate
+# Usage errors (apps/usage.h): one "error:" line naming the word, the nearest
+# valid name, and exit 64, whatever CLI11 would have said.
+rc_of() { "$@" >"$work/out" 2>"$work/err"; echo $?; }
+expect_usage() {  # expect_usage NAME PATTERN CMD...: exit 64 and PATTERN in stderr
+  local name=$1 pattern=$2; shift 2
+  local rc; rc=$(rc_of "$@")
+  if [[ $rc -eq 64 ]] && grep -q -- "$pattern" "$work/err" && [[ $(wc -l <"$work/err") -eq 1 ]]; then pass "$name"
+  else fail "$name (exit $rc, stderr: $(cat "$work/err"))"; fi
+}
+expect_usage "no subcommand" "error: a command is required" "$firebot"
+expect_usage "a typo in a command suggests the command" "error: unknown command 'simulat' (did you mean 'simulate'?)" "$firebot" simulat --preset tiny --out "$work/x"
+expect_usage "an unknown command lists the commands" "error: unknown command 'frobnicate' (commands: agc, bench" "$firebot" frobnicate
+expect_usage "--help on an unknown command is that error" "error: unknown command 'frobnicate'" "$firebot" frobnicate --help
+[[ ! -s "$work/out" ]] && pass "--help on an unknown command prints no help" || fail "--help on an unknown command printed: $(head -3 "$work/out")"
+expect_usage "a typo in a nested command" "unknown command 'trian' of 'firebot vocab' (did you mean 'train'?)" "$firebot" vocab trian
+expect_usage "a typo in an option suggests the option" "unknown option '--prest' for 'firebot simulate' (did you mean '--preset'?)" "$firebot" simulate --prest tiny --out "$work/x"
+expect_usage "a top-level option typo" "unknown option '--verison' for 'firebot' (did you mean '--version'?)" "$firebot" --verison
+expect_usage "missing required option" "--out" "$firebot" agc --dataset "$work/tiny16"
+expect_usage "a value out of range" "frames" "$firebot" simulate --out "$work/x" --frames -3
+expect_usage "an extra positional" "error: .*extra" "$firebot" plugins extra
+expect_usage "a subcommand needing a subcommand" "error: .*see 'firebot vocab --help'" "$firebot" vocab
+# The exit codes of the README's table, each run: 0, 1, 2, 64 here; 3 after the
+# bench run below; 130 and 143 at the end (signals).
+[[ $(rc_of "$firebot" plugins) -eq 0 ]] && pass "exit 0: done" || fail "exit 0"
+[[ $(rc_of "$firebot" agc --dataset "$work/no_such_seq" --out "$work/x") -eq 1 ]] && pass "exit 1: a bad input" || fail "exit 1: $(cat "$work/err")"
+[[ $(FIREBOT_TEST_INTERNAL_ERROR=1 rc_of "$firebot" plugins) -eq 2 ]] && grep -q "internal error (please report)" "$work/err" \
+  && pass "exit 2: an internal error" || fail "exit 2: $(cat "$work/err")"
+[[ $(rc_of "$firebot" simulat) -eq 64 ]] && pass "exit 64: a usage error" || fail "exit 64"
+
+# firebot --version: the build, as the run files record it.
+expect_ok "firebot --version" "$firebot" --version
+for field in "^firebot 0\." "^git_commit: " "^build_type: Release" "^compiler: GCC" "^opencv: 4\." "^ceres: [0-9]" "^cpu: " "^simd: "; do
+  grep -q "$field" "$work/out" && pass "--version has $field" || fail "--version lacks $field: $(cat "$work/out")"
+done
+
+# firebot completion: the script loads in bash and completes commands, options and values.
+expect_ok "completion bash" "$firebot" completion bash
+cp "$work/out" "$work/firebot.bash"
+complete_words() {  # complete_words WORD...: COMPREPLY after the words (the last one being typed)
+  bash -c 'source "$1"; shift; COMP_WORDS=("$@"); COMP_CWORD=$(($# - 1)); _firebot; echo "${COMPREPLY[*]}"' _ "$work/firebot.bash" "$@"
+}
+[[ $(complete_words firebot simu) == "simulate" ]] && pass "completion: a subcommand" || fail "completion: subcommand: '$(complete_words firebot simu)'"
+[[ $(complete_words firebot vocab tr) == "train" ]] && pass "completion: a nested subcommand" || fail "completion: nested: '$(complete_words firebot vocab tr)'"
+[[ $(complete_words firebot simulate --pre) == "--preset" ]] && pass "completion: an option" || fail "completion: option: '$(complete_words firebot simulate --pre)'"
+[[ $(complete_words firebot simulate --preset garage-h) == "garage-hot" ]] && pass "completion: a preset name" || fail "completion: preset"
+complete_words firebot bench --pipelines "" | grep -qw "ORB-BRIEF" && pass "completion: pipeline names from thesis.json" || fail "completion: pipelines: '$(complete_words firebot bench --pipelines "")'"
+complete_words firebot keypoints --extractors "" | grep -qw "surf" && pass "completion: extractor names from the registry" || fail "completion: extractors"
+expect_ok "completion zsh" "$firebot" completion zsh
+grep -q "bashcompinit" "$work/out" && pass "completion zsh uses bashcompinit" || fail "completion zsh"
+expect_usage "completion of an unknown shell" "fish" "$firebot" completion fish
 
 expect_ok "plugins (text)" "$firebot" plugins
 grep -q "fast" "$work/out" && pass "plugins lists fast" || fail "plugins lists fast"
@@ -64,7 +111,6 @@ expect_error "malformed config names the file" "bad.json: malformed JSON" "$fire
 echo '{"agc": {"upper_percnt": 98.0}}' >"$work/unknown.json"
 expect_error "unknown config key lists valid ones" "valid parameters" "$firebot" agc --dataset "$work/tiny16" --out "$work/x" --config "$work/unknown.json"
 expect_error "missing dataset names the path" "error: .*/nonexistent" "$firebot" agc --dataset "$work/nonexistent" --out "$work/x"
-expect_error "missing required option" "--out" "$firebot" agc --dataset "$work/tiny16"
 
 # A corrupt PNG in the middle: error naming the file, partial agc.json kept.
 victim=$(ls "$work/tiny16/mav0/cam1/data" | sort | sed -n 5p)
@@ -81,7 +127,42 @@ expect_error "calib needs exactly one source" "exactly one" "$firebot" calib --o
 expect_ok "simulate tiny, 12 pairs" "$firebot" simulate --preset tiny --frames 12 --out "$work/sim" --quiet
 expect_ok "agc on the simulated sequence" "$firebot" agc --dataset "$work/sim" --out "$work/agc_sim" --quiet --no-images
 json_check "$work/agc_sim/agc.json" "len(d['frames'])==12 and d['completed']" && pass "simulated sequence loads" || fail "simulated sequence loads"
-expect_error "unknown preset is an error" "garage-hott" "$firebot" simulate --preset garage-hott --out "$work/sim_bad"
+# firebot doctor: all well on a good sequence; a sequence with three problems lists all three.
+expect_ok "doctor on the simulated sequence" "$firebot" doctor --out "$work/doctor_out" --dataset "$work/sim"
+grep -q "doctor: all is well" "$work/out" && grep -q "ok    12 pairs, 16-bit" "$work/out" && grep -q "brief_pattern_v1.txt" "$work/out" \
+  && pass "doctor: data files, 12 pairs, all well" || fail "doctor output: $(cat "$work/out")"
+cp -r "$work/sim" "$work/sick"
+sick_png=$(ls "$work/sick/mav0/cam0/data" | sort | sed -n 3p)
+echo "garbage" >"$work/sick/mav0/cam0/data/$sick_png"
+sick_right=$(ls "$work/sick/mav0/cam1/data" | sort | sed -n 7p)
+grep -v "$sick_right" "$work/sick/mav0/cam1/data.csv" >"$work/sick/cam1.csv" && mv "$work/sick/cam1.csv" "$work/sick/mav0/cam1/data.csv"
+python3 - "$work/sick/mav0/imu0/data.csv" <<'PY'
+import sys
+lines = open(sys.argv[1]).read().splitlines()
+rows = [i for i, l in enumerate(lines) if l and not l.startswith('#')]
+f = lines[rows[5]].split(','); f[3] = 'nan'; lines[rows[5]] = ','.join(f)
+open(sys.argv[1], 'w').write('\n'.join(lines) + '\n')
+PY
+[[ $(rc_of "$firebot" doctor --out "$work/doctor_out" --dataset "$work/sick") -eq 1 ]] && pass "doctor: exit 1 on a damaged sequence" || fail "doctor: exit on a damaged sequence"
+grep -q "FAIL.*$sick_png" "$work/out" && pass "doctor lists the corrupt image" || fail "doctor: corrupt image: $(cat "$work/out")"
+grep -q "FAIL.*left image without a right image" "$work/out" && pass "doctor lists the unpaired image" || fail "doctor: unpaired: $(cat "$work/out")"
+grep -q "FAIL.*imu0/data.csv.*NaN" "$work/out" && pass "doctor lists the NaN IMU sample" || fail "doctor: NaN: $(cat "$work/out")"
+grep -q "doctor: 3 problems" "$work/out" && pass "doctor counts 3 problems" || fail "doctor count: $(tail -1 "$work/out")"
+
+# An installed, then moved, prefix finds its data beside the binary (core/data_paths.h).
+if cmake --install "$(dirname "$firebot")" --prefix "$work/prefix" >"$work/install.log" 2>&1; then
+  mv "$work/prefix" "$work/moved"
+  expect_ok "moved install: doctor" "$work/moved/bin/firebot" doctor --out "$work/doctor_out"
+  grep -q "ok    $work/moved/share/firebot/features/plugins/data/brief_pattern_v1.txt" "$work/out" \
+    && pass "moved install: data found under the moved prefix" || fail "moved install: data paths: $(cat "$work/out")"
+  expect_ok "moved install: bench with BRIEF" "$work/moved/bin/firebot" bench --dataset "$work/sim" --pipelines GFTT-BRIEF --frames 2 --out "$work/moved_run.json" --quiet
+  json_check "$work/moved_run.json" "d['completed'] and d['environment']['config_file'].startswith('$work/moved/share/firebot/')" \
+    && pass "moved install: the bench read the moved configs/thesis.json" || fail "moved install: run file: $(head -c 400 "$work/moved_run.json")"
+else
+  fail "cmake --install: $(tail -5 "$work/install.log")"
+fi
+
+expect_error "unknown preset suggests the nearest" "unknown preset 'garage-hott' (did you mean 'garage-hot'?)" "$firebot" simulate --preset garage-hott --out "$work/sim_bad"
 
 # firebot image-stats: statistics of the AGC output on the simulated sequence, then what a user can get wrong.
 expect_ok "image-stats on the simulated sequence" "$firebot" image-stats --dataset "$work/sim" --stride 3 --json "$work/stats.json" --quiet
@@ -97,7 +178,18 @@ expect_ok "bench --help" "$firebot" bench --help
 expect_ok "bench two pipelines on the simulated sequence" "$firebot" bench --dataset "$work/sim" --pipelines ORB,GFTT-BRIEF --frames 4 --out "$work/run.json" --quiet
 json_check "$work/run.json" "d['schema']=='firebot.bench/1' and d['completed'] and len(d['results'])==2 and d['results'][0]['metrics']['true_precision'] is None and d['datasets'][0]['ground_truth']=='none'" \
   && pass "run file has both results, no ground truth" || fail "run file content"
-expect_error "bench: unknown pipeline name lists the valid ones" "no pipeline named \"ORBB\".*valid: SIFT" "$firebot" bench --dataset "$work/sim" --pipelines ORBB --out "$work/r.json"
+expect_error "bench: unknown pipeline name lists the valid ones" "no pipeline named \"ORBB\" (did you mean 'ORB'?) (valid: SIFT" "$firebot" bench --dataset "$work/sim" --pipelines ORBB --out "$work/r.json"
+echo '{"pipelines": [{"name": "X", "extractor": {"type": "orbb"}, "descriptor": {"type": "orb"}, "matcher": {"type": "bruteforce"}}]}' >"$work/plugin_typo.json"
+expect_error "bench: a plugin name typo suggests the plugin" "unknown extractor 'orbb' (did you mean 'orb'?)" "$firebot" bench --dataset "$work/sim" --config "$work/plugin_typo.json" --out "$work/r.json"
+# Exit 3: the run against a baseline whose match rates are far better.
+python3 - "$work/run.json" "$work/better_baseline.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+for r in d['results']: r['metrics']['match_rate']['mean'] += 0.5
+json.dump(d, open(sys.argv[2], 'w'))
+PY
+[[ $(rc_of "$firebot" bench --dataset "$work/sim" --pipelines ORB,GFTT-BRIEF --frames 4 --out "$work/run_reg.json" --quiet --baseline "$work/better_baseline.json") -eq 3 ]] \
+  && pass "exit 3: a regression against a baseline" || fail "exit 3: $(cat "$work/err")"
 echo '{"pipelines": [{"name": "X", "extractor": {"type": "orb"}, "descriptor": {"type": "orb"}, "matchr": {"type": "bruteforce"}}]}' >"$work/typo.json"
 expect_error "bench: config typo names the file and key" "typo.json.*unknown key \"matchr\"" "$firebot" bench --dataset "$work/sim" --config "$work/typo.json" --out "$work/r.json"
 mkdir -p "$work/nopairs/mav0/cam0/data" "$work/nopairs/mav0/cam1/data"
@@ -226,7 +318,6 @@ json_check "$work/slam_load/slam.json" "d['completed'] and d['totals']['maps']==
   && pass "slam --load-map relocalises in the saved map" || fail "slam --load-map: $(head -c 600 "$work/slam_load/slam.json")"
 echo '{"tracking": {"min_inlier": 20}}' >"$work/slam_typo.json"
 expect_error "slam: config typo names the file and key" "slam_typo.json.*min_inlier" "$firebot" slam --dataset "$work/garage-hot-20" --out "$work/x" --config "$work/slam_typo.json"
-rc_of() { "$@" >/dev/null 2>&1; echo $?; }
 [[ $(rc_of "$firebot" slam --dataset "$work/no_such_seq" --out "$work/x") -eq 1 ]] && pass "slam: a bad input exits 1" || fail "slam: bad input exit code"
 
 # firebot vocab / loops: a small vocabulary on the tiny simulated sequence, then what a user can get wrong.
@@ -275,6 +366,19 @@ json_check "$work/slam_int/slam.json" "d['completed']==False and d['interrupted_
 [[ $(grep -vc '^#' "$work/slam_int/trajectory.tum") -gt 0 ]] && head -c 4 "$work/slam_int/map.ply" | grep -q ply \
   && pass "slam: trajectory and map written after SIGINT" || fail "slam: outputs after SIGINT"
 ls "$work/slam_int" | grep -q '\.tmp-' && fail "slam: temporaries left after SIGINT" || pass "slam: no temporaries left after SIGINT"
+# SIGTERM: 128 + 15.
+"$firebot" slam --dataset "$work/sim150" --out "$work/slam_term" --realtime --quiet >"$work/int_out" 2>"$work/int_err" &
+slam_pid=$!
+for _ in $(seq 200); do
+  mask=$(awk '/^SigCgt:/ {print $2}' "/proc/$slam_pid/status" 2>/dev/null)
+  [[ -n "$mask" ]] && (( (16#$mask & 16384) != 0 )) && break
+  sleep 0.05
+done
+sleep 1
+kill -TERM "$slam_pid" 2>/dev/null
+wait "$slam_pid"
+slam_rc=$?
+[[ $slam_rc -eq 143 ]] && pass "slam: SIGTERM exits 143" || fail "slam: SIGTERM exit $slam_rc: $(cat "$work/int_err")"
 
 echo "$passes passed, $failures failed"
 [[ $failures -eq 0 ]]

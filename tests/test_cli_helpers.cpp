@@ -37,7 +37,7 @@ TEST_CASE("a one-letter typo gets the nearest name, an unrelated word none", "[s
 }
 
 TEST_CASE("a data file is found in the first root that has it", "[data_paths]") {
-  const TempDir dir("firebot-data-paths");
+  const testing::TempDir dir("firebot-data-paths");
   const fs::path first = dir.path() / "prefix" / "share" / "firebot";
   const fs::path second = dir.path() / "source";
   fs::create_directories(first / "configs");
@@ -50,7 +50,7 @@ TEST_CASE("a data file is found in the first root that has it", "[data_paths]") 
 }
 
 TEST_CASE("a missing data file names every place looked", "[data_paths]") {
-  const TempDir dir("firebot-data-paths");
+  const testing::TempDir dir("firebot-data-paths");
   const fs::path first = dir.path() / "one";
   const fs::path second = dir.path() / "two";
   CHECK_THROWS_AS(find_data_file("cnn/models/x.onnx", {first, second}), DataError);
