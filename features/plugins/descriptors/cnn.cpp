@@ -43,10 +43,11 @@ fs::path model_path(const std::string& configured, int input_size, int descripto
                             ("cnn" + std::to_string(input_size) + "_d" + std::to_string(descriptor_size) + ".onnx");
   try {
     return find_data_file(relative);
-  } catch (const DataError& e) {
-    // Not every size is shipped: say how to make one, not only where we looked.
-    throw DataError(relative, std::string(e.what()).substr(relative.string().size() + 2) +
-                                  "; train one with scripts/train_cnn.sh, or set parameter 'model'");
+  } catch (const DataError&) {
+    // Not every size is shipped. The parameters are checked after the path
+    // is made (a bad inputSize is a ConfigError), and load_net() says how to
+    // train a missing model: name the source tree's place, as before.
+    return data_roots().back() / relative;
   }
 }
 
