@@ -24,6 +24,7 @@
 #include <opencv2/dnn.hpp>
 #include <thread>
 
+#include "core/data_paths.h"
 #include "core/error.h"
 #include "features/features.h"
 #include "core/registry.h"
@@ -34,11 +35,20 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The shipped model of a configuration: cnn/models/cnn<input>_d<size>.onnx.
+// The shipped model of a configuration: cnn/models/cnn<input>_d<size>.onnx,
+// found among the data roots (core/data_paths.h).
 fs::path model_path(const std::string& configured, int input_size, int descriptor_size) {
   if (!configured.empty()) return configured;
-  return fs::path(FIREBOT_SOURCE_DIR) / "cnn" / "models" /
-         ("cnn" + std::to_string(input_size) + "_d" + std::to_string(descriptor_size) + ".onnx");
+  const fs::path relative = fs::path("cnn") / "models" /
+                            ("cnn" + std::to_string(input_size) + "_d" + std::to_string(descriptor_size) + ".onnx");
+  try {
+    return find_data_file(relative);
+  } catch (const DataError&) {
+    // Not every size is shipped. The parameters are checked after the path
+    // is made (a bad inputSize is a ConfigError), and load_net() says how to
+    // train a missing model: name the source tree's place, as before.
+    return data_roots().back() / relative;
+  }
 }
 
 cv::dnn::Net load_net(const fs::path& file) {
