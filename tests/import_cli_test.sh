@@ -92,7 +92,7 @@ i=0; for f in "$work/seq/mav0/cam0/data/"*.png; do cp "$f" "$work/numbered/l/$i.
 expect_error "frame numbers are not timestamps" 1 "frame numbers.*--rate" \
   "$firebot" import images --left "$work/numbered/l" --right "$work/numbered/r" --out "$work/bad4"
 expect_ok "--rate for numbered frames" "$firebot" import images --left "$work/numbered/l" --right "$work/numbered/r" --rate 20 --out "$work/bad4" --quiet
-expect_error "import without a source" 106 "" "$firebot" import
+expect_error "import without a source is a usage error" 64 "" "$firebot" import
 
 echo "import_cli_test: $passes passed, $failures failed"
 [[ $failures -eq 0 ]]
