@@ -13,6 +13,7 @@
 #include <cctype>
 #include <sstream>
 
+#include "core/camera_models.h"
 #include "core/error.h"
 #include "core/frame.h"
 
@@ -120,21 +121,6 @@ void check_intrinsics(const CameraModel& camera, const std::string& what) {
   if (cu < 0.0 || cu > camera.resolution.width || cv_ < 0.0 || cv_ > camera.resolution.height) {
     invalid(what, "principal point (cu, cv) = (" + num(cu) + ", " + num(cv_) +
                       ") is outside the " + size_text(camera.resolution) + " image");
-  }
-}
-
-void check_distortion(const CameraModel& camera, const std::string& what) {
-  if (camera.distortion_model != "radial-tangential" && camera.distortion_model != "radtan") {
-    invalid(what, "distortion_model '" + camera.distortion_model +
-                      "' is not supported; only radial-tangential (radtan) is");
-  }
-  const std::size_t n = camera.distortion.size();
-  if (n != 4 && n != 5) {
-    invalid(what, "distortion has " + std::to_string(n) +
-                      " coefficients, expected 4 or 5 (k1 k2 p1 p2 [k3])");
-  }
-  for (const double d : camera.distortion) {
-    if (!std::isfinite(d)) invalid(what, "distortion has non-finite values");
   }
 }
 
@@ -370,6 +356,27 @@ int read_int(const cv::FileStorage& storage, const fs::path& file, const std::st
   return static_cast<int>(value);
 }
 
+// The distortion model of camera `index` ("1" or "2") of an OpenCV stereo
+// file: the key distortion_model<index>, else distortion_model (both
+// cameras), else the OpenCV model the number of coefficients implies.
+std::string opencv_distortion_model(const cv::FileStorage& storage, const fs::path& file,
+                                    const std::string& index, const std::vector<double>& coefficients) {
+  for (const std::string& key : {"distortion_model" + index, std::string("distortion_model")}) {
+    const cv::FileNode node = storage[key];
+    if (node.empty() || node.isNone()) continue;
+    if (!node.isString()) throw DataError(file, "key '" + key + "' must be a model name");
+    return canonical_distortion_model(static_cast<std::string>(node), file.string());
+  }
+  const DistortionModelInfo* model = opencv_model_for_count(coefficients.size());
+  if (model == nullptr) {
+    invalid(file.string(), "D" + index + " has " + std::to_string(coefficients.size()) +
+                               " coefficients; OpenCV's models take 4 or 5 (radial-tangential), 8 "
+                               "(rational), 12 (thin-prism) or 14 (tilted), and a 'distortion_model' "
+                               "key can name another model (" + describe_distortion_models() + ")");
+  }
+  return std::string(model->name);
+}
+
 cv::FileStorage open_storage(const fs::path& file, int mode) {
   cv::FileStorage storage;
   try {
@@ -426,7 +433,7 @@ void validate(const CameraModel& camera, const std::string& what) {
     invalid(what, "resolution " + size_text(camera.resolution) + " must be positive");
   }
   check_intrinsics(camera, what);
-  check_distortion(camera, what);
+  validate_distortion(camera.distortion_model, camera.distortion, what);
   check_pose(camera.T_BS, what, "T_BS");
   if (!std::isfinite(camera.rate_hz) || camera.rate_hz < 0.0) {
     invalid(what, "rate_hz = " + num(camera.rate_hz) + " must be >= 0 (0 = unknown)");
@@ -477,8 +484,8 @@ CameraModel read_euroc_camera(const std::filesystem::path& sensor_yaml) {
   camera.resolution = read_resolution(doc);
   const std::vector<double> k = read_numbers(doc, "intrinsics", required(doc, "intrinsics"), 4);
   camera.K = cv::Matx33d(k[0], 0.0, k[2], 0.0, k[1], k[3], 0.0, 0.0, 1.0);  // fu fv cu cv
-  camera.distortion_model = read_string(doc, "distortion_model");
-  if (camera.distortion_model == "radtan") camera.distortion_model = "radial-tangential";
+  camera.distortion_model =
+      canonical_distortion_model(read_string(doc, "distortion_model"), sensor_yaml.string());
   camera.distortion = read_numbers(doc, "distortion_coefficients",
                                    required(doc, "distortion_coefficients"), 0);
   if (!doc.storage["rate_hz"].empty()) camera.rate_hz = read_number(doc, "rate_hz");
@@ -521,7 +528,8 @@ void write_euroc_camera(const std::filesystem::path& sensor_yaml, const CameraMo
           std::to_string(camera.resolution.height) + "]\n";
   text += "camera_model: pinhole\n";
   text += "intrinsics: " + yaml_list(intrinsics, 4) + " #fu, fv, cu, cv\n";
-  text += "distortion_model: radial-tangential\n";
+  text += "distortion_model: " + canonical_distortion_model(camera.distortion_model, sensor_yaml.string()) +
+          "\n";
   text += "distortion_coefficients: " +
           yaml_list(camera.distortion.data(), camera.distortion.size()) + "\n";
   write_whole_file(sensor_yaml, text);
@@ -577,6 +585,8 @@ StereoCalibration read_opencv_stereo(const std::filesystem::path& file) {
     stereo.left.distortion = read_vector(storage, file, "D1");
     stereo.right.K = read_matx33(storage, file, "K2");
     stereo.right.distortion = read_vector(storage, file, "D2");
+    stereo.left.distortion_model = opencv_distortion_model(storage, file, "1", stereo.left.distortion);
+    stereo.right.distortion_model = opencv_distortion_model(storage, file, "2", stereo.right.distortion);
     stereo.R = read_matx33(storage, file, "R");
     const std::vector<double> T = read_vector(storage, file, "T");
     if (T.size() != 3) throw DataError(file, "key 'T' must hold 3 values");
@@ -603,6 +613,15 @@ void write_opencv_stereo(const std::filesystem::path& file, const StereoCalibrat
     storage << "K1" << cv::Mat(stereo.left.K) << "D1" << distortion_row(stereo.left);
     storage << "K2" << cv::Mat(stereo.right.K) << "D2" << distortion_row(stereo.right);
     storage << "R" << cv::Mat(stereo.R) << "T" << cv::Mat(stereo.T);
+    // The model by name: 4 coefficients alone would read back as
+    // radial-tangential, also for an equidistant lens.
+    const std::string left = canonical_distortion_model(stereo.left.distortion_model, file.string());
+    const std::string right = canonical_distortion_model(stereo.right.distortion_model, file.string());
+    if (left == right) {
+      storage << "distortion_model" << left;
+    } else {
+      storage << "distortion_model1" << left << "distortion_model2" << right;
+    }
     storage.release();
   } catch (const cv::Exception& e) {
     throw DataError(file, "writing failed: " + e.msg);
@@ -631,26 +650,12 @@ Rectification build_rectification(const StereoCalibration& stereo, double alpha)
   Rectification rect;
   rect.size = stereo.left.resolution;
   rect.alpha = alpha;
-  const cv::Mat K1(stereo.left.K), K2(stereo.right.K);
-  const cv::Mat D1 = distortion_row(stereo.left), D2 = distortion_row(stereo.right);
-  cv::Mat R1, R2, P1, P2, Q;
-  cv::stereoRectify(K1, D1, K2, D2, rect.size, cv::Mat(stereo.R), cv::Mat(stereo.T), R1, R2, P1,
-                    P2, Q, cv::CALIB_ZERO_DISPARITY, alpha, rect.size);
-  rect.R1 = R1;
-  rect.R2 = R2;
-  rect.P1 = P1;
-  rect.P2 = P2;
-  rect.Q = Q;
-  // stereoRectify puts the baseline in P2(1,3) for cameras stacked
-  // vertically; disparity search along rows would then be meaningless.
-  if (std::abs(rect.P2(1, 3)) > std::abs(rect.P2(0, 3))) {
-    invalid("stereo calibration", "the cameras are displaced vertically; only side-by-side "
-                                  "stereo is supported");
-  }
+  stereo_rectify(stereo, alpha, rect.R1, rect.R2, rect.P1, rect.P2, rect.Q);
   rect.baseline = -rect.P2(0, 3) / rect.P2(0, 0);
-  cv::initUndistortRectifyMap(K1, D1, R1, P1, rect.size, CV_16SC2, rect.map1_left, rect.map2_left);
-  cv::initUndistortRectifyMap(K2, D2, R2, P2, rect.size, CV_16SC2, rect.map1_right,
-                              rect.map2_right);
+  init_undistort_rectify_map(stereo.left, rect.R1, rect.P1, rect.size, CV_16SC2, rect.map1_left,
+                             rect.map2_left);
+  init_undistort_rectify_map(stereo.right, rect.R2, rect.P2, rect.size, CV_16SC2, rect.map1_right,
+                             rect.map2_right);
   cv::convertMaps(rect.map1_left, rect.map2_left, rect.mask_x_left, rect.mask_y_left, CV_32FC1);
   cv::convertMaps(rect.map1_right, rect.map2_right, rect.mask_x_right, rect.mask_y_right, CV_32FC1);
   return rect;

@@ -5,7 +5,10 @@
 // Conventions
 // - T_BS (EuRoC): pose of the sensor in the body frame, p_B = T_BS * p_S.
 // - StereoCalibration::R, T (OpenCV stereoCalibrate): x_right = R * x_left + T.
-// - Distortion: radial-tangential (OpenCV's k1 k2 p1 p2 [k3]), 4 or 5 values.
+// - Distortion: one of the models of core/camera_models.h (radial-tangential,
+//   rational, thin-prism, tilted, equidistant), named by distortion_model;
+//   the readers accept every EuRoC/Kalibr/ROS/OpenCV alias and store the
+//   canonical name.
 
 #include <filesystem>
 #include <opencv2/core.hpp>
@@ -17,8 +20,8 @@ namespace firebot {
 struct CameraModel {
   cv::Size resolution;              // width, height in pixels
   cv::Matx33d K = cv::Matx33d::eye();  // [fu 0 cu; 0 fv cv; 0 0 1]
-  std::vector<double> distortion;   // k1 k2 p1 p2 [k3]
-  std::string distortion_model = "radial-tangential";
+  std::vector<double> distortion;   // the model's coefficients, e.g. k1 k2 p1 p2 [k3]
+  std::string distortion_model = "radial-tangential";  // canonical name (camera_models.h)
   cv::Matx44d T_BS = cv::Matx44d::eye();
   double rate_hz = 0.0;             // 0 when unknown
 };
@@ -41,14 +44,17 @@ struct StereoCalibration {
 
 // Throws CalibrationError (naming `what`, e.g. the file) when the model cannot
 // describe a real camera: non-finite values, fu/fv <= 0, principal point
-// outside the image, a resolution <= 0, a distortion vector that is not 4 or 5
-// long, a distortion model other than radial-tangential, a T_BS whose rotation
-// is not a rotation.
+// outside the image, a resolution <= 0, an unknown distortion model (the
+// message lists the known ones), a distortion vector whose length the model
+// does not take (the message names the model and its counts), a T_BS whose
+// rotation is not a rotation.
 void validate(const CameraModel& camera, const std::string& what);
 void validate(const ImuModel& imu, const std::string& what);
 void validate(const StereoCalibration& stereo, const std::string& what);
 
-// EuRoC/ASL sensor.yaml (with or without the "%YAML:1.0" first line).
+// EuRoC/ASL sensor.yaml (with or without the "%YAML:1.0" first line). Any
+// alias of a model is read (radtan, plumb_bob, rational_polynomial,
+// pinhole-equi, fisheye, ...); the canonical name is written.
 // Throws DataError for a missing or malformed file (naming the file and key)
 // and CalibrationError for invalid values.
 CameraModel read_euroc_camera(const std::filesystem::path& sensor_yaml);
@@ -62,13 +68,20 @@ void write_euroc_imu(const std::filesystem::path& sensor_yaml, const ImuModel& i
 StereoCalibration stereo_from_euroc(const CameraModel& left, const CameraModel& right);
 
 // OpenCV FileStorage stereo calibration (YAML/XML/JSON by extension) with
-// keys K1 D1 K2 D2 R T and image_width, image_height.
+// keys K1 D1 K2 D2 R T and image_width, image_height. The model of each
+// camera comes from an optional key distortion_model1 / distortion_model2,
+// else distortion_model (both cameras), else the length of D: 4 or 5
+// radial-tangential, 8 rational, 12 thin-prism, 14 tilted (4 equidistant
+// coefficients need the key). The writer always writes the key(s).
 StereoCalibration read_opencv_stereo(const std::filesystem::path& file);
 void write_opencv_stereo(const std::filesystem::path& file, const StereoCalibration& stereo);
 
 // Rectification built once from a stereo calibration (cv::stereoRectify with
 // CALIB_ZERO_DISPARITY and the free-scaling parameter alpha: 0 keeps only
 // valid pixels, 1 keeps all source pixels; the thesis used 0.2, fig. 5.3-5.4).
+// Equidistant pairs go through cv::fisheye::stereoRectify with balance =
+// alpha; a pair mixing equidistant with an OpenCV model is refused
+// (camera_models.h: stereo_rectify).
 struct Rectification {
   cv::Size size;
   double alpha = 0.2;

@@ -648,10 +648,17 @@ TEST_CASE("invalid EuRoC files give DataError or CalibrationError", "[calibratio
     CHECK_THROWS_AS(read_euroc_camera(file), CalibrationError);
     CHECK_THROWS_WITH(read_euroc_camera(file), Catch::Contains("3 coefficients"));
   }
-  SECTION("wrong distortion model") {
-    write_text(file, euroc_cam0_text({{"distortion_model", "equidistant"}}));
+  SECTION("unknown distortion model") {
+    // Kalibr's FOV model is not one of core/camera_models.h; the message
+    // lists the models that are.
+    write_text(file, euroc_cam0_text({{"distortion_model", "fov"}}));
     CHECK_THROWS_AS(read_euroc_camera(file), CalibrationError);
-    CHECK_THROWS_WITH(read_euroc_camera(file), Catch::Contains("equidistant"));
+    CHECK_THROWS_WITH(read_euroc_camera(file), Catch::Contains(path) && Catch::Contains("'fov'") &&
+                                                   Catch::Contains("equidistant"));
+  }
+  SECTION("equidistant with the cam0 coefficients is accepted") {
+    write_text(file, euroc_cam0_text({{"distortion_model", "equidistant"}}));
+    CHECK(read_euroc_camera(file).distortion_model == "equidistant");
   }
   SECTION("camera model other than pinhole") {
     write_text(file, euroc_cam0_text({{"camera_model", "omni"}}));
