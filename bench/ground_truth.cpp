@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/camera_models.h"
 #include "core/error.h"
 
 namespace firebot {
@@ -52,10 +52,10 @@ std::optional<cv::Point2f> StereoGroundTruth::right_position(const cv::Mat& dept
   if (ray[2] <= 0) return std::nullopt;
   const cv::Vec3d unit_z = ray / ray[2];
   // Its pixel in the original (distorted) left image, where the depth lives.
-  std::vector<cv::Point3d> object{cv::Point3d(unit_z[0], unit_z[1], 1.0)};
-  std::vector<cv::Point2d> image;
-  cv::projectPoints(object, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cv::Mat(calibration_.left.K),
-                    cv::Mat(calibration_.left.distortion), image);
+  // (The left camera's model: equidistant lenses included.)
+  const std::vector<cv::Point2d> image =
+      project_points(calibration_.left, {cv::Point3d(unit_z[0], unit_z[1], 1.0)});
+  if (!std::isfinite(image[0].x) || !std::isfinite(image[0].y)) return std::nullopt;
   const int u = static_cast<int>(std::lround(image[0].x)), v = static_cast<int>(std::lround(image[0].y));
   if (u < 1 || v < 1 || u >= depth_m.cols - 1 || v >= depth_m.rows - 1) return std::nullopt;
   float lo = depth_m.at<float>(v, u), hi = lo;

@@ -7,6 +7,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -14,6 +15,7 @@
 #include "bench/bench_runner.h"
 #include "bench/ground_truth.h"
 #include "bench/metrics.h"
+#include "core/camera_models.h"
 #include "features/pipeline.h"
 #include "core/error.h"
 #include "datasets/sim/simulator.h"
@@ -152,6 +154,64 @@ TEST_CASE("RANSAC on the fundamental matrix finds the known outliers", "[bench]"
     const auto none = ransac_fundamental_inliers(same, same, {});
     CHECK(std::count(none.begin(), none.end(), true) == 0);
   }
+}
+
+TEST_CASE("ground truth from depth looks the depth up through the left camera's model (fisheye)", "[bench]") {
+  // A wide equidistant pair (about 120 deg across) looking at a slanted
+  // plane z = 3 / (1 - 0.1 x/z) (left camera frame). The depth image holds z in mm
+  // at each raw pixel, found through the fisheye model; right_position must
+  // find the raw pixel of a rectified left pixel through the same model (a
+  // pinhole projection would read the depth hundreds of pixels off).
+  StereoCalibration s;
+  s.left.resolution = s.right.resolution = cv::Size(640, 512);
+  s.left.K = cv::Matx33d(300, 0, 326, 0, 301.5, 258, 0, 0, 1);
+  s.right.K = cv::Matx33d(300, 0, 315, 0, 301.5, 253, 0, 0, 1);
+  s.left.distortion_model = s.right.distortion_model = "equidistant";
+  s.left.distortion = {0.05, -0.01, 0.002, -0.0005};
+  s.right.distortion = {0.045, -0.008, 0.001, -0.0004};
+  s.T = cv::Vec3d(-0.08, 0.0, 0.002);
+  const Rectification rect = build_rectification(s, 0.2);
+  auto plane_z = [](const cv::Point2d& normalised) { return 3.0 / (1.0 - 0.1 * normalised.x); };
+
+  testing::TempDir root("firebot-gt-fisheye");
+  std::filesystem::create_directories(root.path() / "mav0" / "depth0" / "data");
+  std::vector<cv::Point2d> raw;
+  for (int v = 0; v < 512; ++v)
+    for (int u = 0; u < 640; ++u) raw.emplace_back(u, v);
+  const std::vector<cv::Point2d> rays = undistort_points(s.left, raw);
+  cv::Mat depth_mm(512, 640, CV_16UC1);
+  for (std::size_t i = 0; i < raw.size(); ++i)
+    depth_mm.at<std::uint16_t>(static_cast<int>(raw[i].y), static_cast<int>(raw[i].x)) =
+        static_cast<std::uint16_t>(std::lround(1000.0 * plane_z(rays[i])));
+  REQUIRE(cv::imwrite((root.path() / "mav0" / "depth0" / "data" / "1000.png").string(), depth_mm));
+  const StereoGroundTruth truth(root.path(), s, rect);
+  REQUIRE(truth.available());
+  const cv::Mat depth = truth.depth_for(1000);
+  REQUIRE_FALSE(depth.empty());
+
+  int checked = 0;
+  double worst = 0.0;
+  for (int y = 20; y < 512; y += 30)
+    for (int x = 20; x < 640; x += 30) {
+      const auto r = truth.right_position(depth, cv::Point2f(static_cast<float>(x), static_cast<float>(y)));
+      // The expected position: the rectified left ray hits the plane, P2 images it.
+      const cv::Vec3d ray_rect((x - rect.P1(0, 2)) / rect.P1(0, 0), (y - rect.P1(1, 2)) / rect.P1(1, 1), 1.0);
+      const cv::Vec3d ray = rect.R1.t() * ray_rect;
+      const cv::Point2d n(ray[0] / ray[2], ray[1] / ray[2]);
+      const cv::Point2d raw_px = project_points(s.left, {{n.x, n.y, 1.0}})[0];
+      if (!(raw_px.x > 2 && raw_px.y > 2 && raw_px.x < 637 && raw_px.y < 509)) continue;
+      REQUIRE(r);
+      const cv::Vec3d X_rect = rect.R1 * (cv::Vec3d(n.x, n.y, 1.0) * plane_z(n));
+      const cv::Vec3d q = rect.P2 * cv::Vec4d(X_rect[0], X_rect[1], X_rect[2], 1.0);
+      worst = std::max(worst, cv::norm(cv::Point2d(r->x, r->y) - cv::Point2d(q[0] / q[2], q[1] / q[2])));
+      CHECK(std::abs(r->y - static_cast<float>(y)) < 0.01f);  // the same rectified row
+      ++checked;
+    }
+  INFO(checked << " rectified pixels, worst right-position error " << worst << " px");
+  CHECK(checked > 200);
+  // The raw pixel is rounded for the lookup and depth is in mm: hundredths
+  // of a pixel of disparity at most, out in the fisheye's corners.
+  CHECK(worst < 0.05);
 }
 
 TEST_CASE("ground truth from depth agrees with the rectified stereo geometry", "[bench]") {

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "core/calibration.h"
+#include "core/camera_models.h"
 #include "core/error.h"
 #include "core/thermal.h"
 #include "datasets/asl_dataset.h"
@@ -234,27 +235,21 @@ TEST_CASE("simulator geometry: rendered surface points project through the writt
       // The hit in the left camera frame: its z is the rendered depth.
       const cv::Vec3d X = R_wc.t() * (h.point - C);
       REQUIRE(X[2] == Approx(h.depth).epsilon(1e-9));
-      std::vector<cv::Point2d> projected;
-      cv::projectPoints(std::vector<cv::Point3d>{{X[0], X[1], X[2]}}, cv::Vec3d(), cv::Vec3d(), cv::Mat(left.K),
-                        left.distortion, projected);
+      // Through core/camera_models, which the simulator's own closed form must match.
+      std::vector<cv::Point2d> projected = project_points(left, {{X[0], X[1], X[2]}});
       worst_reprojection = std::max(worst_reprojection, cv::norm(projected[0] - cv::Point2d(x, y)));
       // Into the right camera, and the right renderer sees the same point there.
       const cv::Vec3d Xr = stereo.R * X + stereo.T;
-      cv::projectPoints(std::vector<cv::Point3d>{{Xr[0], Xr[1], Xr[2]}}, cv::Vec3d(), cv::Vec3d(), cv::Mat(right.K),
-                        right.distortion, projected);
+      projected = project_points(right, {{Xr[0], Xr[1], Xr[2]}});
       const cv::Point2d pr = projected[0];
       if (pr.x < 1 || pr.y < 1 || pr.x > 318 || pr.y > 254) continue;
       const Hit hr = sim.hit(1, 1, pr.x, pr.y);
       REQUIRE(hr.valid);
       CHECK(cv::norm(hr.point - h.point) < 1e-6 * std::max(1.0, h.depth));
       // Rectified disparity = f B / Z (Z in the rectified left frame).
-      std::vector<cv::Point2d> rl, rr;
-      cv::undistortPoints(std::vector<cv::Point2d>{{static_cast<double>(x), static_cast<double>(y)}}, rl,
-                          cv::Mat(left.K), left.distortion, cv::Mat(rect.R1), cv::Mat(rect.P1),
-                          cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
-      cv::undistortPoints(std::vector<cv::Point2d>{pr}, rr, cv::Mat(right.K), right.distortion, cv::Mat(rect.R2),
-                          cv::Mat(rect.P2),
-                          cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
+      const std::vector<cv::Point2d> rl = undistort_points(
+          left, {{static_cast<double>(x), static_cast<double>(y)}}, rect.R1, rect.P1);
+      const std::vector<cv::Point2d> rr = undistort_points(right, {pr}, rect.R2, rect.P2);
       const double Z = (rect.R1 * X)[2];
       const double expected = rect.P1(0, 0) * rect.baseline / Z;
       worst_disparity = std::max(worst_disparity, std::abs((rl[0].x - rr[0].x) - expected));

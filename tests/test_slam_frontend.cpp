@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/calibration.h"
+#include "core/camera_models.h"
 #include "core/error.h"
 #include "datasets/sim/simulator.h"
 #include "features/frame_preparation.h"
@@ -104,9 +105,8 @@ TEST_CASE("stereo: depths on the simulated garage agree with the renderer's", "[
     if (f.depth[i] <= 0) continue;
     const Eigen::Vector3d xr = camera.unproject(f.keypoints[i].pt.x, f.keypoints[i].pt.y, f.depth[i]);
     const cv::Vec3d xc = R1t * cv::Vec3d(xr.x(), xr.y(), xr.z());
-    std::vector<cv::Point2d> pixel;
-    cv::projectPoints(std::vector<cv::Point3d>{{xc[0], xc[1], xc[2]}}, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0),
-                      calibration.left.K, calibration.left.distortion, pixel);
+    const std::vector<cv::Point2d> pixel = project_points(calibration.left, {{xc[0], xc[1], xc[2]}});
+    if (!std::isfinite(pixel[0].x) || !std::isfinite(pixel[0].y)) continue;  // behind the camera
     const int u = static_cast<int>(std::lround(pixel[0].x)), v = static_cast<int>(std::lround(pixel[0].y));
     if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) continue;
     // Keypoints sit on depth edges (pillar corners, car outlines), where a

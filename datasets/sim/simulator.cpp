@@ -82,6 +82,12 @@ std::vector<FfcEvent> ffc_schedule(const SimOptions& o, double end_s) {
 }
 
 // Distorts an undistorted normalised point (OpenCV radial-tangential model).
+// The simulated cameras are radial-tangential with 5 coefficients by
+// construction (make_calibration from SimOptions), so the renderer's
+// per-pixel hot path keeps this closed form instead of going through
+// core/camera_models.h; the test "simulator geometry: rendered surface
+// points project through the written calibration" (project_points of
+// core/camera_models) holds the two together.
 cv::Vec2d distort(const std::vector<double>& d, double x, double y) {
   const double r2 = x * x + y * y;
   const double radial = 1 + d[0] * r2 + d[1] * r2 * r2 + d[4] * r2 * r2 * r2;
