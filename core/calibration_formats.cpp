@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/camera_models.h"
 #include "core/error.h"
 
 namespace firebot {
@@ -144,6 +145,7 @@ CameraModel kalibr_camera(const cv::FileNode& cam, const fs::path& file, const s
   camera.distortion_model =
       distortion_model_from_name(text_of(child(cam, "distortion_model", file, prefix), file, prefix + "distortion_model"));
   camera.distortion = numbers(child(cam, "distortion_coeffs", file, prefix), file, prefix + "distortion_coeffs");
+  if (camera.distortion.empty()) camera.distortion.assign(4, 0.0);  // Kalibr's "none"
   const std::vector<double> wh = numbers_of_length(child(cam, "resolution", file, prefix), file, prefix + "resolution", 2);
   camera.resolution = cv::Size(static_cast<int>(wh[0]), static_cast<int>(wh[1]));
   return camera;
@@ -157,11 +159,12 @@ bool has_key(const cv::FileStorage& storage, const char* key) {
 }  // namespace
 
 std::string distortion_model_from_name(const std::string& name) {
-  if (name == "plumb_bob" || name == "radtan" || name == "radial-tangential" || name == "radial_tangential")
-    return "radial-tangential";
-  if (name == "rational_polynomial") return "rational";
-  if (name == "equi" || name == "pinhole-equi" || name == "fisheye") return "equidistant";
-  return name;
+  // No distortion (Kalibr "none", a ROS driver's empty model) is
+  // radial-tangential with zero coefficients.
+  if (name.empty() || name == "none") return "radial-tangential";
+  const DistortionModelInfo* model = find_distortion_model(name);
+  // An unknown name is kept as given: validate() then refuses it, listing the known models.
+  return model ? std::string(model->name) : name;
 }
 
 CameraModel camera_from_ros(const RosCameraInfo& info) {

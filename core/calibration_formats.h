@@ -38,8 +38,10 @@ struct RosCameraInfo {
   std::string frame_id;
 };
 
-// The distortion model's name in the project for a name used by ROS,
-// Kalibr, EuRoC or OpenCV (plumb_bob and radtan are radial-tangential).
+// The distortion model's canonical name (core/camera_models.h) for a name
+// used by ROS, Kalibr, EuRoC or OpenCV (plumb_bob and radtan are
+// radial-tangential, rational_polynomial rational, pinhole-equi equidistant);
+// "none" and "" are radial-tangential; an unknown name is returned as given.
 std::string distortion_model_from_name(const std::string& name);
 
 // The camera of a CameraInfo (not validated; `what` names the source).

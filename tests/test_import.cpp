@@ -276,6 +276,27 @@ TEST_CASE("camera_info R and P from OpenCV's stereoRectify give back the stereo 
   CHECK(cv::norm(s->T - truth.T) < 1e-9);
 }
 
+TEST_CASE("camera_info and Kalibr model names map to the camera models", "[import][calibration]") {
+  CHECK(distortion_model_from_name("plumb_bob") == "radial-tangential");
+  CHECK(distortion_model_from_name("rational_polynomial") == "rational");
+  CHECK(distortion_model_from_name("equidistant") == "equidistant");
+  CHECK(distortion_model_from_name("pinhole-equi") == "equidistant");
+  CHECK(distortion_model_from_name("none") == "radial-tangential");
+  CHECK(distortion_model_from_name("fov") == "fov");  // unknown: validate() refuses it
+  RosCameraInfo fisheye = camera_info(false), fisheye_right = camera_info(true);
+  fisheye.distortion_model = fisheye_right.distortion_model = "equidistant";
+  fisheye.D = fisheye_right.D = {0.01, -0.002, 0.0005, 0.0};
+  std::string why;
+  const auto s = stereo_from_ros(fisheye, fisheye_right, why);
+  REQUIRE(s);
+  CHECK_NOTHROW(validate(*s, "fisheye"));
+  fisheye.D = {0.1, 0.01, 0, 0, 0, 0, 0, 0};
+  fisheye.distortion_model = "rational_polynomial";
+  CHECK_NOTHROW(validate(camera_from_ros(fisheye), "rational"));
+  fisheye.distortion_model = "fov";
+  CHECK_THROWS_WITH(validate(camera_from_ros(fisheye), "left.yaml"), Catch::Contains("left.yaml") && Catch::Contains("fov"));
+}
+
 TEST_CASE("tf extrinsics: the right camera 0.1 m along x of the left gives T = (-0.1, 0, 0)", "[import][calibration]") {
   StereoCalibration s;
   set_stereo_extrinsics_from_tf(s, cv::Matx33d::eye(), {0.1, 0, 0}, true);
