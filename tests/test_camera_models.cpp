@@ -123,10 +123,18 @@ SyntheticView synthetic_view(const StereoCalibration& s) {
   return view;
 }
 
+// The remap maps as float x and y maps (converted once per camera: per
+// lookup it cost a minute of the test).
+struct FloatMaps {
+  cv::Mat x, y;
+  FloatMaps(const cv::Mat& map1, const cv::Mat& map2) { cv::convertMaps(map1, map2, x, y, CV_32FC1); }
+};
+
 // Where the remap maps send rectified pixel p (bilinear between pixels).
-cv::Point2d map_lookup(const cv::Mat& map1, const cv::Mat& map2, const cv::Point2d& p) {
-  cv::Mat map_x, map_y, px, py;
-  cv::convertMaps(map1, map2, map_x, map_y, CV_32FC1);
+cv::Point2d map_lookup(const FloatMaps& maps, const cv::Point2d& p) {
+  const cv::Mat& map_x = maps.x;
+  const cv::Mat& map_y = maps.y;
+  cv::Mat px, py;
   const cv::Point2f at(static_cast<float>(p.x), static_cast<float>(p.y));
   cv::getRectSubPix(map_x, cv::Size(1, 1), at, px);
   cv::getRectSubPix(map_y, cv::Size(1, 1), at, py);
@@ -423,10 +431,11 @@ TEST_CASE("camera models: rectification of a synthetic stereo pair aligns rows f
     // the rectified pixels back to the raw pixels the model projected.
     double max_error = 0.0;
     int checked = 0;
+    const FloatMaps maps_left(rect.map1_left, rect.map2_left), maps_right(rect.map1_right, rect.map2_right);
     for (std::size_t i = 0; i < left.size(); i += 5) {
       if (!inside(left[i], rect.size) || !inside(right[i], rect.size)) continue;
-      const cv::Point2d raw_l = map_lookup(rect.map1_left, rect.map2_left, left[i]);
-      const cv::Point2d raw_r = map_lookup(rect.map1_right, rect.map2_right, right[i]);
+      const cv::Point2d raw_l = map_lookup(maps_left, left[i]);
+      const cv::Point2d raw_r = map_lookup(maps_right, right[i]);
       max_error = std::max({max_error, cv::norm(raw_l - view.left[i]), cv::norm(raw_r - view.right[i])});
       ++checked;
     }
