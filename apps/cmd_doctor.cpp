@@ -96,20 +96,28 @@ void check_data_files(Report& report) {
   report.note("no vocabulary is shipped: loop closing and map merging need one (`firebot vocab train`)");
 }
 
-// Upper bound on disk of `pairs` simulated pairs (all of a drive when 0), the
-// largest over the garage presets: uncompressed 16-bit pairs plus the depth
-// maps (PNG compresses them, so the real size is smaller).
-std::uintmax_t simulation_bytes(std::uintmax_t pairs_wanted) {
-  std::uintmax_t most = 0;
+// Upper bounds on disk of the main job's 200 simulated pairs and of a whole
+// drive, the largest over the garage presets: uncompressed 16-bit pairs plus
+// the depth maps (PNG compresses them, so the real size is smaller). Each
+// simulator is built once: building one (its scene) is most of doctor's time.
+struct SimulationBytes {
+  std::uintmax_t main_job = 0, whole_drive = 0;
+};
+
+SimulationBytes simulation_bytes() {
+  SimulationBytes most;
   for (const auto& preset : sim::preset_names()) {
     if (preset == "tiny") continue;
     const sim::Simulator simulator(sim::resolve_options(preset, Json::object()));
     const auto& o = simulator.options();
     const std::uintmax_t pixels = static_cast<std::uintmax_t>(o.width) * static_cast<std::uintmax_t>(o.height);
     const auto drive = static_cast<std::uintmax_t>(simulator.frame_count());
-    const std::uintmax_t pairs = pairs_wanted == 0 ? drive : std::min(drive, pairs_wanted);
-    const std::uintmax_t depth_maps = o.depth_every > 0 ? pairs / static_cast<std::uintmax_t>(o.depth_every) : 0;
-    most = std::max(most, pairs * 2 * pixels * 2 + depth_maps * pixels * 2);
+    auto bytes = [&](std::uintmax_t pairs) {
+      const std::uintmax_t depth_maps = o.depth_every > 0 ? pairs / static_cast<std::uintmax_t>(o.depth_every) : 0;
+      return pairs * 2 * pixels * 2 + depth_maps * pixels * 2;
+    };
+    most.main_job = std::max(most.main_job, bytes(std::min<std::uintmax_t>(drive, 200)));
+    most.whole_drive = std::max(most.whole_drive, bytes(drive));
   }
   return most;
 }
@@ -144,8 +152,9 @@ void check_output_folder(const fs::path& out, Report& report) {
   // The main job (scripts/run.sh) simulates 200 pairs: without room for them
   // nothing runs. A whole drive (`simulate --frames 0`) is only sometimes
   // wanted, so lacking room for it is a warning.
-  const std::uintmax_t main_job = simulation_bytes(200);
-  const std::uintmax_t whole_drive = simulation_bytes(0);
+  const SimulationBytes sizes = simulation_bytes();
+  const std::uintmax_t main_job = sizes.main_job;
+  const std::uintmax_t whole_drive = sizes.whole_drive;
   const std::string free_text = gigabytes(space.available) + " free";
   if (space.available < main_job)
     report.fail(free_text + "; 200 simulated pairs (scripts/run.sh) take up to " + gigabytes(main_job),
