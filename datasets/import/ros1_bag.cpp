@@ -158,8 +158,8 @@ class Ros1Importer {
         return;
       }
       if (topic == (cam == 0 ? topics_.left_info : topics_.right_info)) {
-        if (!calibration_.info[cam])
-          if (auto info = m.instantiate<sensor_msgs::CameraInfo>()) calibration_.info[cam] = info_from_msg(*info);
+        if (!stream_.calibration.info[cam])
+          if (auto info = m.instantiate<sensor_msgs::CameraInfo>()) stream_.calibration.info[cam] = info_from_msg(*info);
         return;
       }
     }
@@ -169,7 +169,7 @@ class Ros1Importer {
         s.t_ns = topics_.receive_time ? to_ns(m.getTime()) : to_ns(imu->header.stamp);
         s.gyro = {imu->angular_velocity.x, imu->angular_velocity.y, imu->angular_velocity.z};
         s.accel = {imu->linear_acceleration.x, imu->linear_acceleration.y, imu->linear_acceleration.z};
-        if (calibration_.imu_frame.empty()) calibration_.imu_frame = imu->header.frame_id;
+        if (stream_.calibration.imu_frame.empty()) stream_.calibration.imu_frame = imu->header.frame_id;
         sink_.add_imu(s, where);
       }
       return;
@@ -183,14 +183,14 @@ class Ros1Importer {
           const auto& q = t.transform.rotation;
           r.R = rotation_from_quaternion(q.w, q.x, q.y, q.z);
           r.t = {t.transform.translation.x, t.transform.translation.y, t.transform.translation.z};
-          calibration_.tf_static.push_back(r);
+          stream_.calibration.tf_static.push_back(r);
         }
       }
     }
   }
 
-  const RosCalibration& calibration() const { return calibration_; }
-  TimestampNs last_stamp() const { return last_stamp_; }
+  const RosCalibration& calibration() const { return stream_.calibration; }
+  TimestampNs last_stamp() const { return stream_.last_stamp; }
 
  private:
   void image(int cam, const rosbag::MessageInstance& m, const std::string& where) {
@@ -213,20 +213,13 @@ class Ros1Importer {
       frame = msg->header.frame_id;
     }
     if (topics_.receive_time) stamp = to_ns(m.getTime());
-    if (stamp == 0) {
-      sink_.problem("zero header stamp", where + ": header stamp is 0; pass --receive-time to use the bag's time");
-      return;
-    }
-    if (calibration_.frame[cam].empty()) calibration_.frame[cam] = frame;
-    last_stamp_ = stamp;
-    sink_.add_image(cam, stamp, std::move(pixels), where);
+    stream_.add_image(sink_, cam, stamp, frame, std::move(pixels), where);
   }
 
   const BagTopics& topics_;
   ImportSink& sink_;
   std::string source_;
-  RosCalibration calibration_;
-  TimestampNs last_stamp_ = 0;
+  RosStream stream_;
 };
 
 }  // namespace

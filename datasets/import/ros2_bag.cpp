@@ -159,7 +159,7 @@ class Ros2Importer {
       }
       if (topic.name == (cam == 0 ? topics_.left_info : topics_.right_info)) {
         std::string frame;
-        if (!calibration_.info[cam]) calibration_.info[cam] = read_camera_info(r, frame);
+        if (!stream_.calibration.info[cam]) stream_.calibration.info[cam] = read_camera_info(r, frame);
         return;
       }
     }
@@ -173,7 +173,7 @@ class Ros2Importer {
       r.f64_array(s.gyro.val, 3);
       r.f64_array(covariance, 9);
       r.f64_array(s.accel.val, 3);
-      if (calibration_.imu_frame.empty()) calibration_.imu_frame = h.frame_id;
+      if (stream_.calibration.imu_frame.empty()) stream_.calibration.imu_frame = h.frame_id;
       sink_.add_imu(s, where);
       return;
     }
@@ -187,13 +187,13 @@ class Ros2Importer {
         double q[4];  // x y z w
         r.f64_array(q, 4);
         t.R = rotation_from_quaternion(q[3], q[0], q[1], q[2]);
-        calibration_.tf_static.push_back(t);
+        stream_.calibration.tf_static.push_back(t);
       }
     }
   }
 
-  const RosCalibration& calibration() const { return calibration_; }
-  TimestampNs last_stamp() const { return last_stamp_; }
+  const RosCalibration& calibration() const { return stream_.calibration; }
+  TimestampNs last_stamp() const { return stream_.last_stamp; }
 
  private:
   void image(int cam, const std::string& type, CdrReader& r, TimestampNs receive_ns, const std::string& where) {
@@ -214,20 +214,13 @@ class Ros2Importer {
       pixels = decode_ros_image(view, where);
     }
     const TimestampNs stamp = topics_.receive_time ? receive_ns : h.stamp;
-    if (stamp == 0) {
-      sink_.problem("zero header stamp", where + ": header stamp is 0; pass --receive-time to use the bag's time");
-      return;
-    }
-    if (calibration_.frame[cam].empty()) calibration_.frame[cam] = h.frame_id;
-    last_stamp_ = stamp;
-    sink_.add_image(cam, stamp, std::move(pixels), where);
+    stream_.add_image(sink_, cam, stamp, h.frame_id, std::move(pixels), where);
   }
 
   const BagTopics& topics_;
   ImportSink& sink_;
   std::string source_;
-  RosCalibration calibration_;
-  TimestampNs last_stamp_ = 0;
+  RosStream stream_;
 };
 
 void require_topic(const std::map<std::int64_t, Topic>& topics, const std::string& name,

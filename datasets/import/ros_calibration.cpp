@@ -80,4 +80,15 @@ void RosCalibration::apply_to(ImportSink& sink, const std::string& source) const
   sink.set_calibration(*stereo, from);
 }
 
+void RosStream::add_image(ImportSink& sink, int cam, TimestampNs stamp, const std::string& frame_id, cv::Mat pixels,
+                          const std::string& where) {
+  if (stamp == 0) {
+    sink.problem("zero header stamp", where + ": header stamp is 0; pass --receive-time to use the bag's time");
+    return;
+  }
+  if (calibration.frame[cam].empty()) calibration.frame[cam] = frame_id;
+  last_stamp = stamp;
+  sink.add_image(cam, stamp, std::move(pixels), where);
+}
+
 }  // namespace firebot

@@ -40,4 +40,15 @@ struct RosCalibration {
   std::optional<cv::Matx44d> pose_of(const std::string& child, const std::string& parent) const;
 };
 
+// What both importers keep while they stream a bag.
+struct RosStream {
+  RosCalibration calibration;
+  TimestampNs last_stamp = 0;  // of the last image handed on; the window check reads it
+  // Hands a decoded image of camera `cam` to the sink; a zero stamp (a driver
+  // that leaves the header empty) is listed instead. Remembers the camera's
+  // frame for the extrinsics.
+  void add_image(ImportSink& sink, int cam, TimestampNs stamp, const std::string& frame_id, cv::Mat pixels,
+                 const std::string& where);
+};
+
 }  // namespace firebot
