@@ -6,6 +6,7 @@ option(FIREBOT_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(FIREBOT_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" OFF)
 option(FIREBOT_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(FIREBOT_WERROR "Treat compiler warnings as errors" OFF)
+option(FIREBOT_FUZZ "Build the libFuzzer targets of tests/fuzz (clang++-14, libfuzzer-14-dev; see scripts/fuzz.sh)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -25,6 +26,16 @@ endif()
 
 if(FIREBOT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# The fuzz build instruments every library for libFuzzer's coverage and the
+# sanitizers; only tests/fuzz's targets link libFuzzer itself.
+if(FIREBOT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FIREBOT_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++-14; apt-get install libfuzzer-14-dev)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined -g)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

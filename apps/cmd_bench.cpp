@@ -106,7 +106,16 @@ int run(const BenchArgs& args) {
   options.skip_frozen = !args.keep_frozen;
   options.progress = args.quiet ? 0 : -1;
   Json baseline;
-  if (!args.baseline.empty() && !args.update_baseline) baseline = read_json_file(args.baseline);
+  if (!args.baseline.empty() && !args.update_baseline) {
+    baseline = read_json_file(args.baseline);
+    // Checked before the run, against itself: a malformed baseline fails now
+    // (naming the file), not after minutes of benchmarking.
+    try {
+      compare_to_baseline(baseline, baseline, args.tolerances);
+    } catch (const ConfigError& e) {
+      throw DataError(args.baseline, e.what());
+    }
+  }
 
   Json run;
   try {

@@ -24,9 +24,29 @@ std::optional<double> value_of(const Json& metrics, const char* name) {
   return std::nullopt;
 }
 
+// A string field of a result; none when the result is not an object or the
+// field is missing or not a string. Never const operator[] on a missing key
+// (undefined behaviour in nlohmann::json) and never get<std::string>() on a
+// non-string (a type_error, i.e. an internal error at the CLI): a hand-edited
+// baseline may hold anything (found by tests/fuzz/fuzz_baseline).
+std::optional<std::string> name_of(const Json& result, const char* key) {
+  if (!result.is_object()) return std::nullopt;
+  const auto it = result.find(key);
+  if (it == result.end() || !it->is_string()) return std::nullopt;
+  return it->get<std::string>();
+}
+
+// The metrics object of a result, or null (value_of then finds nothing).
+const Json& metrics_of(const Json& result) {
+  static const Json none;
+  if (!result.is_object()) return none;
+  const auto it = result.find("metrics");
+  return it == result.end() ? none : *it;
+}
+
 const Json* find_result(const Json& run, const std::string& dataset, const std::string& pipeline) {
   for (const Json& r : run["results"])
-    if (r["dataset"] == dataset && r["pipeline"] == pipeline) return &r;
+    if (name_of(r, "dataset") == dataset && name_of(r, "pipeline") == pipeline) return &r;
   return nullptr;
 }
 
@@ -42,15 +62,22 @@ std::vector<BaselineChange> compare_to_baseline(const Json& run, const Json& bas
   check_schema(run, "run");
   check_schema(baseline, "baseline");
   std::vector<BaselineChange> changes;
+  std::size_t index = 0;
   for (const Json& b : baseline["results"]) {
-    const std::string dataset = b["dataset"].get<std::string>(), pipeline = b["pipeline"].get<std::string>();
+    const auto dataset_name = name_of(b, "dataset"), pipeline_name = name_of(b, "pipeline");
+    if (!dataset_name || !pipeline_name)
+      throw ConfigError("baseline comparison: the baseline's results[" + std::to_string(index) +
+                        "] has no string \"dataset\" and \"pipeline\"");
+    ++index;
+    const std::string& dataset = *dataset_name;
+    const std::string& pipeline = *pipeline_name;
     const Json* r = find_result(run, dataset, pipeline);
     if (r == nullptr) {
       changes.push_back({dataset, pipeline, "-", 0, 0, 0, "missing from the run"});
       continue;
     }
-    const Json& bm = b["metrics"];
-    const Json& rm = (*r)["metrics"];
+    const Json& bm = metrics_of(b);
+    const Json& rm = metrics_of(*r);
     // The run's value of a metric the baseline has; none (and a change) when the run lacks it.
     auto current = [&](const char* metric, double was, double allowed) -> std::optional<double> {
       const auto now = value_of(rm, metric);

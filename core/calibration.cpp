@@ -208,6 +208,11 @@ YamlDoc open_yaml(const fs::path& path) {
     doc.storage.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
   } catch (const cv::Exception& e) {
     rethrow_parse_error(path, e, has_header ? 0 : 1);
+  } catch (const std::exception& e) {
+    // OpenCV's YAML parser lets standard exceptions out on some damaged
+    // input (std::length_error from basic_string, found by
+    // tests/fuzz/fuzz_calib_euroc): still the file's fault, not ours.
+    throw DataError(path, std::string("malformed YAML: ") + e.what());
   }
   const cv::FileNode root = doc.storage.isOpened() ? doc.storage.root() : cv::FileNode();
   if (root.empty() || root.isNone()) throw DataError(path, "is empty, expected 'key: value' lines");
@@ -376,6 +381,8 @@ cv::FileStorage open_storage(const fs::path& file, int mode) {
     storage.open(file.string(), mode);
   } catch (const cv::Exception& e) {
     throw DataError(file, "malformed OpenCV FileStorage file: " + e.msg);
+  } catch (const std::exception& e) {  // see open_yaml: OpenCV's parsers leak std exceptions
+    throw DataError(file, std::string("malformed OpenCV FileStorage file: ") + e.what());
   }
   if (!storage.isOpened()) {
     throw DataError(file, mode == cv::FileStorage::READ

@@ -60,6 +60,10 @@ cv::FileStorage open_foreign_yaml(const fs::path& file) {
     storage.open(body, cv::FileStorage::READ | cv::FileStorage::MEMORY);
   } catch (const cv::Exception& e) {
     throw DataError(file, "malformed YAML: " + e.msg);
+  } catch (const std::exception& e) {
+    // OpenCV's YAML parser leaks std::length_error and the like on damaged
+    // input (tests/fuzz/fuzz_calib_euroc found it): the file's fault.
+    throw DataError(file, std::string("malformed YAML: ") + e.what());
   }
   if (!storage.isOpened() || !storage.root().isMap()) throw DataError(file, "malformed YAML: expected 'key: value' lines");
   return storage;
@@ -277,6 +281,8 @@ CalibrationFormat detect_calibration_format(const fs::path& file) {
       storage.open(file.string(), cv::FileStorage::READ);
     } catch (const cv::Exception& e) {
       throw DataError(file, "malformed OpenCV FileStorage file: " + e.msg);
+    } catch (const std::exception& e) {  // as in open_foreign_yaml
+      throw DataError(file, std::string("malformed OpenCV FileStorage file: ") + e.what());
     }
     if (!storage.isOpened()) throw DataError(file, "cannot be read as OpenCV FileStorage");
   } else {

@@ -80,7 +80,11 @@ Json resolve_params(const ParamSchema& schema, const Json& given, const std::str
   Json resolved = Json::object();
   for (const auto& spec : schema) resolved[spec.name] = spec.default_value;
   if (given.is_null()) return resolved;
-  for (const auto& [name, value] : given.items()) {
+  // Not a structured binding: clang before 16 (the fuzz build's clang-14)
+  // cannot capture one in the lambda below.
+  for (const auto& item : given.items()) {
+    const std::string& name = item.key();
+    const Json& value = item.value();
     const auto spec = std::find_if(schema.begin(), schema.end(), [&](const ParamSpec& s) { return s.name == name; });
     if (spec == schema.end())
       throw ConfigError(context + ": unknown parameter '" + name + "'; valid parameters: " + valid_names(schema));
@@ -111,7 +115,10 @@ Json schema_to_json(const ParamSchema& schema) {
 Json parse_json_text(const std::string& text, const std::string& source) {
   try {
     return Json::parse(text);
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {
+    // Not only parse_error: a number too large for a double (1e400) is an
+    // out_of_range from the parser (found by tests/fuzz/fuzz_baseline), and
+    // must be a bad config, not an internal error.
     throw ConfigError(source + ": malformed JSON: " + e.what());
   }
 }

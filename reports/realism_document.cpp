@@ -126,7 +126,7 @@ ImageStatsFile load_image_stats(const std::filesystem::path& path) {
   ImageStatsFile file{path, Json()};
   try {
     file.json = Json::parse(text.str());
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // also out_of_range: a number like 1e400 (tests/fuzz)
     throw DataError(path, std::string("not valid JSON (") + e.what() + ")");
   }
   if (!file.json.is_object() || file.json.value("schema", std::string()) != kImageStatsSchema)

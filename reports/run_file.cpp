@@ -218,7 +218,7 @@ RunFile load_run_file(const std::filesystem::path& path) {
   RunFile run{path, Json()};
   try {
     run.json = Json::parse(text.str());
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // also out_of_range: a number like 1e400 (tests/fuzz)
     throw DataError(path, std::string("not valid JSON (") + e.what() + ")");
   }
   validate_run(run);

@@ -16,7 +16,7 @@ Json read_json(const fs::path& file) {
   if (!in) throw DataError(file, "cannot read");
   try {
     return Json::parse(text.str());
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // also out_of_range: a number like 1e400 (tests/fuzz)
     throw DataError(file, std::string("not valid JSON (") + e.what() + ")");
   }
 }

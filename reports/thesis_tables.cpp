@@ -86,7 +86,7 @@ ThesisTables load_thesis_tables(const std::filesystem::path& path) {
   Json json;
   try {
     json = Json::parse(content.str());
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // also out_of_range: a number like 1e400 (tests/fuzz)
     throw DataError(path, std::string("not valid JSON (") + e.what() + ")");
   }
   return parse_thesis_tables(json, path);

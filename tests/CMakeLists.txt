@@ -49,6 +49,18 @@ add_test(NAME "import: bags and folders end to end"
 set_tests_properties("import: bags and folders end to end" PROPERTIES TIMEOUT 300)
 
 
+# The bad-input catalogue (tests/bad_inputs/README.md): one row per thing a
+# user gets wrong, its exit code and message; under 60 s in Release.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME "bad inputs: catalogue"
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/bad_inputs/bad_inputs.py $<TARGET_FILE:firebot>
+                 $<TARGET_FILE:make_test_bags>)
+set_tests_properties("bad inputs: catalogue" PROPERTIES TIMEOUT 300)
+
+# Fuzz harnesses: the corpus replayed in every build; live fuzzing with
+# FIREBOT_FUZZ=ON (tests/fuzz/CMakeLists.txt).
+add_subdirectory(fuzz)
+
 # The CNN descriptor's train -> export -> C++ load path (Debian's python3-torch):
 # one tiny training epoch, then the new ONNX model in test_cnn and `firebot bench`.
 add_test(NAME "cnn: train export load" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cnn_train_test.sh

@@ -293,6 +293,22 @@ TEST_CASE("runner end to end on a small simulated sequence", "[bench]") {
   }
 }
 
+TEST_CASE("a baseline whose results are not dataset x pipeline objects is a ConfigError") {
+  // Found by tests/fuzz/fuzz_baseline: get<std::string>() on a missing name
+  // was a json type_error (exit 2), and const operator[] on a missing key
+  // undefined behaviour.
+  const Json run = Json::parse(R"({"schema": "firebot.bench/1", "results": [{"dataset": "d", "pipeline": "p"}]})");
+  for (const char* results : {R"([{"dataset": "d"}])", R"([7])", R"([{"dataset": 3, "pipeline": "p"}])"}) {
+    INFO(results);
+    Json baseline = run;
+    baseline["results"] = Json::parse(results);
+    CHECK_THROWS_WITH(compare_to_baseline(run, baseline, {}), Contains("results[0]"));
+  }
+  Json odd_run = run;  // results of the run that are not objects are ignored; metrics may be absent
+  odd_run["results"] = Json::parse(R"([5, {"dataset": "d", "pipeline": "p"}])");
+  CHECK(compare_to_baseline(odd_run, run, {}).empty());
+}
+
 TEST_CASE("baseline: keypoint and match counts may not move, inliers may not drop", "[bench]") {
   // One result with round counts; the default count tolerance is 5 %.
   auto run_with = [](double keypoints, double keypoints_right, double matches, double inliers) {

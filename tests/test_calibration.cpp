@@ -4,6 +4,8 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -11,6 +13,7 @@
 #include <vector>
 
 #include "core/calibration.h"
+#include "core/calibration_formats.h"
 #include "core/error.h"
 #include "tests/tests_support.h"
 
@@ -791,4 +794,17 @@ TEST_CASE("validate rejects models that cannot describe a real camera", "[calibr
     CHECK_THROWS_AS(write_euroc_camera(dir.path() / "cam.yaml", bad), CalibrationError);
     CHECK_FALSE(std::filesystem::exists(dir.path() / "cam.yaml"));
   }
+}
+
+TEST_CASE("a sensor.yaml that makes OpenCV's parser throw a std exception is a DataError", "[calibration]") {
+  // tests/fuzz/corpus/calib_euroc/regress-opencv-length-error.yaml: OpenCV's
+  // YAML parser threw std::length_error, which escaped as an internal error.
+  std::ifstream in(std::string(FIREBOT_SOURCE_DIR) + "/tests/fuzz/corpus/calib_euroc/regress-opencv-length-error.yaml",
+                   std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  REQUIRE(!text.empty());
+  TempDir dir;
+  write_text(dir.path() / "sensor.yaml", text);
+  CHECK_THROWS_AS(read_euroc_camera(dir.path() / "sensor.yaml"), DataError);
+  CHECK_THROWS_AS(read_ros_camera_info_yaml(dir.path() / "sensor.yaml"), DataError);
 }

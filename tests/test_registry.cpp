@@ -72,6 +72,9 @@ TEST_CASE("registry errors name what is valid") {
 TEST_CASE("malformed JSON text is a ConfigError naming the source") {
   CHECK_THROWS_WITH(parse_json_text("{\"a\": 1,", "params.json"), Catch::Contains("params.json: malformed JSON"));
   CHECK_THROWS_AS(read_json_file("/nonexistent/firebot.json"), DataError);
+  // A number no double holds is the parser's out_of_range, not a parse_error
+  // (tests/fuzz/corpus/*/regress-number-overflow.json): still a ConfigError.
+  CHECK_THROWS_WITH(parse_json_text("{\"schema\": 1e400}", "run.json"), Catch::Contains("run.json: malformed JSON"));
 }
 
 TEST_CASE("schema_to_json lists type, default and range") {

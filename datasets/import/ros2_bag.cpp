@@ -143,6 +143,55 @@ RosCameraInfo read_camera_info(CdrReader& r, std::string& frame_id) {
   return info;  // binning and roi follow; not needed
 }
 
+// sensor_msgs/msg/Image or CompressedImage (by `type`) into pixels.
+cv::Mat read_image(const std::string& type, CdrReader& r, const std::string& where, Header& h) {
+  h = read_header(r);
+  if (type == "sensor_msgs/msg/CompressedImage") {
+    const std::string format = r.string();
+    const auto [data, size] = r.bytes();
+    return decode_ros_compressed(format, data, size, where);
+  }
+  RosImageView view;
+  view.height = r.u32();
+  view.width = r.u32();
+  view.encoding = r.string();
+  view.big_endian = r.u8() != 0;
+  view.step = r.u32();
+  std::tie(view.data, view.size) = r.bytes();
+  return decode_ros_image(view, where);
+}
+
+// sensor_msgs/msg/Imu; the sample's time is the header stamp.
+ImuSample read_imu(CdrReader& r, Header& h) {
+  h = read_header(r);
+  double orientation[4], covariance[9];
+  r.f64_array(orientation, 4);
+  r.f64_array(covariance, 9);
+  ImuSample s;
+  s.t_ns = h.stamp;
+  r.f64_array(s.gyro.val, 3);
+  r.f64_array(covariance, 9);
+  r.f64_array(s.accel.val, 3);
+  return s;
+}
+
+// tf2_msgs/msg/TFMessage (/tf_static).
+std::vector<RosTransform> read_tf_message(CdrReader& r) {
+  std::vector<RosTransform> transforms;
+  const std::uint32_t n = r.sequence_length(8);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    RosTransform t;
+    t.parent = read_header(r).frame_id;
+    t.child = r.string();
+    r.f64_array(t.t.val, 3);
+    double q[4];  // x y z w
+    r.f64_array(q, 4);
+    t.R = rotation_from_quaternion(q[3], q[0], q[1], q[2]);
+    transforms.push_back(t);
+  }
+  return transforms;
+}
+
 class Ros2Importer {
  public:
   Ros2Importer(const BagTopics& topics, ImportSink& sink, std::string source)
@@ -164,31 +213,15 @@ class Ros2Importer {
       }
     }
     if (topic.name == topics_.imu) {
-      const Header h = read_header(r);
-      double orientation[4], covariance[9];
-      r.f64_array(orientation, 4);
-      r.f64_array(covariance, 9);
-      ImuSample s;
-      s.t_ns = topics_.receive_time ? receive_ns : h.stamp;
-      r.f64_array(s.gyro.val, 3);
-      r.f64_array(covariance, 9);
-      r.f64_array(s.accel.val, 3);
+      Header h;
+      ImuSample s = read_imu(r, h);
+      if (topics_.receive_time) s.t_ns = receive_ns;
       if (calibration_.imu_frame.empty()) calibration_.imu_frame = h.frame_id;
       sink_.add_imu(s, where);
       return;
     }
     if (topic.name == "/tf_static") {
-      const std::uint32_t n = r.sequence_length(8);
-      for (std::uint32_t i = 0; i < n; ++i) {
-        RosTransform t;
-        t.parent = read_header(r).frame_id;
-        t.child = r.string();
-        r.f64_array(t.t.val, 3);
-        double q[4];  // x y z w
-        r.f64_array(q, 4);
-        t.R = rotation_from_quaternion(q[3], q[0], q[1], q[2]);
-        calibration_.tf_static.push_back(t);
-      }
+      for (RosTransform& t : read_tf_message(r)) calibration_.tf_static.push_back(std::move(t));
     }
   }
 
@@ -197,22 +230,8 @@ class Ros2Importer {
 
  private:
   void image(int cam, const std::string& type, CdrReader& r, TimestampNs receive_ns, const std::string& where) {
-    const Header h = read_header(r);
-    cv::Mat pixels;
-    if (type == "sensor_msgs/msg/CompressedImage") {
-      const std::string format = r.string();
-      const auto [data, size] = r.bytes();
-      pixels = decode_ros_compressed(format, data, size, where);
-    } else {
-      RosImageView view;
-      view.height = r.u32();
-      view.width = r.u32();
-      view.encoding = r.string();
-      view.big_endian = r.u8() != 0;
-      view.step = r.u32();
-      std::tie(view.data, view.size) = r.bytes();
-      pixels = decode_ros_image(view, where);
-    }
+    Header h;
+    cv::Mat pixels = read_image(type, r, where, h);
     const TimestampNs stamp = topics_.receive_time ? receive_ns : h.stamp;
     if (stamp == 0) {
       sink_.problem("zero header stamp", where + ": header stamp is 0; pass --receive-time to use the bag's time");
@@ -248,6 +267,24 @@ std::size_t message_count(sqlite3* db, const fs::path& file) {
 }
 
 }  // namespace
+
+void decode_ros2_message_for_fuzzing(const std::string& type, const std::uint8_t* data, std::size_t size) {
+  const std::string where = "fuzz " + type;
+  CdrReader r(data, size, where);
+  Header h;
+  if (type == "sensor_msgs/msg/Image" || type == "sensor_msgs/msg/CompressedImage") {
+    read_image(type, r, where, h);
+  } else if (type == "sensor_msgs/msg/Imu") {
+    read_imu(r, h);
+  } else if (type == "sensor_msgs/msg/CameraInfo") {
+    std::string frame;
+    read_camera_info(r, frame);
+  } else if (type == "tf2_msgs/msg/TFMessage") {
+    read_tf_message(r);
+  } else {
+    throw ConfigError("decode_ros2_message_for_fuzzing: unknown type " + type);
+  }
+}
 
 std::vector<BagTopicStats> list_ros2_bag(const fs::path& bag) {
   std::map<std::string, BagTopicStats> stats;

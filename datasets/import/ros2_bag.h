@@ -26,6 +26,12 @@ struct Ros2Stamp {
   std::uint32_t nanosec = 0;
 };
 
+// Decodes one message payload of `type` (sensor_msgs/msg/Image,
+// CompressedImage, Imu, CameraInfo, tf2_msgs/msg/TFMessage) exactly as the
+// importer does and drops the result: the entry point of
+// tests/fuzz/fuzz_cdr_ros2.cpp. DataError for a damaged message.
+void decode_ros2_message_for_fuzzing(const std::string& type, const std::uint8_t* data, std::size_t size);
+
 // CDR payloads of the message types, for writing test bags.
 std::vector<std::uint8_t> encode_ros2_image(const Ros2Stamp& stamp, const std::string& frame_id,
                                             const std::string& encoding, std::uint32_t width, std::uint32_t height,

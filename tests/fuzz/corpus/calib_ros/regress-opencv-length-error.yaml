@@ -1,0 +1,5 @@
+T_!BS:
+  cols: 4
+  : [1.intrinsics5, 1.0]
+rãﬂãê utionMMMMM: Q160, 128]
+i_
