@@ -51,7 +51,13 @@ const Json* find_result(const Json& run, const std::string& dataset, const std::
 }
 
 void check_schema(const Json& j, const char* which) {
-  if (!j.is_object() || j.value("schema", "") != "firebot.bench/1" || !j.contains("results") || !j["results"].is_array())
+  // Not j.value("schema", ""): a schema that is not a string made it throw a
+  // json type_error (tests/fuzz/corpus/baseline/regress-schema-number.json).
+  const auto is_bench_schema = [&] {
+    const auto it = j.find("schema");
+    return it != j.end() && it->is_string() && *it == "firebot.bench/1";
+  };
+  if (!j.is_object() || !is_bench_schema() || !j.contains("results") || !j["results"].is_array())
     throw ConfigError(std::string("baseline comparison: the ") + which + " is not a firebot.bench/1 run file");
 }
 

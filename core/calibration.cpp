@@ -333,8 +333,20 @@ std::string yaml_T_BS(const cv::Matx44d& T) {
 cv::Mat read_matrix(const cv::FileStorage& storage, const fs::path& file, const std::string& key) {
   const cv::FileNode node = storage[key];
   if (node.empty() || node.isNone()) throw DataError(file, "missing key '" + key + "'");
+  // OpenCV trusts rows and cols: "cols: R" or "rows: 2000000000" made
+  // `node >> matrix` allocate gigabytes (found by tests/fuzz/fuzz_calib_opencv),
+  // and a data list of another length is its assertion. So the block is
+  // checked first: small whole rows and cols, data holding rows * cols numbers.
+  const auto whole = [](const cv::FileNode& n) { return n.isInt() && static_cast<int>(n) >= 1 && static_cast<int>(n) <= 64; };
+  if (!node.isMap() || !whole(node["rows"]) || !whole(node["cols"]) || !node["data"].isSeq() ||
+      node["data"].size() != static_cast<std::size_t>(static_cast<int>(node["rows"]) * static_cast<int>(node["cols"])))
+    throw DataError(file, "key '" + key + "' is not a matrix (expected an opencv-matrix with rows, cols <= 64 and rows * cols data)");
   cv::Mat matrix;
-  node >> matrix;
+  try {
+    node >> matrix;
+  } catch (const cv::Exception& e) {
+    throw DataError(file, "key '" + key + "' is not a matrix: " + e.msg);
+  }
   if (matrix.empty() || matrix.channels() != 1 || matrix.dims != 2) {
     throw DataError(file, "key '" + key + "' is not a matrix (expected an opencv-matrix)");
   }

@@ -70,6 +70,12 @@ cv::FileStorage open_foreign_yaml(const fs::path& file) {
 }
 
 cv::FileNode child(const cv::FileNode& node, const std::string& key, const fs::path& file, const std::string& where) {
+  // FileNode::operator[] on a scalar or a list is OpenCV's assertion
+  // (cv::Exception, an internal error at the CLI; found by
+  // tests/fuzz/fuzz_calib_ros with "distortion_coefficients:" left empty).
+  if (!node.isMap())
+    throw DataError(file, "key '" + where.substr(0, where.empty() ? 0 : where.size() - 1) +
+                              "': expected a block of 'key: value' lines holding '" + key + "'");
   const cv::FileNode n = node[key];
   if (n.empty() || n.isNone()) throw DataError(file, "missing key '" + where + key + "'");
   return n;
@@ -154,6 +160,7 @@ CameraModel kalibr_camera(const cv::FileNode& cam, const fs::path& file, const s
 }
 
 bool has_key(const cv::FileStorage& storage, const char* key) {
+  if (!storage.root().isMap()) return false;  // operator[] on a non-map is OpenCV's assertion (see child)
   const cv::FileNode n = storage.root()[key];
   return !n.empty() && !n.isNone();
 }

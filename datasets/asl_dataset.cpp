@@ -4,6 +4,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <opencv2/core/check.hpp>
@@ -402,7 +404,28 @@ bool gray_from_equal_channels(const cv::Mat& bgr, cv::Mat& gray) {
   return true;
 }
 
+// A PNG's IHDR size, read before decoding: OpenCV allocates the whole image
+// from the header (up to 2^30 pixels, 2 GiB at 16 bits) before it finds that
+// the pixel data is missing, so a 60-byte file claiming 30000x30000 cost 1.8
+// GB. No thermal camera comes near 16384 pixels a side.
+void check_png_header_size(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  unsigned char h[24] = {};
+  if (!in.read(reinterpret_cast<char*>(h), sizeof h)) return;  // short: imread says it is corrupt
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (std::memcmp(h, kSignature, 8) != 0 || std::memcmp(h + 12, "IHDR", 4) != 0) return;
+  const auto be32 = [&](int at) {
+    return (std::uint32_t{h[at]} << 24) | (std::uint32_t{h[at + 1]} << 16) | (std::uint32_t{h[at + 2]} << 8) | h[at + 3];
+  };
+  constexpr std::uint32_t kMaxSide = 16384;
+  const std::uint32_t width = be32(16), height = be32(20);
+  if (width > kMaxSide || height > kMaxSide)
+    throw DataError(file, "PNG header says " + std::to_string(width) + "x" + std::to_string(height) +
+                              " pixels, more than " + std::to_string(kMaxSide) + " a side (corrupt?)");
+}
+
 cv::Mat read_image(const fs::path& file) {
+  check_png_header_size(file);
   cv::Mat image;
   try {
     image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);

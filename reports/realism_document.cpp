@@ -129,7 +129,10 @@ ImageStatsFile load_image_stats(const std::filesystem::path& path) {
   } catch (const Json::exception& e) {  // also out_of_range: a number like 1e400 (tests/fuzz)
     throw DataError(path, std::string("not valid JSON (") + e.what() + ")");
   }
-  if (!file.json.is_object() || file.json.value("schema", std::string()) != kImageStatsSchema)
+  // Not value("schema", std::string()): a schema that is not a string threw a
+  // json type_error (the pattern tests/fuzz found in bench/baseline.cpp).
+  if (!file.json.is_object() || !file.json.contains("schema") || !file.json["schema"].is_string() ||
+      file.json["schema"] != kImageStatsSchema)
     throw DataError(path, std::string("schema: expected \"") + kImageStatsSchema + "\" (firebot image-stats --json)");
   if (!file.json.contains("sequences") || !file.json.at("sequences").is_array())
     throw DataError(path, "sequences: missing or not an array");

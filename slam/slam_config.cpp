@@ -207,7 +207,10 @@ Json pipeline_from_bench_config(const fs::path& bench_config, const std::string&
   std::string valid;
   std::vector<std::string> names;
   for (const Json& p : config["pipelines"]) {
-    const std::string n = p.value("name", "");
+    // Not p.value("name", ""): a pipeline that is not an object, or a name
+    // that is not a string, made it throw a json type_error (an internal
+    // error at the CLI; the pattern tests/fuzz found in bench/baseline.cpp).
+    const std::string n = p.is_object() && p.contains("name") && p["name"].is_string() ? p["name"].get<std::string>() : "";
     valid += (valid.empty() ? "" : ", ") + n;
     names.push_back(n);
     if (n == name) {
