@@ -26,7 +26,8 @@ int run(const AgcArgs& args) {
   options.dataset = args.dataset;
   options.out = args.out;
   if (!args.config.empty()) options.thermal_config = read_json_file(args.config);
-  options.thermal = thermal_params_from_json(options.thermal_config);
+  options.thermal = args.config.empty() ? thermal_params_from_json(options.thermal_config)
+                                        : thermal_params_from_file(args.config);
   options.selection.first = args.first;
   if (args.count > 0) options.selection.count = args.count;
   options.selection.stride = args.stride;

@@ -96,7 +96,7 @@ int run(const BenchArgs& args) {
   options.config_text = read_text(config);
   auto pipelines = load_pipelines(parse_json_text(options.config_text, config), config);
   keep_only(pipelines, args.only, config);
-  if (!args.thermal.empty()) options.thermal = thermal_params_from_json(read_json_file(args.thermal));
+  if (!args.thermal.empty()) options.thermal = thermal_params_from_file(args.thermal);
   options.selection.first = args.first;
   if (args.frames > 0) options.selection.count = args.frames;
   options.selection.stride = args.stride;

@@ -39,7 +39,7 @@ int run(const CnnPatchesArgs& args) {
   options.selection.stride = args.stride;
   options.max_per_pair = args.max_per_pair;
   options.seed = args.seed;
-  if (!args.thermal.empty()) options.thermal = thermal_params_from_json(read_json_file(args.thermal));
+  if (!args.thermal.empty()) options.thermal = thermal_params_from_file(args.thermal);
   options.progress = args.quiet ? 0 : -1;
   const cnn::PatchExportResult result = cnn::export_training_patches(options);
   std::cout << "cnn-patches: " << result.patches << " matching patch pairs from " << result.pairs_used

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <opencv2/calib3d.hpp>
@@ -387,7 +388,22 @@ int read_int(const cv::FileStorage& storage, const fs::path& file, const std::st
   return static_cast<int>(value);
 }
 
+// OpenCV 4.6's XML parser dereferences null on some input holding NUL bytes
+// (a SEGV found by tests/fuzz/fuzz_calib_opencv,
+// corpus/calib_opencv/regress-xml-nul-bytes): a calibration is text, so a NUL
+// byte is refused before OpenCV sees the file.
+void refuse_nul_bytes(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  char buffer[4096];
+  while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
+    if (std::memchr(buffer, '\0', static_cast<std::size_t>(in.gcount())) != nullptr)
+      throw DataError(file, "holds NUL bytes: not a text file (YAML, XML or JSON)");
+    if (!in) break;
+  }
+}
+
 cv::FileStorage open_storage(const fs::path& file, int mode) {
+  if (mode == cv::FileStorage::READ) refuse_nul_bytes(file);
   cv::FileStorage storage;
   try {
     storage.open(file.string(), mode);

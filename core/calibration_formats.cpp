@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "core/error.h"
@@ -284,6 +285,11 @@ CalibrationFormat detect_calibration_format(const fs::path& file) {
   cv::FileStorage storage;
   const std::string ext = file.extension().string();
   if (ext == ".xml" || ext == ".json") {
+    // OpenCV's XML parser can crash on NUL bytes (see refuse_nul_bytes in
+    // core/calibration.cpp); a calibration is text.
+    std::ifstream in(file, std::ios::binary);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (text.find('\0') != std::string::npos) throw DataError(file, "holds NUL bytes: not a text file (XML or JSON)");
     try {
       storage.open(file.string(), cv::FileStorage::READ);
     } catch (const cv::Exception& e) {

@@ -57,6 +57,15 @@ const ParamSchema& frozen_schema() {
 }
 
 
+ThermalParams thermal_params_from_file(const std::string& file) {
+  const Json config = read_json_file(file);
+  try {
+    return thermal_params_from_json(config);
+  } catch (const ConfigError& e) {
+    throw ConfigError(file + ": " + e.what());
+  }
+}
+
 ThermalParams thermal_params_from_json(const Json& config) {
   const ParamSchema sections = {
       {"agc", Json::object(), "linear AGC, eqs. 9-11"},

@@ -59,6 +59,9 @@ struct ThermalParams {
 // Parses {"agc": {...}, "hot_mask": {...}, "frozen": {...}}; every section and
 // key optional, unknown ones are ConfigErrors.
 ThermalParams thermal_params_from_json(const Json& config);
+// The same for a file: its ConfigErrors name it (tests/bad_inputs: an
+// unknown key in --config or --thermal said only "agc: unknown parameter").
+ThermalParams thermal_params_from_file(const std::string& file);
 Json to_json(const ThermalParams& params);
 
 // Per-frame record of what the preprocessing did (the `firebot agc` output).

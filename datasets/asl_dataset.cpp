@@ -48,6 +48,10 @@ std::vector<TextLine> read_data_lines(const fs::path& file) {
   std::vector<TextLine> lines;
   std::string raw;
   for (std::size_t number = 1; std::getline(in, raw); ++number) {
+    // A UTF-8 BOM (spreadsheets write one) is not part of the first line: it
+    // made "#timestamp..." a malformed line 1 (tests/bad_inputs). The YAML
+    // readers strip it the same way.
+    if (number == 1 && raw.rfind("\xEF\xBB\xBF", 0) == 0) raw.erase(0, 3);
     raw.erase(std::remove(raw.begin(), raw.end(), '\r'), raw.end());
     const std::string_view body = trim(raw);
     if (body.empty() || body.front() == '#') continue;
@@ -632,6 +636,13 @@ AslDataset::AslDataset(const fs::path& root, const PairingOptions& pairing) : ro
 std::vector<std::size_t> AslDataset::select(const FrameSelection& selection) const {
   if (selection.stride == 0) throw ConfigError("frame selection: stride must be >= 1, got 0");
   const std::size_t available = pairs().size();
+  // Named here, not as "first pair 0 is beyond the end": a sequence without
+  // a single pair is the data's problem (tests/bad_inputs: empty data.csv,
+  // no common timestamps), and the message must name the sequence.
+  if (available == 0)
+    throw DataError(root_, "no stereo pairs: " + std::to_string(pairing_.unpaired_left.size()) + " left and " +
+                               std::to_string(pairing_.unpaired_right.size()) +
+                               " right images in mav0/cam0|cam1/data.csv, none within the pairing tolerance of the other");
   if (selection.first >= available)
     throw ConfigError("frame selection: first pair " + std::to_string(selection.first) +
                       " is beyond the end of the sequence (" + std::to_string(available) + " pairs available)");

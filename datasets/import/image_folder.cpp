@@ -251,6 +251,11 @@ void import_image_folders(const ImageFolderOptions& options, ImportSink& sink, i
   if (!options.imu_csv.empty()) {
     std::vector<std::string> warnings;
     const std::vector<ImuSample> imu = read_imu_csv_tolerant(options.imu_csv, warnings);
+    // Every line malformed (wrong column count, say) imported no IMU at all
+    // with exit 0 and a complete import.json (tests/bad_inputs): an --imu the
+    // user gave that yields no sample is an error, not a listed problem.
+    if (imu.empty())
+      throw DataError(options.imu_csv, "no IMU sample could be read" + (warnings.empty() ? std::string() : ": " + warnings.front()));
     for (const std::string& w : warnings) sink.problem("IMU file damaged", w);
     for (std::size_t i = 0; i < imu.size(); ++i)
       sink.add_imu(imu[i], options.imu_csv.string() + " sample " + std::to_string(i + 1));

@@ -277,7 +277,7 @@ def _(c):
     return agc(c)
 
 
-@case("images of another size than the calibration", 1, "resolution", out="out")
+@case("images of another size than the calibration", 1, "does not match the calibration size", out="out")
 def _(c):
     c.tiny(); c.edit_yaml(c.s("mav0", "cam0", "sensor.yaml"), "resolution", "[320, 256]")
     c.edit_yaml(c.s("mav0", "cam1", "sensor.yaml"), "resolution", "[320, 256]")
@@ -538,7 +538,7 @@ def _(c):
     return ["import", "images", "--left", c.p("no_such_left"), "--right", c.s("mav0", "cam1", "data"), "--out", c.p("imported")]
 
 
-@case("import images: camera_info with zero focal length", 1, "left_info.yaml", out="imported")
+@case("import images: camera_info with zero focal length", 1, "info.yaml: ", out="imported")
 def _(c):
     c.tiny()
     info = ("image_width: 160\nimage_height: 128\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [0, 0, 80, 0, 0, 64, 0, 0, 1]\n"
@@ -550,7 +550,7 @@ def _(c):
             "--calib", c.p("left_info.yaml"), "--calib", c.p("right_info.yaml"), "--out", c.p("imported"), "--quiet"]
 
 
-@case("import ros2bag: an image message cut short", 1, "truncated", out="imported")
+@case("import ros2bag: an image message cut short", 1, "ros2 /cam0/image_raw #", out="imported")
 def _(c):
     if not c.bags:
         return None
