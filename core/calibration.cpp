@@ -402,8 +402,36 @@ void refuse_nul_bytes(const fs::path& file) {
   }
 }
 
+// The same parser dereferences null on a damaged XML declaration too
+// ("<?xmli veK1rsion=", corpus/calib_opencv/regress-xml-declaration): a file
+// that starts like XML must open with a plain <?xml name="value" ...?>.
+void require_plain_xml_declaration(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::string head(256, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  if (head.rfind("<?xml", 0) != 0) return;
+  std::size_t i = 5;
+  const auto fail = [&] { throw DataError(file, "malformed XML declaration (expected <?xml version=\"1.0\"?>)"); };
+  if (head.size() > 5 && !std::isspace(static_cast<unsigned char>(head[5])) && head.compare(5, 2, "?>") != 0) fail();
+  for (;;) {
+    while (i < head.size() && (head[i] == ' ' || head[i] == '\t' || head[i] == '\r' || head[i] == '\n')) ++i;
+    if (head.compare(i, 2, "?>") == 0) return;
+    const std::size_t name = i;
+    while (i < head.size() && std::isalpha(static_cast<unsigned char>(head[i]))) ++i;
+    if (i == name || head.compare(i, 2, "=\"") != 0) fail();
+    const std::size_t close = head.find('"', i + 2);
+    if (close == std::string::npos) fail();
+    i = close + 1;
+    if (i < head.size() && head[i] != ' ' && head[i] != '?') fail();
+  }
+}
+
 cv::FileStorage open_storage(const fs::path& file, int mode) {
-  if (mode == cv::FileStorage::READ) refuse_nul_bytes(file);
+  if (mode == cv::FileStorage::READ) {
+    refuse_nul_bytes(file);
+    require_plain_xml_declaration(file);
+  }
   cv::FileStorage storage;
   try {
     storage.open(file.string(), mode);

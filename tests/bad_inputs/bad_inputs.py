@@ -349,6 +349,12 @@ def _(c):
     return ["calib", "--opencv", c.p("stereo.yaml"), "--out", c.p("rect.yaml")]
 
 
+@case("OpenCV stereo XML with a damaged declaration (crashed OpenCV 4.6)", 1, "stereo.xml: malformed XML declaration", out="rect.yaml")
+def _(c):
+    c.write(c.p("stereo.xml"), "<?xmli veK1rsion=\n")
+    return ["calib", "--opencv", c.p("stereo.xml"), "--out", c.p("rect.yaml")]
+
+
 @case("calibration output under a regular file", 1, "/etc/passwd/x", out=None)
 def _(c):
     c.tiny()
