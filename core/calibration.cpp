@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <opencv2/calib3d.hpp>
@@ -194,6 +195,11 @@ YamlDoc open_yaml(const fs::path& path) {
     doc.storage.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
   } catch (const cv::Exception& e) {
     rethrow_parse_error(path, e, has_header ? 0 : 1);
+  } catch (const std::exception& e) {
+    // OpenCV's YAML parser lets standard exceptions out on some damaged
+    // input (std::length_error from basic_string, found by
+    // tests/fuzz/fuzz_calib_euroc): still the file's fault, not ours.
+    throw DataError(path, std::string("malformed YAML: ") + e.what());
   }
   const cv::FileNode root = doc.storage.isOpened() ? doc.storage.root() : cv::FileNode();
   if (root.empty() || root.isNone()) throw DataError(path, "is empty, expected 'key: value' lines");
@@ -314,8 +320,20 @@ std::string yaml_T_BS(const cv::Matx44d& T) {
 cv::Mat read_matrix(const cv::FileStorage& storage, const fs::path& file, const std::string& key) {
   const cv::FileNode node = storage[key];
   if (node.empty() || node.isNone()) throw DataError(file, "missing key '" + key + "'");
+  // OpenCV trusts rows and cols: "cols: R" or "rows: 2000000000" made
+  // `node >> matrix` allocate gigabytes (found by tests/fuzz/fuzz_calib_opencv),
+  // and a data list of another length is its assertion. So the block is
+  // checked first: small whole rows and cols, data holding rows * cols numbers.
+  const auto whole = [](const cv::FileNode& n) { return n.isInt() && static_cast<int>(n) >= 1 && static_cast<int>(n) <= 64; };
+  if (!node.isMap() || !whole(node["rows"]) || !whole(node["cols"]) || !node["data"].isSeq() ||
+      node["data"].size() != static_cast<std::size_t>(static_cast<int>(node["rows"]) * static_cast<int>(node["cols"])))
+    throw DataError(file, "key '" + key + "' is not a matrix (expected an opencv-matrix with rows, cols <= 64 and rows * cols data)");
   cv::Mat matrix;
-  node >> matrix;
+  try {
+    node >> matrix;
+  } catch (const cv::Exception& e) {
+    throw DataError(file, "key '" + key + "' is not a matrix: " + e.msg);
+  }
   if (matrix.empty() || matrix.channels() != 1 || matrix.dims != 2) {
     throw DataError(file, "key '" + key + "' is not a matrix (expected an opencv-matrix)");
   }
@@ -377,12 +395,58 @@ std::string opencv_distortion_model(const cv::FileStorage& storage, const fs::pa
   return std::string(model->name);
 }
 
+// OpenCV 4.6's XML parser dereferences null on some input holding NUL bytes
+// (a SEGV found by tests/fuzz/fuzz_calib_opencv,
+// corpus/calib_opencv/regress-xml-nul-bytes): a calibration is text, so a NUL
+// byte is refused before OpenCV sees the file.
+void refuse_nul_bytes(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  char buffer[4096];
+  while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
+    if (std::memchr(buffer, '\0', static_cast<std::size_t>(in.gcount())) != nullptr)
+      throw DataError(file, "holds NUL bytes: not a text file (YAML, XML or JSON)");
+    if (!in) break;
+  }
+}
+
+// The same parser dereferences null on a damaged XML declaration too
+// ("<?xmli veK1rsion=", corpus/calib_opencv/regress-xml-declaration): a file
+// that starts like XML must open with a plain <?xml name="value" ...?>.
+void require_plain_xml_declaration(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::string head(256, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  if (head.rfind("<?xml", 0) != 0) return;
+  std::size_t i = 5;
+  const auto fail = [&] { throw DataError(file, "malformed XML declaration (expected <?xml version=\"1.0\"?>)"); };
+  if (head.size() > 5 && !std::isspace(static_cast<unsigned char>(head[5])) && head.compare(5, 2, "?>") != 0) fail();
+  for (;;) {
+    while (i < head.size() && (head[i] == ' ' || head[i] == '\t' || head[i] == '\r' || head[i] == '\n')) ++i;
+    if (head.compare(i, 2, "?>") == 0) return;
+    const std::size_t name = i;
+    while (i < head.size() && std::isalpha(static_cast<unsigned char>(head[i]))) ++i;
+    // Attribute values may be quoted with " or ' (both are XML).
+    if (i == name || i + 1 >= head.size() || head[i] != '=' || (head[i + 1] != '"' && head[i + 1] != '\'')) fail();
+    const std::size_t close = head.find(head[i + 1], i + 2);
+    if (close == std::string::npos) fail();
+    i = close + 1;
+    if (i < head.size() && head[i] != ' ' && head[i] != '?') fail();
+  }
+}
+
 cv::FileStorage open_storage(const fs::path& file, int mode) {
+  if (mode == cv::FileStorage::READ) {
+    refuse_nul_bytes(file);
+    require_plain_xml_declaration(file);
+  }
   cv::FileStorage storage;
   try {
     storage.open(file.string(), mode);
   } catch (const cv::Exception& e) {
     throw DataError(file, "malformed OpenCV FileStorage file: " + e.msg);
+  } catch (const std::exception& e) {  // see open_yaml: OpenCV's parsers leak std exceptions
+    throw DataError(file, std::string("malformed OpenCV FileStorage file: ") + e.what());
   }
   if (!storage.isOpened()) {
     throw DataError(file, mode == cv::FileStorage::READ

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "core/camera_models.h"
@@ -61,12 +62,22 @@ cv::FileStorage open_foreign_yaml(const fs::path& file) {
     storage.open(body, cv::FileStorage::READ | cv::FileStorage::MEMORY);
   } catch (const cv::Exception& e) {
     throw DataError(file, "malformed YAML: " + e.msg);
+  } catch (const std::exception& e) {
+    // OpenCV's YAML parser leaks std::length_error and the like on damaged
+    // input (tests/fuzz/fuzz_calib_euroc found it): the file's fault.
+    throw DataError(file, std::string("malformed YAML: ") + e.what());
   }
   if (!storage.isOpened() || !storage.root().isMap()) throw DataError(file, "malformed YAML: expected 'key: value' lines");
   return storage;
 }
 
 cv::FileNode child(const cv::FileNode& node, const std::string& key, const fs::path& file, const std::string& where) {
+  // FileNode::operator[] on a scalar or a list is OpenCV's assertion
+  // (cv::Exception, an internal error at the CLI; found by
+  // tests/fuzz/fuzz_calib_ros with "distortion_coefficients:" left empty).
+  if (!node.isMap())
+    throw DataError(file, "key '" + where.substr(0, where.empty() ? 0 : where.size() - 1) +
+                              "': expected a block of 'key: value' lines holding '" + key + "'");
   const cv::FileNode n = node[key];
   if (n.empty() || n.isNone()) throw DataError(file, "missing key '" + where + key + "'");
   return n;
@@ -152,6 +163,7 @@ CameraModel kalibr_camera(const cv::FileNode& cam, const fs::path& file, const s
 }
 
 bool has_key(const cv::FileStorage& storage, const char* key) {
+  if (!storage.root().isMap()) return false;  // operator[] on a non-map is OpenCV's assertion (see child)
   const cv::FileNode n = storage.root()[key];
   return !n.empty() && !n.isNone();
 }
@@ -276,10 +288,17 @@ CalibrationFormat detect_calibration_format(const fs::path& file) {
   cv::FileStorage storage;
   const std::string ext = file.extension().string();
   if (ext == ".xml" || ext == ".json") {
+    // OpenCV's XML parser can crash on NUL bytes (see refuse_nul_bytes in
+    // core/calibration.cpp); a calibration is text.
+    std::ifstream in(file, std::ios::binary);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (text.find('\0') != std::string::npos) throw DataError(file, "holds NUL bytes: not a text file (XML or JSON)");
     try {
       storage.open(file.string(), cv::FileStorage::READ);
     } catch (const cv::Exception& e) {
       throw DataError(file, "malformed OpenCV FileStorage file: " + e.msg);
+    } catch (const std::exception& e) {  // as in open_foreign_yaml
+      throw DataError(file, std::string("malformed OpenCV FileStorage file: ") + e.what());
     }
     if (!storage.isOpened()) throw DataError(file, "cannot be read as OpenCV FileStorage");
   } else {

@@ -4,6 +4,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <opencv2/core/check.hpp>
@@ -46,6 +48,10 @@ std::vector<TextLine> read_data_lines(const fs::path& file) {
   std::vector<TextLine> lines;
   std::string raw;
   for (std::size_t number = 1; std::getline(in, raw); ++number) {
+    // A UTF-8 BOM (spreadsheets write one) is not part of the first line: it
+    // made "#timestamp..." a malformed line 1 (tests/bad_inputs). The YAML
+    // readers strip it the same way.
+    if (number == 1 && raw.rfind("\xEF\xBB\xBF", 0) == 0) raw.erase(0, 3);
     raw.erase(std::remove(raw.begin(), raw.end(), '\r'), raw.end());
     const std::string_view body = trim(raw);
     if (body.empty() || body.front() == '#') continue;
@@ -402,7 +408,28 @@ bool gray_from_equal_channels(const cv::Mat& bgr, cv::Mat& gray) {
   return true;
 }
 
+// A PNG's IHDR size, read before decoding: OpenCV allocates the whole image
+// from the header (up to 2^30 pixels, 2 GiB at 16 bits) before it finds that
+// the pixel data is missing, so a 60-byte file claiming 30000x30000 cost 1.8
+// GB. No thermal camera comes near 16384 pixels a side.
+void check_png_header_size(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  unsigned char h[24] = {};
+  if (!in.read(reinterpret_cast<char*>(h), sizeof h)) return;  // short: imread says it is corrupt
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (std::memcmp(h, kSignature, 8) != 0 || std::memcmp(h + 12, "IHDR", 4) != 0) return;
+  const auto be32 = [&](int at) {
+    return (std::uint32_t{h[at]} << 24) | (std::uint32_t{h[at + 1]} << 16) | (std::uint32_t{h[at + 2]} << 8) | h[at + 3];
+  };
+  constexpr std::uint32_t kMaxSide = 16384;
+  const std::uint32_t width = be32(16), height = be32(20);
+  if (width > kMaxSide || height > kMaxSide)
+    throw DataError(file, "PNG header says " + std::to_string(width) + "x" + std::to_string(height) +
+                              " pixels, more than " + std::to_string(kMaxSide) + " a side (corrupt?)");
+}
+
 cv::Mat read_image(const fs::path& file) {
+  check_png_header_size(file);
   cv::Mat image;
   try {
     image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
@@ -609,6 +636,13 @@ AslDataset::AslDataset(const fs::path& root, const PairingOptions& pairing) : ro
 std::vector<std::size_t> AslDataset::select(const FrameSelection& selection) const {
   if (selection.stride == 0) throw ConfigError("frame selection: stride must be >= 1, got 0");
   const std::size_t available = pairs().size();
+  // Named here, not as "first pair 0 is beyond the end": a sequence without
+  // a single pair is the data's problem (tests/bad_inputs: empty data.csv,
+  // no common timestamps), and the message must name the sequence.
+  if (available == 0)
+    throw DataError(root_, "no stereo pairs: " + std::to_string(pairing_.unpaired_left.size()) + " left and " +
+                               std::to_string(pairing_.unpaired_right.size()) +
+                               " right images in mav0/cam0|cam1/data.csv, none within the pairing tolerance of the other");
   if (selection.first >= available)
     throw ConfigError("frame selection: first pair " + std::to_string(selection.first) +
                       " is beyond the end of the sequence (" + std::to_string(available) + " pairs available)");
