@@ -325,6 +325,23 @@ TEST_CASE("OpenCV stereo files round-trip in YAML, XML and JSON", "[calibration]
   }
 }
 
+TEST_CASE("an XML stereo file whose declaration quotes with ' reads (both quotes are XML)", "[calibration]") {
+  TempDir dir("calib");
+  const auto file = dir.path() / "stereo.xml";
+  write_opencv_stereo(file, thesis_stereo());
+  std::ifstream in(file);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  const std::size_t end = text.find("?>");
+  REQUIRE(text.rfind("<?xml", 0) == 0);
+  text.replace(0, end + 2, "<?xml version='1.0'?>");
+  std::ofstream(file) << text;
+  CHECK(read_opencv_stereo(file).left.resolution == thesis_stereo().left.resolution);
+  text.replace(0, text.find("?>") + 2, "<?xml version='1.0\"?>");  // mismatched quotes stay refused
+  std::ofstream(file) << text;
+  CHECK_THROWS_WITH(read_opencv_stereo(file), Catch::Contains("malformed XML declaration"));
+}
+
 TEST_CASE("read_opencv_stereo accepts row and column distortion vectors", "[calibration]") {
   TempDir dir("calib");
   const auto file = dir.path() / "stereo.yaml";
