@@ -3,19 +3,8 @@
 # Usage: cli_test.sh path/to/firebot
 set -uo pipefail
 firebot=$1
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-failures=0
-passes=0
+source "$(dirname "$0")/cli_lib.sh"
 
-pass() { passes=$((passes + 1)); echo "ok   - $1"; }
-fail() { failures=$((failures + 1)); echo "FAIL - $1"; }
-
-# expect_ok NAME CMD...: exit 0
-expect_ok() {
-  local name=$1; shift
-  if "$@" >"$work/out" 2>"$work/err"; then pass "$name"; else fail "$name (exit $?): $(cat "$work/err")"; fi
-}
 # expect_error NAME PATTERN CMD...: non-zero exit and PATTERN in stderr
 expect_error() {
   local name=$1 pattern=$2; shift 2
@@ -23,9 +12,6 @@ expect_error() {
   local rc=$?
   if [[ $rc -ne 0 ]] && grep -q -- "$pattern" "$work/err"; then pass "$name"
   else fail "$name (exit $rc, stderr: $(cat "$work/err"))"; fi
-}
-json_check() {  # json_check FILE PYTHON-EXPRESSION-ON-d
-  python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if ($2) else 1)" "$1"
 }
 
 expect_ok "firebot --help" "$firebot" --help

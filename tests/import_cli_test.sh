@@ -6,25 +6,13 @@
 set -uo pipefail
 firebot=$1
 make_bags=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-failures=0
-passes=0
-pass() { passes=$((passes + 1)); echo "ok   - $1"; }
-fail() { failures=$((failures + 1)); echo "FAIL - $1"; }
-expect_ok() {
-  local name=$1; shift
-  if "$@" >"$work/out" 2>"$work/err"; then pass "$name"; else fail "$name (exit $?): $(cat "$work/err")"; fi
-}
+source "$(dirname "$0")/cli_lib.sh"
 expect_error() {  # NAME CODE PATTERN CMD...: exit CODE and PATTERN in stderr
   local name=$1 code=$2 pattern=$3; shift 3
   "$@" >"$work/out" 2>"$work/err"
   local rc=$?
   if [[ $rc -eq $code ]] && grep -q -- "$pattern" "$work/err"; then pass "$name"
   else fail "$name (exit $rc, stderr: $(cat "$work/err"))"; fi
-}
-json_check() {  # json_check FILE PYTHON-EXPRESSION-ON-d
-  python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if ($2) else 1)" "$1"
 }
 same() {  # same NAME FILE1 FILE2
   if cmp -s "$2" "$3"; then pass "$1"; else fail "$1 ($2 vs $3 differ)"; fi
