@@ -101,7 +101,8 @@ target_link_libraries(firebot_datasets PUBLIC firebot_core PRIVATE ZLIB::ZLIB SQ
 # Its generated message headers use std::allocator<void>::rebind, which C++20
 # removed, so that one file is compiled as C++17 on its own; its objects join
 # firebot_datasets. ROS's own headers are system headers (no -Werror on them).
-# Without the libraries the file builds a stub whose functions say what to install.
+# Without the libraries the file builds without ROS 1 support: its functions
+# throw a ConfigError that names the packages to install (setup.sh installs them).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ROS1 IMPORTED_TARGET roscpp_serialization rostime console_bridge)
 find_library(ROSBAG_STORAGE_LIBRARY rosbag_storage)
