@@ -52,7 +52,7 @@ find_package(SQLite3 REQUIRED)  # datasets/import/ros2_bag.cpp (libsqlite3-dev)
 # ---- layers ------------------------------------------------------------------
 # One library per layer, each linking only the layers below it (DESIGN.md):
 #
-#   core < datasets < features < bench, places < slam < reports < apps
+#   core < datasets < features < bench, places < slam < calib < reports < apps
 #
 # The build enforces it: a layer's headers are reachable only through a folder
 # of links made for that layer (build/layers/<layer>/<folder> -> <folder>), and
@@ -173,12 +173,22 @@ add_library(firebot_slam STATIC ${FIREBOT_SLAM_SOURCES})
 firebot_layer(firebot_slam slam slam)
 target_link_libraries(firebot_slam PUBLIC firebot_places Ceres::ceres PRIVATE firebot_warnings)
 
+# calib: calibrating a rig from its recordings (`firebot calib stereo|imu|
+# cam-imu`): circle-grid detection and stereo calibration with the thesis's
+# quality numbers, Allan variance and six-position IMU calibration, the
+# camera-IMU rotation and time offset. Above slam, whose IMU and tracking
+# pieces it reuses.
+file(GLOB FIREBOT_CALIB_SOURCES CONFIGURE_DEPENDS calib/*.cpp)
+add_library(firebot_calib STATIC ${FIREBOT_CALIB_SOURCES})
+firebot_layer(firebot_calib calib calib)
+target_link_libraries(firebot_calib PUBLIC firebot_slam PRIVATE firebot_warnings)
+
 # reports: report generation from run files (may read bench's and slam's outputs),
 # the realism comparison with the thesis's tables.
 file(GLOB FIREBOT_REPORTS_SOURCES CONFIGURE_DEPENDS reports/*.cpp)
 add_library(firebot_reports STATIC ${FIREBOT_REPORTS_SOURCES})
 firebot_layer(firebot_reports reports reports)
-target_link_libraries(firebot_reports PUBLIC firebot_bench firebot_slam PRIVATE firebot_warnings)
+target_link_libraries(firebot_reports PUBLIC firebot_bench firebot_calib PRIVATE firebot_warnings)
 
 # apps: the subcommands (apps/cmd_<name>.cpp) and the jobs only the CLI runs,
 # as a library that tests can call; main.cpp alone is the executable.

@@ -23,8 +23,20 @@ struct CommandEntry {
 
 std::vector<CommandEntry>& command_list();
 
+// Subcommands of a subcommand (`firebot calib stereo`), each in its own
+// apps/cmd_<parent>_<name>.cpp too: the parent's adder calls
+// add_child_commands(parent, its CLI::App, action) once it has made its App.
+std::vector<CommandEntry>& child_command_list(const std::string& parent);
+void add_child_commands(const std::string& parent, CLI::App& parent_app, Action& action);
+
 struct CommandRegistrar {
   CommandRegistrar(std::string name, CommandAdder add) { command_list().push_back({std::move(name), add}); }
+};
+
+struct ChildCommandRegistrar {
+  ChildCommandRegistrar(const std::string& parent, std::string name, CommandAdder add) {
+    child_command_list(parent).push_back({std::move(name), add});
+  }
 };
 
 }  // namespace firebot::cli

@@ -85,6 +85,10 @@ check features places/vocabulary.h no
 check slam places/vocabulary.h yes
 check reports slam/scale_levels.h yes
 check reports apps/commands.h no
+check calib slam/imu_stream.h yes
+check calib reports/run_file.h no
+check slam calib/stereo_quality.h no
+check reports calib/stereo_quality.h yes
 
 echo "layers: $failures failure(s)"
 ((failures == 0))
