@@ -7,6 +7,7 @@
 #include "apps/commands.h"
 #include "core/params.h"
 #include "core/progress.h"
+#include "datasets/sim/sim_calibration_board.h"
 #include "datasets/sim/simulator.h"
 
 namespace firebot::cli {
@@ -21,7 +22,35 @@ struct SimulateArgs {
   bool quiet = false;
 };
 
+// The calibration-board recording (datasets/sim/sim_calibration_board.h):
+// its own options, the cameras of another preset.
+int run_calib_board(const SimulateArgs& args, Json overrides) {
+  if (overrides.is_object()) {
+    if (args.seed >= 0) overrides["seed"] = args.seed;
+    if (args.frames > 0) overrides["frames"] = args.frames;
+  }
+  const sim::BoardOptions board = sim::resolve_board_options(overrides);
+  const sim::BoardSimulator simulator(board, sim::resolve_options(board.camera_preset, {{"seed", board.seed}}));
+  const auto start = std::chrono::steady_clock::now();
+  {
+    Progress progress("simulate", static_cast<std::size_t>(simulator.frame_count()), args.quiet ? 0 : -1);
+    std::size_t reported = 0;
+    simulator.write(args.out, [&](int done, int) {
+      progress.advance(static_cast<std::size_t>(done) - reported);
+      reported = static_cast<std::size_t>(done);
+    });
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!args.quiet)
+    std::cout << "simulate: wrote " << simulator.frame_count() << " board pairs (" << board.columns << "x"
+              << board.rows << " asymmetric circle grid, " << board.step_m * 1000 << " mm step) to " << args.out
+              << " in " << seconds << " s; the true calibration is in " << args.out << "/truth/\n";
+  return 0;
+}
+
 int run(const SimulateArgs& args) {
+  if (args.preset == "calib-board")
+    return run_calib_board(args, args.config.empty() ? Json::object() : read_json_file(args.config));
   Json overrides = args.config.empty() ? Json::object() : read_json_file(args.config);
   if (overrides.is_null()) overrides = Json::object();
   if (overrides.is_object()) {
@@ -52,7 +81,7 @@ int run(const SimulateArgs& args) {
 void add_simulate_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("simulate", "Write a simulated thermal stereo-inertial garage sequence (ASL layout)");
   auto args = std::make_shared<SimulateArgs>();
-  cmd->add_option("--preset", args->preset, "tiny | garage-cold | garage-warm | garage-hot");
+  cmd->add_option("--preset", args->preset, "tiny | garage-cold | garage-warm | garage-hot | calib-board (a heated circle-grid board, README 'Calibrate your rig')");
   cmd->add_option("--out", args->out, "Output sequence folder")->required();
   cmd->add_option("--config", args->config, "JSON file overriding any option (scene.json's \"options\" lists them)");
   cmd->add_option("--seed", args->seed, "Seed of every random choice")->check(CLI::NonNegativeNumber);

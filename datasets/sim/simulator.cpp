@@ -51,17 +51,6 @@ CameraModel camera_model(const SimOptions& o, double fx, double fy, double cx, d
   return c;
 }
 
-StereoCalibration make_calibration(const SimOptions& o) {
-  StereoCalibration s;
-  s.left = camera_model(o, o.fx, o.fy, o.cx_left, o.cy_left, o.distortion_left);
-  s.right = camera_model(o, o.fx, o.fy, o.cx_right, o.cy_right, o.distortion_right);
-  // Eqs. 49-50: a rotation close to identity, 81 mm along -x, 4 mm in depth.
-  s.R = orthonormalise(cv::Matx33d(0.9999, 0.0052, 0.0102, -0.0053, 0.9999, 0.0111, -0.0101, -0.0112, 0.9999));
-  s.T = cv::Vec3d(-8.122e-2, 3.094e-6, 3.895e-3) * (o.baseline_m / 8.122e-2);
-  validate(s, "simulated stereo pair");
-  return s;
-}
-
 std::vector<FfcEvent> ffc_schedule(const SimOptions& o, double end_s) {
   std::vector<FfcEvent> events;
   if (!o.ffc_enabled) return events;
@@ -83,7 +72,7 @@ std::vector<FfcEvent> ffc_schedule(const SimOptions& o, double end_s) {
 
 // Distorts an undistorted normalised point (OpenCV radial-tangential model).
 // The simulated cameras are radial-tangential with 5 coefficients by
-// construction (make_calibration from SimOptions), so the renderer's
+// construction (simulated_calibration from SimOptions), so the renderer's
 // per-pixel hot path keeps this closed form instead of going through
 // core/camera_models.h; the test "simulator geometry: rendered surface
 // points project through the written calibration" (project_points of
@@ -97,11 +86,22 @@ cv::Vec2d distort(const std::vector<double>& d, double x, double y) {
 
 }  // namespace
 
+StereoCalibration simulated_calibration(const SimOptions& o) {
+  StereoCalibration s;
+  s.left = camera_model(o, o.fx, o.fy, o.cx_left, o.cy_left, o.distortion_left);
+  s.right = camera_model(o, o.fx, o.fy, o.cx_right, o.cy_right, o.distortion_right);
+  // Eqs. 49-50: a rotation close to identity, 81 mm along -x, 4 mm in depth.
+  s.R = orthonormalise(cv::Matx33d(0.9999, 0.0052, 0.0102, -0.0053, 0.9999, 0.0111, -0.0101, -0.0112, 0.9999));
+  s.T = cv::Vec3d(-8.122e-2, 3.094e-6, 3.895e-3) * (o.baseline_m / 8.122e-2);
+  validate(s, "simulated stereo pair");
+  return s;
+}
+
 Simulator::Simulator(SimOptions options)
     : options_(std::move(options)),
       scene_(options_),
       trajectory_(make_drive(options_)),
-      calibration_(make_calibration(options_)) {
+      calibration_(simulated_calibration(options_)) {
   const SimOptions& o = options_;
   // Eqs. 52-53: IMU axes in the camera frame and the IMU origin in the camera frame.
   R_ci_ = orthonormalise(cv::Matx33d(-0.1080, 0.9858, 0.1284, -0.9941, -0.1054, -0.02631, -0.01241, -0.1305, 0.9914));

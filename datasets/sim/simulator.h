@@ -53,6 +53,10 @@ struct ImuTruth {
   cv::Vec3d gyro, accel;  // what a perfect IMU measures (IMU frame, with gravity)
 };
 
+// The stereo pair the simulator renders with (eqs. 47-50 scaled to the
+// options' cameras); the calibration-board recordings use it too.
+StereoCalibration simulated_calibration(const SimOptions& options);
+
 class Simulator {
  public:
   explicit Simulator(SimOptions options);
