@@ -17,6 +17,7 @@ expect_error() {
 expect_ok "firebot --help" "$firebot" --help
 grep -q "agc" "$work/out" && pass "--help lists agc" || fail "--help lists agc"
 for sub in plugins agc calib make-tiny simulate train-freak image-stats realism; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
+expect_ok "firebot calib stereo --help" "$firebot" calib stereo --help
 # Usage errors (apps/usage.h): one "error:" line naming the word, the nearest
 # valid name, and exit 64, whatever CLI11 would have said.
 rc_of() { "$@" >"$work/out" 2>"$work/err"; echo $?; }
@@ -109,6 +110,14 @@ json_check "$work/agc_bad/agc.json" "not d['completed'] and len(d['frames'])==4 
 expect_ok "calib from the tiny dataset" "$firebot" calib --dataset "$work/tiny8" --out "$work/rect.yaml"
 grep -q "P2" "$work/rect.yaml" && pass "rectification written" || fail "rectification written"
 expect_error "calib needs exactly one source" "exactly one" "$firebot" calib --out "$work/r.yaml"
+expect_ok "simulate a short calibration-board recording" "$firebot" simulate --preset calib-board --frames 14 --seed 4 --out "$work/board" --quiet
+[[ -f "$work/board/truth/stereo.yaml" && ! -e "$work/board/mav0/cam0/sensor.yaml" ]] && pass "board truth written, no calibration in mav0" || fail "board truth written, no calibration in mav0"
+expect_ok "calib stereo on the board recording" "$firebot" calib stereo --dataset "$work/board" --out "$work/board_cal" --max-frames 8 --compare "$work/board/truth/stereo.yaml" --quiet
+json_check "$work/board_cal/stereo_calibration.json" "d['result']['held_out_eq19_dy_rms_px'] < 0.5 and len(d['table4']) == 4 and abs(d['result']['versus_reference']['baseline_percent']) < 2" \
+  && pass "calib stereo report: dy, table 4, baseline" || fail "calib stereo report: dy, table 4, baseline"
+expect_ok "the calibrated cameras read back" "$firebot" calib --opencv "$work/board_cal/stereo.yaml" --out "$work/board_rect.yaml"
+expect_error "calib stereo: no board in a garage drive" "was found in none of" "$firebot" calib stereo --dataset "$work/tiny8" --out "$work/nocal" --quiet
+expect_error "calib stereo: a malformed --grid" "is not COLUMNSxROWS" "$firebot" calib stereo --dataset "$work/board" --grid 4by11 --out "$work/nocal" --quiet
 
 expect_ok "simulate tiny, 12 pairs" "$firebot" simulate --preset tiny --frames 12 --out "$work/sim" --quiet
 expect_ok "agc on the simulated sequence" "$firebot" agc --dataset "$work/sim" --out "$work/agc_sim" --quiet --no-images

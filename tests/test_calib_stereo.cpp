@@ -8,6 +8,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "calib/circle_grid.h"
+#include "calib/stereo_calibration.h"
 #include "calib/stereo_quality.h"
 #include "core/error.h"
 #include "datasets/sim/sim_calibration_board.h"
@@ -111,4 +112,67 @@ TEST_CASE("circle grid: every centre of a rendered heated board within 0.2 px, b
     CHECK(checked >= 10);
     CHECK(worst < 0.2);
   }
+}
+
+TEST_CASE("select_spread: the middle view first, then the farthest from those chosen", "[calib]") {
+  const std::vector<BoardView> views = {{0.5, 0.5, 0.3, 0.1}, {0.1, 0.1, 0.3, 0.1}, {0.52, 0.5, 0.3, 0.1},
+                                        {0.9, 0.9, 0.3, 0.1}, {0.5, 0.5, 0.3, 0.6}};
+  const auto chosen = select_spread(views, 3);
+  REQUIRE(chosen.size() == 3);
+  // The middle (mean 0.504, 0.5, 0.3, 0.2) is nearest view 0; from it view 3
+  // is 0.8 away, view 1 0.8, view 4 0.5: the first of the farthest wins.
+  CHECK(chosen[0] == 0);
+  CHECK(chosen[1] == 1);
+  CHECK(chosen[2] == 3);
+  CHECK(select_spread(views, 10).size() == 5);
+  CHECK(select_spread({}, 3).empty());
+}
+
+TEST_CASE("board_view: centre, size and skew of a square, fronto-parallel grid", "[calib]") {
+  // A 2 x 3 pattern as a 100 x 200 px rectangle in a 400 x 400 image.
+  const std::vector<cv::Point2d> centres = {{100, 100}, {200, 100}, {100, 200}, {200, 200}, {100, 300}, {200, 300}};
+  const BoardView v = board_view(centres, cv::Size(2, 3), cv::Size(400, 400));
+  CHECK(v.x == Approx(150.0 / 400));
+  CHECK(v.y == Approx(0.5));
+  CHECK(v.size == Approx(std::sqrt(100.0 * 200.0 / (400 * 400))));
+  CHECK(v.skew == Approx(0.0).margin(1e-12));
+}
+
+TEST_CASE("stereo calibration of a short simulated board recording recovers the true pair", "[calib]") {
+  sim::BoardOptions options;
+  options.frames = 40;
+  options.seed = 5;
+  const sim::BoardSimulator board(options, board_cameras());
+  StereoCalibrationOptions o;
+  o.max_frames = 24;
+  o.table4 = false;
+  std::vector<TimestampNs> stamps(static_cast<std::size_t>(options.frames), 0);
+  const auto observations = detect_boards(
+      static_cast<std::size_t>(options.frames),
+      [&](std::size_t i) { return std::make_pair(board.render(0, static_cast<int>(i)), board.render(1, static_cast<int>(i))); },
+      stamps, o);
+  const StereoCalibrationResult r = calibrate_stereo(observations, board.calibration().left.resolution, o);
+  const CalibrationDifference d = compare_calibrations(r.result.calibration, board.calibration());
+  INFO("fx " << d.fx_percent[0] << " % cy " << d.cy_percent[0] << " % baseline " << d.baseline_percent
+             << " % rotation " << d.rotation_deg << " deg; dy " << r.result.held_out_rows.rms_px << " px");
+  for (int c = 0; c < 2; ++c) {
+    CHECK(std::abs(d.fx_percent[c]) < 0.5);
+    CHECK(std::abs(d.fy_percent[c]) < 0.5);
+    CHECK(std::abs(d.cx_percent[c]) < 0.5);
+    CHECK(std::abs(d.cy_percent[c]) < 0.5);
+  }
+  CHECK(std::abs(d.baseline_percent) < 1.0);
+  CHECK(d.rotation_deg < 0.1);
+  CHECK(r.result.held_out_rows.rms_px < 0.1);
+  CHECK(r.selected.size() == 24);
+  CHECK(!r.held_out.empty());
+}
+
+TEST_CASE("stereo calibration refuses too few views and unknown lens models", "[calib]") {
+  std::vector<BoardObservation> none(10);
+  CHECK_THROWS_WITH(calibrate_stereo(none, cv::Size(640, 512), {}),
+                    Catch::Contains("0 of 10 pairs show the whole grid in both cameras"));
+  StereoCalibrationOptions o;
+  o.distortion = "k7";
+  CHECK_THROWS_WITH(calibrate_stereo(none, cv::Size(640, 512), o), Catch::Contains("unknown --distortion 'k7'"));
 }
