@@ -76,7 +76,6 @@ int run(const CalibStereoArgs& args) {
     std::vector<fs::path> files(args.compare.begin(), args.compare.end());
     reference = read_stereo_calibration_files(files);
   }
-  fs::create_directories(args.out);
   calib::StereoCalibrationResult result;
   {
     std::optional<Progress> progress;

@@ -361,6 +361,34 @@ def _(c):
     return ["calib", "--dataset", c.seq, "--out", "/etc/passwd/x/rect.yaml"]
 
 
+def calib_stereo(c, *extra):
+    return ["calib", "stereo", "--dataset", c.seq, "--out", c.p("cal"), "--quiet"] + list(extra)
+
+
+@case("calib stereo: a recording in which no board is seen", 1, "circle grid was found in none of", out="cal")
+def _(c):
+    c.tiny()
+    return calib_stereo(c)
+
+
+@case("calib stereo: not an ASL recording", 1, "no mav0/ folder", out="cal")
+def _(c):
+    os.makedirs(c.p("empty"), exist_ok=True)
+    return ["calib", "stereo", "--dataset", c.p("empty"), "--out", c.p("cal"), "--quiet"]
+
+
+@case("calib stereo: an unknown lens model", 64, "--distortion", out="cal")
+def _(c):
+    c.tiny()
+    return calib_stereo(c, "--distortion", "k7")
+
+
+@case("calib stereo: a reference calibration that does not exist", 1, "missing.yaml", out="cal")
+def _(c):
+    c.tiny()
+    return calib_stereo(c, "--compare", c.p("missing.yaml"))
+
+
 # ---- IMU and ground truth -----------------------------------------------------
 def import_images(c, *extra):
     return ["import", "images", "--left", c.s("mav0", "cam0", "data"), "--right", c.s("mav0", "cam1", "data"),
