@@ -60,11 +60,29 @@ bool find_grid(const cv::Mat& image8, const cv::Size& pattern, bool warm, std::v
   return false;
 }
 
-double median(std::vector<double> values) {
-  if (values.empty()) return 0.0;
-  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), mid, values.end());
-  return *mid;
+}  // namespace
+
+namespace {
+
+// The board's level around a circle as a plane a + b (x - cx) + c (y - cy)
+// fitted to the ring, so an unevenly heated board does not pull the
+// centroid towards its warm side (a median level would).
+struct Plane {
+  double a = 0, b = 0, c = 0;
+  double at(double dx, double dy) const { return a + b * dx + c * dy; }
+};
+bool fit_plane(const std::vector<cv::Vec3d>& samples, Plane& plane) {  // (dx, dy, value)
+  cv::Matx33d A = cv::Matx33d::zeros();
+  cv::Vec3d rhs(0, 0, 0);
+  for (const cv::Vec3d& s : samples) {
+    const cv::Vec3d row(1.0, s[0], s[1]);
+    A += row * row.t();
+    rhs += row * s[2];
+  }
+  cv::Vec3d x;
+  if (samples.size() < 3 || !cv::solve(A, rhs, x, cv::DECOMP_CHOLESKY)) return false;
+  plane = {x[0], x[1], x[2]};
+  return true;
 }
 
 }  // namespace
@@ -81,23 +99,28 @@ std::vector<cv::Point2d> refine_centres(const cv::Mat& raw, const std::vector<cv
       const int x1 = std::min(image.cols - 1, static_cast<int>(std::ceil(c.x + window_px)));
       const int y0 = std::max(0, static_cast<int>(std::floor(c.y - window_px)));
       const int y1 = std::min(image.rows - 1, static_cast<int>(std::ceil(c.y + window_px)));
-      std::vector<double> ring;
-      double extreme = warm ? -1e300 : 1e300;
+      std::vector<cv::Vec3d> ring;
       for (int y = y0; y <= y1; ++y)
         for (int x = x0; x <= x1; ++x) {
           const double r = std::hypot(x - c.x, y - c.y);
-          const double value = image.at<double>(y, x);
-          if (r > inner && r <= window_px) ring.push_back(value);
-          if (r <= inner) extreme = warm ? std::max(extreme, value) : std::min(extreme, value);
+          if (r > inner && r <= window_px) ring.emplace_back(x - c.x, y - c.y, image.at<double>(y, x));
         }
-      const double board = median(ring);
-      const double contrast = extreme - board;
-      if (ring.empty() || std::abs(contrast) < 1e-9) break;
+      Plane board;
+      if (!fit_plane(ring, board)) break;
+      double extreme = 0.0;  // the circle's largest departure from the board
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x)
+          if (std::hypot(x - c.x, y - c.y) <= inner) {
+            const double departure = image.at<double>(y, x) - board.at(x - c.x, y - c.y);
+            extreme = warm ? std::max(extreme, departure) : std::min(extreme, departure);
+          }
+      if (std::abs(extreme) < 1e-9) break;
       double sw = 0, sx = 0, sy = 0;
       for (int y = y0; y <= y1; ++y)
         for (int x = x0; x <= x1; ++x) {
           if (std::hypot(x - c.x, y - c.y) > inner) continue;
-          const double w = std::clamp((image.at<double>(y, x) - board) / contrast, 0.0, 1.0);
+          const double departure = image.at<double>(y, x) - board.at(x - c.x, y - c.y);
+          const double w = std::clamp(departure / extreme, 0.0, 1.0);
           sw += w;
           sx += w * x;
           sy += w * y;

@@ -29,7 +29,8 @@ CircleGridDetection detect_circle_grid(const cv::Mat& raw, const CircleGridOptio
 
 // The refinement on its own (exposed for tests): each centre moved to the
 // intensity centroid of the blob around it, in a window of `window_px`
-// radius, above the local board level (warm) or below it (cold).
+// radius, above the local board level (warm) or below it (cold); the board
+// level is a plane fitted to the window's outer ring.
 std::vector<cv::Point2d> refine_centres(const cv::Mat& raw, const std::vector<cv::Point2d>& centres, bool warm,
                                         double window_px);
 

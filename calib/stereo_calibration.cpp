@@ -70,7 +70,9 @@ std::vector<cv::Point2f> to_float(const std::vector<cv::Point2d>& points) {
   return out;
 }
 
-const cv::TermCriteria kCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-12);
+// Levenberg-Marquardt stops when a step changes the parameters by less than
+// 1e-10 (relative), far below what the data can tell.
+const cv::TermCriteria kCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-10);
 
 // One camera's intrinsics from `frames` (indices into observations).
 struct MonoFit {
@@ -338,9 +340,16 @@ StereoCalibrationResult calibrate_stereo(std::vector<BoardObservation> observati
   };
 
   result.result = o.mono_first ? mono_first_fit("result", o.distortion) : stereo_fit("result", o.distortion);
+  // A settings row that is the result's own fit is not fitted again.
+  auto stereo_row = [&](const std::string& name, const std::string& distortion) {
+    if (o.mono_first || o.distortion != distortion) return stereo_fit(name, distortion);
+    CalibrationFit same = result.result;
+    same.name = name;
+    return same;
+  };
   if (o.table4) {
-    result.table4.push_back(stereo_fit("settings 1", "k2"));
-    result.table4.push_back(stereo_fit("settings 2", "k3"));
+    result.table4.push_back(stereo_row("settings 1", "k2"));
+    result.table4.push_back(stereo_row("settings 2", "k3"));
     // Settings 3: each camera on its own frames (border views the other
     // camera missed included), R and T kept from settings 2.
     {
@@ -356,7 +365,7 @@ StereoCalibrationResult calibrate_stereo(std::vector<BoardObservation> observati
       fit.frames_stereo = static_cast<int>(result.selected.size());
       result.table4.push_back(fit);
     }
-    result.table4.push_back(stereo_fit("settings 4", "k4"));
+    result.table4.push_back(stereo_row("settings 4", "k4"));
   }
   result.rectification = build_rectification(result.result.calibration, o.alpha);
   result.seconds_calibration = seconds_since(start);

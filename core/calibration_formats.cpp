@@ -8,6 +8,7 @@
 
 #include "core/camera_models.h"
 #include "core/error.h"
+#include "core/yaml_file.h"
 
 namespace firebot {
 namespace fs = std::filesystem;
@@ -45,30 +46,11 @@ std::string indent_block_lists(const std::string& text) {
   return out;
 }
 
-// A YAML file opened with OpenCV, which needs a "%YAML" first line that the
-// files of ROS and Kalibr do not have.
+// A YAML file of ROS or Kalibr, opened with the shared opener
+// (core/yaml_file.h) after PyYAML's block lists are indented for OpenCV
+// (which adds spaces only, so line numbers in errors stay the user's).
 cv::FileStorage open_foreign_yaml(const fs::path& file) {
-  std::error_code ec;
-  if (!fs::is_regular_file(file, ec)) throw DataError(file, fs::exists(file, ec) ? "is not a file" : "file not found");
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  std::string body = text.str();
-  if (body.rfind("\xEF\xBB\xBF", 0) == 0) body.erase(0, 3);  // UTF-8 BOM
-  body = indent_block_lists(body);
-  if (body.rfind("%YAML", 0) != 0) body = "%YAML:1.0\n" + body;
-  cv::FileStorage storage;
-  try {
-    storage.open(body, cv::FileStorage::READ | cv::FileStorage::MEMORY);
-  } catch (const cv::Exception& e) {
-    throw DataError(file, "malformed YAML: " + e.msg);
-  } catch (const std::exception& e) {
-    // OpenCV's YAML parser leaks std::length_error and the like on damaged
-    // input (tests/fuzz/fuzz_calib_euroc found it): the file's fault.
-    throw DataError(file, std::string("malformed YAML: ") + e.what());
-  }
-  if (!storage.isOpened() || !storage.root().isMap()) throw DataError(file, "malformed YAML: expected 'key: value' lines");
-  return storage;
+  return open_yaml_file(file, [](std::string text) { return indent_block_lists(text); }).storage;
 }
 
 cv::FileNode child(const cv::FileNode& node, const std::string& key, const fs::path& file, const std::string& where) {
@@ -297,7 +279,7 @@ CalibrationFormat detect_calibration_format(const fs::path& file) {
       storage.open(file.string(), cv::FileStorage::READ);
     } catch (const cv::Exception& e) {
       throw DataError(file, "malformed OpenCV FileStorage file: " + e.msg);
-    } catch (const std::exception& e) {  // as in open_foreign_yaml
+    } catch (const std::exception& e) {  // as in core/yaml_file.cpp
       throw DataError(file, std::string("malformed OpenCV FileStorage file: ") + e.what());
     }
     if (!storage.isOpened()) throw DataError(file, "cannot be read as OpenCV FileStorage");

@@ -176,3 +176,29 @@ TEST_CASE("stereo calibration refuses too few views and unknown lens models", "[
   o.distortion = "k7";
   CHECK_THROWS_WITH(calibrate_stereo(none, cv::Size(640, 512), o), Catch::Contains("unknown --distortion 'k7'"));
 }
+
+TEST_CASE("circle grid: found in 8-bit frames too, and not in a board-free image", "[calib]") {
+  sim::BoardOptions options;
+  options.frames = 3;
+  options.seed = 2;
+  const sim::BoardSimulator board(options, board_cameras());
+  int found = 0;
+  for (int frame = 0; frame < options.frames; ++frame) {
+    const auto truth = board.true_centres(0, frame);
+    if (truth.empty()) continue;
+    // An 8-bit recording: the 16-bit frame stretched as a camera's own AGC would.
+    cv::Mat raw = board.render(0, frame), image8;
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(raw, &lo, &hi);
+    raw.convertTo(image8, CV_8U, 255.0 / (hi - lo), -lo * 255.0 / (hi - lo));
+    const CircleGridDetection d = detect_circle_grid(image8);
+    if (!d.found) continue;
+    ++found;
+    double worst = 0;
+    for (std::size_t i = 0; i < truth.size(); ++i) worst = std::max(worst, cv::norm(d.centres[i] - truth[i]));
+    CHECK(worst < 0.3);  // 8 bits quantise the blurred edges a little more
+  }
+  CHECK(found >= 2);
+  CHECK_FALSE(detect_circle_grid(cv::Mat(512, 640, CV_16UC1, cv::Scalar(22000))).found);
+  CHECK_THROWS_AS(detect_circle_grid(cv::Mat(10, 10, CV_32FC1, cv::Scalar(0))), ConfigError);
+}

@@ -62,6 +62,8 @@ ParamSchema board_option_schema() {
       {"ambient_c", d.ambient_c, "background temperature [degC]", -40.0, 200.0},
       {"board_c", d.board_c, "board temperature [degC]", -40.0, 200.0},
       {"circle_c", d.circle_c, "circle temperature [degC]", -40.0, 200.0},
+      {"heating_gradient_c", d.heating_gradient_c, "board warmer at one edge than the other by this [degC]", 0.0,
+       100.0},
       {"heat_blur_mm", d.heat_blur_mm, "heat spread in the board (Gaussian sigma) [mm]", 0.0, 20.0},
       {"min_distance_m", d.min_distance_m, "nearest board distance [m]", 0.1, 20.0},
       {"max_distance_m", d.max_distance_m, "farthest board distance [m]", 0.1, 20.0},
@@ -88,6 +90,7 @@ BoardOptions resolve_board_options(const Json& overrides) {
   o.ambient_c = j["ambient_c"].get<double>();
   o.board_c = j["board_c"].get<double>();
   o.circle_c = j["circle_c"].get<double>();
+  o.heating_gradient_c = j["heating_gradient_c"].get<double>();
   o.heat_blur_mm = j["heat_blur_mm"].get<double>();
   o.min_distance_m = j["min_distance_m"].get<double>();
   o.max_distance_m = j["max_distance_m"].get<double>();
@@ -116,6 +119,7 @@ Json to_json(const BoardOptions& o) {
           {"ambient_c", o.ambient_c},
           {"board_c", o.board_c},
           {"circle_c", o.circle_c},
+          {"heating_gradient_c", o.heating_gradient_c},
           {"heat_blur_mm", o.heat_blur_mm},
           {"min_distance_m", o.min_distance_m},
           {"max_distance_m", o.max_distance_m},
@@ -128,6 +132,11 @@ Json to_json(const BoardOptions& o) {
 BoardSimulator::BoardSimulator(BoardOptions board, SimOptions camera)
     : board_(std::move(board)), camera_(std::move(camera)), calibration_(simulated_calibration(camera_)) {
   calibration_.left.rate_hz = calibration_.right.rate_hz = board_.fps;
+  {
+    Rng rng(hash_key(board_.seed, 0x67ad));
+    const double angle = rng.uniform(0.0, 2.0 * M_PI);
+    gradient_direction_ = {std::cos(angle), std::sin(angle)};
+  }
   rays_[0] = pixel_rays(calibration_.left);
   rays_[1] = pixel_rays(calibration_.right);
   const auto points = object_points();
@@ -220,8 +229,13 @@ double BoardSimulator::temperature(double x, double y) const {
   const double radius = board_.circle_diameter_m / 2.0;
   const double sigma = std::max(board_.heat_blur_mm * 1e-3, 1e-6);
   const double inside = 0.5 * std::erfc((nearest - radius) / (std::sqrt(2.0) * sigma));
-  const double circle_c = board_.warm_circles ? board_.circle_c : board_.ambient_c;
-  return board_.board_c + (circle_c - board_.board_c) * inside;
+  // The heating gradient over the board's extent, zero at its centre.
+  const double extent = std::hypot(width, height) / 2.0;
+  const double along = ((x - width / 2.0) * gradient_direction_[0] + (y - height / 2.0) * gradient_direction_[1]) / extent;
+  const double warming = 0.5 * board_.heating_gradient_c * along;
+  const double board_c = board_.board_c + warming;
+  const double circle_c = board_.warm_circles ? board_.circle_c + warming : board_.ambient_c;
+  return board_c + (circle_c - board_c) * inside;
 }
 
 cv::Mat BoardSimulator::render(int camera, int frame) const {

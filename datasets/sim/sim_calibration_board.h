@@ -39,6 +39,10 @@ struct BoardOptions {
   // board showing the cool backing sheet (false, the thesis's fig. 4.4).
   bool warm_circles = true;
   double ambient_c = 18.0, board_c = 28.0, circle_c = 40.0;
+  // An infrared panel never heats evenly: the board (and warm circles) are
+  // this much warmer at one long edge than at the other [degC], along a
+  // direction drawn from the seed.
+  double heating_gradient_c = 2.0;
   // Heat spreads in the plywood: the circles' edges are blurred by this
   // (Gaussian sigma on the board [mm]) before the optics blur them again.
   double heat_blur_mm = 1.5;
@@ -78,6 +82,7 @@ class BoardSimulator {
 
  private:
   double temperature(double x, double y) const;  // on the board [degC]
+  cv::Vec2d gradient_direction_;  // of heating_gradient_c, on the board
   BoardOptions board_;
   SimOptions camera_;
   StereoCalibration calibration_;
