@@ -50,14 +50,7 @@ cv::Size parse_grid(const std::string& text) {
 // no IMU; `calib cam-imu` sets the body later), cam1 where R, T put it.
 StereoCalibration with_body_frames(StereoCalibration s) {
   s.left.T_BS = cv::Matx44d::eye();
-  const cv::Matx33d Rt = s.R.t();
-  const cv::Vec3d c = -(Rt * s.T);
-  cv::Matx44d T = cv::Matx44d::eye();
-  for (int r = 0; r < 3; ++r) {
-    for (int k = 0; k < 3; ++k) T(r, k) = Rt(r, k);
-    T(r, 3) = c[r];
-  }
-  s.right.T_BS = T;
+  s.right.T_BS = right_T_BS(s);
   return s;
 }
 

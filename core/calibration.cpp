@@ -560,6 +560,15 @@ void write_euroc_imu(const std::filesystem::path& sensor_yaml, const ImuModel& i
 
 // p_B = T_BS_left p_left and p_B = T_BS_right p_right, so
 // p_right = inv(T_BS_right) * T_BS_left * p_left.
+cv::Matx44d right_T_BS(const StereoCalibration& stereo) {
+  cv::Matx44d left_to_right = cv::Matx44d::eye();  // x_right = R x_left + T
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) left_to_right(r, c) = stereo.R(r, c);
+    left_to_right(r, 3) = stereo.T[r];
+  }
+  return stereo.left.T_BS * left_to_right.inv();
+}
+
 StereoCalibration stereo_from_euroc(const CameraModel& left, const CameraModel& right) {
   validate(left, "EuRoC left camera");
   validate(right, "EuRoC right camera");

@@ -66,6 +66,9 @@ void write_euroc_imu(const std::filesystem::path& sensor_yaml, const ImuModel& i
 
 // The stereo calibration of two EuRoC cameras: R, T from their T_BS.
 StereoCalibration stereo_from_euroc(const CameraModel& left, const CameraModel& right);
+// The other way: the right camera's T_BS that R, T and the left camera's T_BS
+// give, T_BS_right = T_BS_left * inv([R T]) (EuRoC stores only T_BS's).
+cv::Matx44d right_T_BS(const StereoCalibration& stereo);
 
 // OpenCV FileStorage stereo calibration (YAML/XML/JSON by extension) with
 // keys K1 D1 K2 D2 R T and image_width, image_height. The model of each

@@ -790,16 +790,6 @@ void check_increasing(std::optional<TimestampNs>& last, TimestampNs t, const fs:
   last = t;
 }
 
-// The rigid transform x_right = R x_left + T as a 4x4 matrix.
-cv::Matx44d left_to_right(const StereoCalibration& stereo) {
-  cv::Matx44d m = cv::Matx44d::eye();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) m(r, c) = stereo.R(r, c);
-    m(r, 3) = stereo.T[r];
-  }
-  return m;
-}
-
 void write_groundtruth_asl(const fs::path& file, const std::vector<PoseStamped>& poses) {
   std::ofstream out;
   open_for_writing(out, file, kGroundtruthHeader);
@@ -895,9 +885,9 @@ void AslWriter::add_imu(const ImuSample& sample) {
 
 void AslWriter::write_calibration(const StereoCalibration& stereo) {
   // EuRoC stores only each camera's T_BS; R, T are kept by deriving the right
-  // camera's pose from the left one: T_BS_right = T_BS_left * inv(T_right_left).
+  // camera's pose from the left one.
   CameraModel right = stereo.right;
-  right.T_BS = stereo.left.T_BS * left_to_right(stereo).inv();
+  right.T_BS = right_T_BS(stereo);
   write_euroc_camera(impl_->mav0 / "cam0" / "sensor.yaml", stereo.left, "left camera, written by firebot");
   write_euroc_camera(impl_->mav0 / "cam1" / "sensor.yaml", right, "right camera, written by firebot");
 }

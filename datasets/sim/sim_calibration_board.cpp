@@ -310,15 +310,7 @@ void BoardSimulator::write(const fs::path& root, const std::function<void(int, i
   write_opencv_stereo(root / "truth" / "stereo.yaml", calibration_);
   write_euroc_camera(root / "truth" / "cam0_sensor.yaml", calibration_.left, "true left camera (calib-board)");
   StereoCalibration euroc = calibration_;
-  // cam1's T_BS in cam0's frame: p_0 = R^T (p_1 - T).
-  cv::Matx44d T_01 = cv::Matx44d::eye();
-  const cv::Matx33d Rt = calibration_.R.t();
-  const cv::Vec3d c = -(Rt * calibration_.T);
-  for (int r = 0; r < 3; ++r) {
-    for (int k = 0; k < 3; ++k) T_01(r, k) = Rt(r, k);
-    T_01(r, 3) = c[r];
-  }
-  euroc.right.T_BS = T_01;
+  euroc.right.T_BS = right_T_BS(euroc);  // cam0 is the body
   write_euroc_camera(root / "truth" / "cam1_sensor.yaml", euroc.right, "true right camera (calib-board)");
 
   Json frames = Json::array();
