@@ -5,8 +5,10 @@
 #include <iostream>
 
 #include "apps/commands.h"
+#include "core/error.h"
 #include "core/params.h"
 #include "core/progress.h"
+#include "datasets/sim/sim_imu_calibration.h"
 #include "datasets/sim/simulator.h"
 
 namespace firebot::cli {
@@ -21,6 +23,29 @@ struct SimulateArgs {
   bool quiet = false;
 };
 
+// IMU calibration recordings (calib-imu-static, calib-six-position):
+// datasets/sim/sim_imu_calibration.h. They have no frames.
+int run_imu_calibration(const SimulateArgs& args, Json overrides) {
+  if (args.frames >= 0) throw ConfigError("simulate: --frames does not apply to preset '" + args.preset + "'");
+  if (overrides.is_object()) overrides.erase("frames");
+  const sim::ImuCalibSimOptions options = sim::resolve_imu_calibration_options(args.preset, overrides);
+  const auto start = std::chrono::steady_clock::now();
+  std::size_t written = 0;
+  {
+    Progress progress("simulate " + args.preset, sim::imu_calibration_sample_count(options), args.quiet ? 0 : -1);
+    std::size_t reported = 0;
+    written = sim::write_imu_calibration(options, args.out, [&](std::size_t done, std::size_t) {
+      progress.advance(done - reported);
+      reported = done;
+    });
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!args.quiet)
+    std::cout << "simulate: wrote " << written << " IMU samples (" << args.preset << ", " << options.rate_hz
+              << " Hz) and truth.json to " << args.out << " in " << seconds << " s\n";
+  return 0;
+}
+
 int run(const SimulateArgs& args) {
   Json overrides = args.config.empty() ? Json::object() : read_json_file(args.config);
   if (overrides.is_null()) overrides = Json::object();
@@ -28,6 +53,7 @@ int run(const SimulateArgs& args) {
     if (args.seed >= 0) overrides["seed"] = args.seed;
     if (args.frames >= 0) overrides["frames"] = args.frames;
   }
+  if (sim::is_imu_calibration_preset(args.preset)) return run_imu_calibration(args, overrides);
   const sim::SimOptions options = sim::resolve_options(args.preset, overrides);
   const sim::Simulator simulator(options);
   const auto start = std::chrono::steady_clock::now();
@@ -52,7 +78,7 @@ int run(const SimulateArgs& args) {
 void add_simulate_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("simulate", "Write a simulated thermal stereo-inertial garage sequence (ASL layout)");
   auto args = std::make_shared<SimulateArgs>();
-  cmd->add_option("--preset", args->preset, "tiny | garage-cold | garage-warm | garage-hot");
+  cmd->add_option("--preset", args->preset, "tiny | garage-cold | garage-warm | garage-hot | calib-imu-static | calib-six-position");
   cmd->add_option("--out", args->out, "Output sequence folder")->required();
   cmd->add_option("--config", args->config, "JSON file overriding any option (scene.json's \"options\" lists them)");
   cmd->add_option("--seed", args->seed, "Seed of every random choice")->check(CLI::NonNegativeNumber);
