@@ -366,5 +366,20 @@ wait "$slam_pid"
 slam_rc=$?
 [[ $slam_rc -eq 143 ]] && pass "slam: SIGTERM exits 143" || fail "slam: SIGTERM exit $slam_rc: $(cat "$work/int_err")"
 
+# calib imu (issue 17): a short simulated static log (600 s at 100 Hz) and six positions.
+echo '{"duration_s": 600, "rate_hz": 100}' >"$work/imu_static.json"
+echo '{"duration_s": 30, "rate_hz": 100}' >"$work/imu_six.json"
+expect_ok "simulate calib-imu-static" "$firebot" simulate --preset calib-imu-static --config "$work/imu_static.json" --out "$work/imu_static" --quiet
+expect_ok "simulate calib-six-position" "$firebot" simulate --preset calib-six-position --config "$work/imu_six.json" --out "$work/imu_six" --quiet
+expect_ok "calib imu: static log and six positions" "$firebot" calib imu --static "$work/imu_static" --six-position "$work/imu_six" --out "$work/imu_cal"
+json_check "$work/imu_cal/imu_calibration.json" "len(d['axes'])==6 and all(a['noise_density'] is not None for a in d['axes']) and d['defects']==[] and d['six_position']['gyro_scale_determinable']==False" \
+  && [[ -s "$work/imu_cal/imu0/sensor.yaml" && -s "$work/imu_cal/allan.svg" && -s "$work/imu_cal/imu_calibration.md" ]] \
+  && pass "calib imu: json, sensor.yaml, allan.svg and the summary written" || fail "calib imu outputs: $(head -c 300 "$work/imu_cal/imu_calibration.json" 2>/dev/null)"
+echo '{"duraton_s": 600}' >"$work/imu_typo.json"
+expect_error "simulate calib-imu: unknown option lists the valid ones" "duration_s" "$firebot" simulate --preset calib-imu-static --config "$work/imu_typo.json" --out "$work/x"
+expect_error "calib imu: too short log says how long it is and what is needed" "600.0 s long.*at least 3600 s" "$firebot" calib imu --static "$work/imu_static" --min-duration 3600
+rm -r "$work/imu_six/z_down"
+expect_error "calib imu: a missing position is named" "z_down" "$firebot" calib imu --static "$work/imu_static" --six-position "$work/imu_six"
+
 echo "$passes passed, $failures failed"
 [[ $failures -eq 0 ]]
