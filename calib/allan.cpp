@@ -80,6 +80,30 @@ SlopeFit fit_region(const AllanCurve& c, std::pair<std::size_t, std::size_t> run
   return f;
 }
 
+// Least-squares slope of log σ against log τ over [begin, end).
+double free_slope(const AllanCurve& c, std::size_t begin, std::size_t end) {
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  const auto n = static_cast<double>(end - begin);
+  for (std::size_t i = begin; i < end; ++i) {
+    const double x = std::log(c.tau[i]), y = std::log(c.adev[i]);
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+  }
+  return (n * sxy - sx * sy) / (n * sxx - sx * sx);
+}
+
+std::pair<std::size_t, std::size_t> random_walk_run(const AllanCurve& c, std::size_t lowest, double white_density,
+                                                    const FitOptions& o) {
+  const std::size_t end = c.tau.size();
+  std::size_t begin = lowest;
+  while (begin < end && white_density * white_density / c.tau[begin] > 0.1 * c.adev[begin] * c.adev[begin]) ++begin;
+  const auto min_points = static_cast<std::size_t>(std::max(2, o.min_points));
+  if (end - begin < min_points || std::abs(free_slope(c, begin, end) - 0.5) > 2.0 * o.slope_tolerance) return {0, 0};
+  return {begin, end};
+}
+
 }  // namespace
 
 double SlopeFit::line_at(double tau, double slope) const {
@@ -130,17 +154,24 @@ NoiseFit fit_noise(const AllanCurve& c, const FitOptions& options) {
   fit.minimum_tau = c.tau[lowest];
 
   fit.white = fit_region(c, longest_run(slopes, 0, -0.5, options.slope_tolerance), -0.5, 1.0, options.min_points);
-  // The +½ slope lies beyond the curve's minimum (the flat bias-instability part).
-  fit.random_walk =
-      fit_region(c, longest_run(slopes, lowest, 0.5, options.slope_tolerance), 0.5, 3.0, options.min_points);
+  // The +½ slope lies beyond the curve's minimum. Its long clusters are too
+  // noisy for point-to-point slopes, so the range is found from levels:
+  // from the first cluster past the minimum where the fitted white noise is
+  // at most a tenth of the variance (local slope ≥ 0.41 for white + random
+  // walk) to the end, accepted when the range's own fitted slope is within
+  // twice the tolerance of +½ (a flat bias-instability stretch of a real
+  // IMU is refused: no K then, only the bound).
+  if (fit.white.found)
+    fit.random_walk = fit_region(c, random_walk_run(c, lowest, fit.white.value, options), 0.5, 3.0, options.min_points);
 
   // σ² = N²/τ + K²τ/3 + ... ≥ K²τ/3 at every τ: an upper bound on K. Each
-  // point is raised by twice its relative scatter (about 1/√(N/m)), else the
-  // noisiest long clusters would give a "bound" below the true K.
+  // point is raised by three times its relative scatter (about 1/√(N/m)),
+  // else the noisiest long clusters would give a "bound" below the true K
+  // (with twice, a 4 h log of table 2's gyro gave 1.39e-6 for a true 1.54e-6).
   fit.random_walk_bound = HUGE_VAL;
   for (std::size_t i = 0; i < c.tau.size(); ++i) {
     const double clusters = static_cast<double>(c.samples) / static_cast<double>(c.cluster[i]);
-    const double bound = c.adev[i] * std::sqrt(3.0 / c.tau[i]) * (1.0 + 2.0 / std::sqrt(clusters));
+    const double bound = c.adev[i] * std::sqrt(3.0 / c.tau[i]) * (1.0 + 3.0 / std::sqrt(clusters));
     if (bound < fit.random_walk_bound) {
       fit.random_walk_bound = bound;
       fit.bound_tau = c.tau[i];
@@ -150,11 +181,13 @@ NoiseFit fit_noise(const AllanCurve& c, const FitOptions& options) {
     fit.note = "no -1/2 slope found: no white-noise region (quantisation or filtering dominates short clusters?)";
   if (!fit.random_walk.found) {
     if (!fit.note.empty()) fit.note += "; ";
-    fit.note += "no +1/2 slope up to tau = " + std::to_string(c.tau.back()) +
-                " s: the log is too short for the rate random walk (the curve must rise for a decade past its minimum at " +
-                std::to_string(fit.minimum_tau) +
-                " s: record at least ~" + std::to_string(static_cast<long long>(std::ceil(fit.minimum_tau * 100.0 / 60.0))) +
-                " min); K <= the upper bound only";
+    char buf[400];
+    std::snprintf(buf, sizeof buf,
+                  "no clear +1/2 slope up to tau = %.4g s (past the minimum at %.4g s the curve does not rise as "
+                  "sqrt(tau)): the log is too short for this axis's rate random walk; record at least ~%.0f min "
+                  "(a decade past the minimum in a quarter of the log); K is only bounded",
+                  c.tau.back(), fit.minimum_tau, std::ceil(fit.minimum_tau * 40.0 / 60.0));
+    fit.note += buf;
   }
   return fit;
 }

@@ -11,11 +11,14 @@
 //
 // White noise gives σ = N / √τ (slope -½), a bias random walk σ = K √(τ/3)
 // (slope +½). N is read on the fitted -½ line at τ = 1 s, K on the fitted
-// +½ line at τ = 3 s. The fit ranges are where the local log-log slope is
-// within a tolerance of -½ / +½ (the longest such run of cluster sizes).
+// +½ line at τ = 3 s. The -½ range is the longest run of cluster sizes whose
+// local log-log slope is within a tolerance of -½. Past the minimum the long
+// clusters are too noisy for local slopes: the +½ range runs from where the
+// white noise is at most a tenth of σ² (local slope ≥ 0.41) to the end, if
+// its own fitted slope is within twice the tolerance of +½.
 // A log too short to reach the +½ slope gives no K, only an upper bound
-// (σ² ≥ K² τ / 3 at every τ, so K ≤ min σ(τ) √(3/τ), each σ raised by twice
-// its statistical scatter).
+// (σ² ≥ K² τ / 3 at every τ, so K ≤ min σ(τ) √(3/τ), each σ raised by three
+// times its statistical scatter: a statistical bound, not a certain one).
 
 #include <array>
 #include <optional>
