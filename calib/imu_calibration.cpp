@@ -123,8 +123,21 @@ SixPositionResult six_position_from_folder(const fs::path& folder, const std::ar
   r.least_squares_gyro = least_squares_six_position(r.gyro, vertical_earth_rate);
   const double worst_se = std::max({r.thesis_gyro.scale_se[0], r.thesis_gyro.scale_se[1], r.thesis_gyro.scale_se[2]});
   r.gyro_scale_determinable = scale_determinable(worst_se);
-  r.notes.push_back("accelerometer: the reported result is the least-squares T = I + S + M and bias over all six positions "
-                    "(eq. 20's convention: row = measured axis, column = true axis); eqs. 22/24/26 are shown beside it");
+  r.notes.push_back("accelerometer: the reported scale and misalignment are the least-squares T = I + S + M over all six "
+                    "positions (eq. 20's convention: row = measured axis, column = true axis), the reported bias is eq. 22 "
+                    "(second order in a placement tilt; the least-squares bias is first order in it)");
+  // What noise alone would leave as the residual, against what is left.
+  double se_sum = 0.0;
+  for (const auto& se : r.accel.se) se_sum += (se[0] + se[1] + se[2]) / 18.0;
+  if (r.least_squares_accel.residual_rms > 5.0 * se_sum) {
+    char tilt[300];
+    std::snprintf(tilt, sizeof tilt,
+                  "accelerometer: the six positions disagree by %.3g m/s^2 rms, %.0fx what the noise explains: the box "
+                  "was not square on a level table (a tilt of ~%.2f deg); the misalignment includes that tilt",
+                  r.least_squares_accel.residual_rms, r.least_squares_accel.residual_rms / se_sum,
+                  r.least_squares_accel.residual_rms / gravity * 180.0 / M_PI);
+    r.notes.push_back(tilt);
+  }
   r.notes.push_back("gyroscope: the reported bias is eq. 23 (each pair has its axis vertical, so the horizontal Earth rate "
                     "cancels; the six-position mean would keep it)");
   char buf[400];

@@ -53,7 +53,7 @@ Json six_json(const SixPositionResult& s) {
           {"gyro_scale_determinable", s.gyro_scale_determinable},
           {"result",
            {{"accel_T", mat_json(s.least_squares_accel.T)},
-            {"accel_bias", vec_json(s.least_squares_accel.bias)},
+            {"accel_bias", vec_json(s.thesis_accel.bias)},
             {"gyro_bias", vec_json(s.thesis_gyro.bias)},
             {"gyro_scale", s.gyro_scale_determinable ? vec_json(s.thesis_gyro.scale) : Json(nullptr)}}},
           {"notes", s.notes}};
@@ -85,12 +85,12 @@ void matrix_markdown(std::ostringstream& md, const std::string& title, const cv:
 void six_markdown(std::ostringstream& md, const SixPositionResult& s) {
   md << "\n## Six-position calibration (eqs. 20-27)\n\nFolder: `" << s.folder.string() << "`\n\n";
   md << "| | x | y | z |\n|---|---|---|---|\n";
+  md << "| accel bias, eq. 22 [m/s^2] (the result) |" << row3(s.thesis_accel.bias, s.thesis_accel.bias_se) << "\n";
   md << "| accel bias, least squares [m/s^2] |" << row3(s.least_squares_accel.bias, s.least_squares_accel.bias_se) << "\n";
-  md << "| accel bias, eq. 22 [m/s^2] |" << row3(s.thesis_accel.bias, s.thesis_accel.bias_se) << "\n";
   md << "| accel scale S(i,i), eq. 24 |" << row3(s.thesis_accel.scale, s.thesis_accel.scale_se) << "\n";
   md << "| gyro bias, eq. 23 [rad/s] |" << row3(s.thesis_gyro.bias, s.thesis_gyro.bias_se) << "\n";
-  md << "| gyro scale S(i,i), eq. 25 |" << row3(s.thesis_gyro.scale, s.thesis_gyro.scale_se)
-     << (s.gyro_scale_determinable ? "" : " (not determinable)") << "\n";
+  md << "| gyro scale S(i,i), eq. 25" << (s.gyro_scale_determinable ? "" : " (not determinable)") << " |"
+     << row3(s.thesis_gyro.scale, s.thesis_gyro.scale_se) << "\n";
   matrix_markdown(md, "Accelerometer T = I + S + M, least squares (row = measured axis, column = true axis; the result):",
                   s.least_squares_accel.T, s.least_squares_accel.T_se);
   matrix_markdown(md, "Accelerometer misalignment M(i,j), eq. 26 (the thesis's index: axis j read with axis i vertical):",

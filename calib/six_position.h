@@ -14,10 +14,13 @@
 //   convention) and the bias, weighted least squares over all six positions
 //   (18 equations, 12 unknowns), with standard errors and the residual. With
 //   exactly nominal positions its T equals eqs. 24/26 and its bias is the
-//   mean of all six positions (three times the data of eq. 22's pair, and
-//   it does not assume the pair is the one the axis was vertical in); its
-//   residual shows how far the positions disagree with the model (placement,
-//   drift between positions). It is the reported accelerometer result.
+//   mean of all six positions; its residual shows how far the positions
+//   disagree with the model (placement, drift between positions). Its T is
+//   the reported accelerometer scale and misalignment. Its bias is not: in
+//   four of the six positions an axis is horizontal, where a tilt of the box
+//   by ε adds g ε (first order; 0.5° gave 0.01-0.04 m/s² in the simulator),
+//   while eq. 22 uses only the two where the axis is vertical (g (1 - cos ε),
+//   second order). The reported accelerometer bias is therefore eq. 22's.
 //   A placement tilt is indistinguishable from misalignment with six
 //   positions: it enters M at first order and S only at second.
 //

@@ -298,3 +298,26 @@ TEST_CASE("a six-position folder missing a position is refused, naming it", "[ca
   CHECK_THROWS_WITH(six_position_from_folder(dir.path(), {}, 9.81, 5.7e-5, warnings),
                     Contains("y_down") && Contains("no position"));
 }
+
+TEST_CASE("a tilted box: eq. 22's bias stays, the least-squares bias moves, and the output says so", "[calib_imu]") {
+  testing::TempDir dir("calib-imu-tilt");
+  const Json overrides = {{"duration_s", 60.0},
+                          {"rate_hz", 100.0},
+                          {"placement_error_deg", 0.5},
+                          {"accel_bias", {0.05, -0.04, 0.03}}};
+  const sim::ImuCalibSimOptions o = sim::resolve_imu_calibration_options("calib-six-position", overrides);
+  sim::write_imu_calibration(o, dir.path());
+  const Json truth = sim::imu_calibration_truth(o);
+  std::vector<std::string> warnings;
+  const SixPositionResult r = six_position_from_folder(dir.path(), {}, o.gravity_mps2, 5.7e-5, warnings);
+  double worst_ls = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    const double b = truth["accel_bias_mean"][i].get<double>();
+    CHECK(r.thesis_accel.bias[i] == Approx(b).epsilon(0.05));
+    worst_ls = std::max(worst_ls, std::abs(r.least_squares_accel.bias[i] - b) / std::abs(b));
+  }
+  CHECK(worst_ls > 0.05);  // why eq. 22 is the reported bias
+  bool said = false;
+  for (const auto& n : r.notes) said = said || n.find("tilt of ~") != std::string::npos;
+  CHECK(said);
+}
