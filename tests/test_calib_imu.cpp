@@ -170,7 +170,7 @@ TEST_CASE("eqs. 22, 24, 26 on a hand-computed case", "[calib_imu]") {
   CHECK(t.scale_se[0] == Approx(0.01 * std::sqrt(2.0) / 20.0));
 }
 
-TEST_CASE("least squares recovers T and b exactly from consistent readings; eq. 26's M is eq. 20's transpose",
+TEST_CASE("least squares recovers T and b exactly from consistent readings, and eq. 26's M is eq. 20's transpose",
           "[calib_imu]") {
   const cv::Matx33d T(1.01, 0.002, -0.003, 0.004, 0.995, 0.001, -0.002, 0.005, 1.003);
   const cv::Vec3d b(0.05, -0.02, 0.03);
