@@ -9,11 +9,13 @@
 
 #include "calib/allan.h"
 #include "calib/imu_calibration.h"
+#include "calib/imu_calibration_document.h"
 #include "calib/imu_log.h"
 #include "calib/six_position.h"
 #include "core/error.h"
 #include "datasets/sim/sim_imu_calibration.h"
 #include "datasets/sim/sim_random.h"
+#include "reports/allan_plot.h"
 #include "tests/tests_support.h"
 
 using namespace firebot;
@@ -320,4 +322,32 @@ TEST_CASE("a tilted box: eq. 22's bias stays, the least-squares bias moves, and 
   bool said = false;
   for (const auto& n : r.notes) said = said || n.find("tilt of ~") != std::string::npos;
   CHECK(said);
+}
+
+TEST_CASE("calibrate_imu end to end: JSON, Markdown and the Allan plot hold what was computed", "[calib_imu]") {
+  testing::TempDir dir("calib-imu-doc");
+  sim::write_imu_calibration(short_static(600.0, 50.0), dir.path() / "static");
+  sim::write_imu_calibration(
+      sim::resolve_imu_calibration_options("calib-six-position", Json{{"duration_s", 10.0}, {"rate_hz", 50.0}}),
+      dir.path() / "six");
+  ImuCalibrationOptions o;
+  o.static_log = dir.path() / "static";
+  o.six_position_dir = dir.path() / "six";
+  const ImuCalibrationResult r = calibrate_imu(o);
+  CHECK(r.samples == 30001);
+  CHECK(r.rate_hz == Approx(50.0));
+  CHECK(r.model.gyroscope_noise_density == Approx(1.07e-4).epsilon(0.05));
+  CHECK(r.model.accelerometer_noise_density == Approx(4.38e-4).epsilon(0.05));
+  const Json j = to_json(r);
+  REQUIRE(j["axes"].size() == 6);
+  CHECK(j["axes"][3]["noise_density"]["value"].get<double>() == r.channels[3].fit.white.value);
+  CHECK(j["six_position"]["result"]["accel_bias"][0].get<double>() == r.six_position->thesis_accel.bias[0]);
+  const std::string md = to_markdown(r);
+  CHECK_THAT(md, Contains("accel_z") && Contains("Six-position") && Contains("not determinable"));
+  const std::string svg = report::allan_plot_svg(r);
+  CHECK(svg.rfind("<svg", 0) == 0);
+  CHECK(svg.find("</svg>") != std::string::npos);
+  std::size_t curves = 0;
+  for (std::size_t at = svg.find("<polyline"); at != std::string::npos; at = svg.find("<polyline", at + 1)) ++curves;
+  CHECK(curves >= 12);  // six curves and their -1/2 lines
 }
