@@ -5,9 +5,11 @@
 #include <iostream>
 
 #include "apps/commands.h"
+#include "core/error.h"
 #include "core/params.h"
 #include "core/progress.h"
 #include "datasets/sim/sim_calibration_board.h"
+#include "datasets/sim/sim_imu_calibration.h"
 #include "datasets/sim/simulator.h"
 
 namespace firebot::cli {
@@ -22,6 +24,24 @@ struct SimulateArgs {
   bool quiet = false;
 };
 
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Runs `write(progress)` with done/total, rate and ETA on a terminal
+// (silent in logs and with --quiet); returns the seconds it took.
+template <typename Write>
+double write_with_progress(const std::string& label, std::size_t total, bool quiet, Write&& write) {
+  const auto start = std::chrono::steady_clock::now();
+  Progress progress(label, total, quiet ? 0 : -1);
+  std::size_t reported = 0;
+  write([&](std::size_t done) {
+    progress.advance(done - reported);
+    reported = done;
+  });
+  return seconds_since(start);
+}
+
 // The calibration-board recording (datasets/sim/sim_calibration_board.h):
 // its own options, the cameras of another preset.
 int run_calib_board(const SimulateArgs& args, Json overrides) {
@@ -31,20 +51,31 @@ int run_calib_board(const SimulateArgs& args, Json overrides) {
   }
   const sim::BoardOptions board = sim::resolve_board_options(overrides);
   const sim::BoardSimulator simulator(board, sim::resolve_options(board.camera_preset, {{"seed", board.seed}}));
-  const auto start = std::chrono::steady_clock::now();
-  {
-    Progress progress("simulate", static_cast<std::size_t>(simulator.frame_count()), args.quiet ? 0 : -1);
-    std::size_t reported = 0;
-    simulator.write(args.out, [&](int done, int) {
-      progress.advance(static_cast<std::size_t>(done) - reported);
-      reported = static_cast<std::size_t>(done);
-    });
-  }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = write_with_progress(
+      "simulate", static_cast<std::size_t>(simulator.frame_count()), args.quiet, [&](const auto& advance) {
+        simulator.write(args.out, [&](int done, int) { advance(static_cast<std::size_t>(done)); });
+      });
   if (!args.quiet)
     std::cout << "simulate: wrote " << simulator.frame_count() << " board pairs (" << board.columns << "x"
               << board.rows << " asymmetric circle grid, " << board.step_m * 1000 << " mm step) to " << args.out
               << " in " << seconds << " s; the true calibration is in " << args.out << "/truth/\n";
+  return 0;
+}
+
+// IMU calibration recordings (calib-imu-static, calib-six-position):
+// datasets/sim/sim_imu_calibration.h. They have no frames.
+int run_imu_calibration(const SimulateArgs& args, Json overrides) {
+  if (args.frames >= 0) throw ConfigError("simulate: --frames does not apply to preset '" + args.preset + "'");
+  if (overrides.is_object()) overrides.erase("frames");
+  const sim::ImuCalibSimOptions options = sim::resolve_imu_calibration_options(args.preset, overrides);
+  std::size_t written = 0;
+  const double seconds = write_with_progress(
+      "simulate " + args.preset, sim::imu_calibration_sample_count(options), args.quiet, [&](const auto& advance) {
+        written = sim::write_imu_calibration(options, args.out, [&](std::size_t done, std::size_t) { advance(done); });
+      });
+  if (!args.quiet)
+    std::cout << "simulate: wrote " << written << " IMU samples (" << args.preset << ", " << options.rate_hz
+              << " Hz) and truth.json to " << args.out << " in " << seconds << " s\n";
   return 0;
 }
 
@@ -57,19 +88,13 @@ int run(const SimulateArgs& args) {
     if (args.seed >= 0) overrides["seed"] = args.seed;
     if (args.frames >= 0) overrides["frames"] = args.frames;
   }
+  if (sim::is_imu_calibration_preset(args.preset)) return run_imu_calibration(args, overrides);
   const sim::SimOptions options = sim::resolve_options(args.preset, overrides);
   const sim::Simulator simulator(options);
-  const auto start = std::chrono::steady_clock::now();
-  {
-    // done/total, rate and ETA on a terminal; silent in logs and with --quiet.
-    Progress progress("simulate", static_cast<std::size_t>(simulator.frame_count()), args.quiet ? 0 : -1);
-    std::size_t reported = 0;
-    simulator.write(args.out, [&](int done, int) {
-      progress.advance(static_cast<std::size_t>(done) - reported);
-      reported = static_cast<std::size_t>(done);
-    });
-  }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = write_with_progress(
+      "simulate", static_cast<std::size_t>(simulator.frame_count()), args.quiet, [&](const auto& advance) {
+        simulator.write(args.out, [&](int done, int) { advance(static_cast<std::size_t>(done)); });
+      });
   if (!args.quiet)
     std::cout << "simulate: wrote " << simulator.frame_count() << " pairs (" << options.width << "x" << options.height
               << ", heat " << sim::to_string(options.heat) << ", " << simulator.ffc_events().size()
@@ -81,7 +106,9 @@ int run(const SimulateArgs& args) {
 void add_simulate_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("simulate", "Write a simulated thermal stereo-inertial garage sequence (ASL layout)");
   auto args = std::make_shared<SimulateArgs>();
-  cmd->add_option("--preset", args->preset, "tiny | garage-cold | garage-warm | garage-hot | calib-board (a heated circle-grid board, README 'Calibrate your rig')");
+  cmd->add_option("--preset", args->preset,
+                  "tiny | garage-cold | garage-warm | garage-hot; calibration recordings (README 'Calibrate your "
+                  "rig'): calib-board | calib-imu-static | calib-six-position");
   cmd->add_option("--out", args->out, "Output sequence folder")->required();
   cmd->add_option("--config", args->config, "JSON file overriding any option (scene.json's \"options\" lists them)");
   cmd->add_option("--seed", args->seed, "Seed of every random choice")->check(CLI::NonNegativeNumber);
