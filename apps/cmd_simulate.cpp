@@ -52,7 +52,7 @@ int run(const SimulateArgs& args) {
 void add_simulate_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("simulate", "Write a simulated thermal stereo-inertial garage sequence (ASL layout)");
   auto args = std::make_shared<SimulateArgs>();
-  cmd->add_option("--preset", args->preset, "tiny | garage-cold | garage-warm | garage-hot");
+  cmd->add_option("--preset", args->preset, "tiny | garage-cold | garage-warm | garage-hot | calib-rotation (the rig turned by hand in the garage, for calib cam-imu)");
   cmd->add_option("--out", args->out, "Output sequence folder")->required();
   cmd->add_option("--config", args->config, "JSON file overriding any option (scene.json's \"options\" lists them)");
   cmd->add_option("--seed", args->seed, "Seed of every random choice")->check(CLI::NonNegativeNumber);

@@ -19,6 +19,7 @@ Drive drive_from_string(const std::string& s) {
   if (s == "reverse_exit") return Drive::ReverseExit;
   if (s == "clockwise_reverse_exit") return Drive::ClockwiseReverseExit;
   if (s == "turn_exit") return Drive::TurnExit;
+  if (s == "calib_rotation") return Drive::CalibRotation;
   return Drive::Tiny;
 }
 
@@ -58,10 +59,10 @@ const std::map<std::string, Bounds>& option_bounds() {
       {"imu_time_offset_s", {-1.0, 1.0, "IMU stamps lag the true instant by this [s] (sec. 5.2.3)"}},
       {"imu_noise", {{}, {}, "add white noise and bias random walk to the IMU"}},
       {"imu_faulty_axis", {-1.0, 2.0, "-1 or the accelerometer axis that drifts like the defective sensor of sec. 5.2.2"}},
-      {"drive", {{}, {}, "the path", {"tiny", "reverse_exit", "clockwise_reverse_exit", "turn_exit"}}},
+      {"drive", {{}, {}, "the path", {"tiny", "reverse_exit", "clockwise_reverse_exit", "turn_exit", "calib_rotation"}}},
       {"speed_mps", {0.2, 0.8, "cruise speed [m/s]"}},
       {"camera_height_m", {0.1, 2.5, "camera height above the floor [m]"}},
-      {"vibration_deg", {0.0, 2.0, "roll/pitch vibration amplitude [deg]"}},
+      {"vibration_deg", {0.0, 10.0, "roll/pitch vibration amplitude [deg]; drive calib_rotation: the hand's roll/pitch amplitude"}},
       {"stationary_start_s", {0.0, 600.0, "stand still this long [s] before the drive starts (no motion, no vibration)"}},
       {"imu_vibration_mps2", {0.0, 50.0, "high-frequency (23-37 Hz) vibration of the vehicle: acceleration amplitude per axis [m/s^2]"}},
       {"heat_level", {{}, {}, "fire stage, like TSC 1-3", {"cold", "warm", "hot"}}},
@@ -170,11 +171,12 @@ std::string to_string(Drive drive) {
     case Drive::ReverseExit: return "reverse_exit";
     case Drive::ClockwiseReverseExit: return "clockwise_reverse_exit";
     case Drive::TurnExit: return "turn_exit";
+    case Drive::CalibRotation: return "calib_rotation";
     default: return "tiny";
   }
 }
 
-std::vector<std::string> preset_names() { return {"tiny", "garage-cold", "garage-warm", "garage-hot"}; }
+std::vector<std::string> preset_names() { return {"tiny", "garage-cold", "garage-warm", "garage-hot", "calib-rotation"}; }
 
 SimOptions preset_options(const std::string& preset) {
   SimOptions o;
@@ -205,6 +207,18 @@ SimOptions preset_options(const std::string& preset) {
     o.drive = o.heat == HeatLevel::Hot    ? Drive::TurnExit
               : o.heat == HeatLevel::Warm ? Drive::ClockwiseReverseExit
                                           : Drive::ReverseExit;
+    o.frames = 0;
+  } else if (preset == "calib-rotation") {
+    // The recording `firebot calib cam-imu` needs (thesis sec. 4.1.5): the
+    // rig held at one place in the warm garage, facing the central car, a
+    // still start for the gyro bias, then turned by hand about all three
+    // axes for 40 s (sim_trajectory.cpp). Everything else (IMU noise, the
+    // 63 ms IMU lag, the thermal time constant, FFCs) is the garage's.
+    o.heat = HeatLevel::Warm;
+    o.drive = Drive::CalibRotation;
+    o.stationary_start_s = 2.0;
+    o.camera_height_m = 1.2;  // held at chest height
+    o.vibration_deg = 6.0;    // the hand's roll and pitch (0: yaw only, which calib cam-imu refuses)
     o.frames = 0;
   } else {
     std::string names;

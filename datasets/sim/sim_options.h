@@ -1,7 +1,7 @@
 #pragma once
 // Options of the garage simulator: presets and JSON overrides.
 //
-// A preset (tiny, garage-cold, garage-warm, garage-hot) gives a complete set
+// A preset (tiny, garage-cold, garage-warm, garage-hot, calib-rotation) gives a complete set
 // of options; a JSON object may override any of them. The schema is built
 // from the preset, so an unknown key or a value of the wrong type or out of
 // range is a ConfigError that lists the valid names (core/params.h).
@@ -16,7 +16,9 @@
 namespace firebot::sim {
 
 enum class HeatLevel { Cold, Warm, Hot };
-enum class Drive { Tiny, ReverseExit, ClockwiseReverseExit, TurnExit };
+// CalibRotation: standing at one place, the rig is turned by hand about all
+// three axes (`firebot calib cam-imu`, sim_trajectory.cpp).
+enum class Drive { Tiny, ReverseExit, ClockwiseReverseExit, TurnExit, CalibRotation };
 
 struct SimOptions {
   std::string preset = "tiny";
@@ -51,7 +53,7 @@ struct SimOptions {
   Drive drive = Drive::Tiny;
   double speed_mps = 0.6;
   double camera_height_m = 0.5;
-  double vibration_deg = 0.15;
+  double vibration_deg = 0.15;  // Drive::CalibRotation: the hand's roll/pitch amplitude
   // Seconds standing still before the drive starts (IMU initialisation);
   // the drive follows shifted by them.
   double stationary_start_s = 0.0;

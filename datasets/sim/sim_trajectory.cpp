@@ -138,7 +138,8 @@ Trajectory::Trajectory(const SimOptions& options, std::vector<KeyPose> keys)
       stationary_s_(options.stationary_start_s),
       shake_mps2_(options.imu_vibration_mps2),
       height_(options.camera_height_m),
-      vib_rad_(options.vibration_deg * M_PI / 180.0) {
+      vib_rad_(options.vibration_deg * M_PI / 180.0),
+      hand_held_(options.drive == Drive::CalibRotation) {
   if (keys_.size() < 2) throw ConfigError("simulate: a drive needs at least two key poses");
   Rng rng(options.seed ^ 0x7261'6a65'6374ULL);
   for (double& p : phase_) p = rng.uniform(0.0, 2 * M_PI);
@@ -184,11 +185,39 @@ Vibration vibration(double t, double amp, const double* phase) {
   v.ddbob = -bob_amp * w2 * w2 * std::sin(w2 * t + phase[2]);
   return v;
 }
+
+// The hand's roll and pitch (calib_rotation): slower sines than the
+// vibration's (0.3-0.8 Hz, periods of a hand's sway), at frequencies with no
+// common period, so that |omega| over time has one best alignment with the
+// IMU's; times a quintic fade-in over the first kFadeS (zero rate and
+// acceleration at the start). No bob: the hand keeps the camera in place.
+Vibration hand_tilt(double t, double amp, const double* phase) {
+  constexpr double kFadeS = 2.0;
+  const double s = std::clamp(t / kFadeS, 0.0, 1.0);
+  const double fade = s * s * s * (10 - 15 * s + 6 * s * s);
+  const double dfade = t < kFadeS ? 30 * s * s * (1 - s) * (1 - s) / kFadeS : 0.0;
+  const double w1 = 2 * M_PI * 0.37, w2 = 2 * M_PI * 0.83, w3 = 2 * M_PI * 0.29, w4 = 2 * M_PI * 0.61;
+  const double r = 0.6 * std::sin(w1 * t + phase[0]) + 0.4 * std::sin(w2 * t + phase[1]);
+  const double dr = 0.6 * w1 * std::cos(w1 * t + phase[0]) + 0.4 * w2 * std::cos(w2 * t + phase[1]);
+  const double p = 0.7 * std::sin(w3 * t + phase[2]) + 0.3 * std::sin(w4 * t + phase[3]);
+  const double dp = 0.7 * w3 * std::cos(w3 * t + phase[2]) + 0.3 * w4 * std::cos(w4 * t + phase[3]);
+  Vibration v{};
+  v.roll = amp * fade * r;
+  v.droll = amp * (dfade * r + fade * dr);
+  v.pitch = amp * fade * p;
+  v.dpitch = amp * (dfade * p + fade * dp);
+  return v;
+}
+
+// Roll, pitch and their rates: the vibration, or calib_rotation's hand.
+Vibration attitude(bool hand_held, double t, double amp, const double* phase) {
+  return hand_held ? hand_tilt(t, amp, phase) : vibration(t, amp, phase);
+}
 }  // namespace
 
 cv::Vec3d Trajectory::vehicle_omega(double t) const {
   const Planar p = planar(t);
-  const Vibration v = vibration(t, vib_rad_, phase_);
+  const Vibration v = attitude(hand_held_, t, vib_rad_, phase_);
   // Z-Y-X Euler angles (yaw, pitch, roll) to body rates.
   const double cr = std::cos(v.roll), sr = std::sin(v.roll), cp = std::cos(v.pitch), sp = std::sin(v.pitch);
   return {v.droll - p.dyaw * sp, v.dpitch * cr + p.dyaw * cp * sr, p.dyaw * cp * cr - v.dpitch * sr};
@@ -208,7 +237,7 @@ CameraState Trajectory::state(double t) const {
 CameraState Trajectory::drive_state(double t) const {
   t = std::clamp(t, 0.0, drive_duration());
   const Planar p = planar(t);
-  const Vibration v = vibration(t, vib_rad_, phase_);
+  const Vibration v = attitude(hand_held_, t, vib_rad_, phase_);
   CameraState s;
   s.position = {p.x, p.y, height_ + v.bob};
   s.velocity = {p.dx, p.dy, v.dbob};
@@ -242,7 +271,39 @@ CameraState Trajectory::drive_state(double t) const {
   return s;
 }
 
+namespace {
+
+// calib_rotation: standing at (6.0, 7.5), facing the central car 5 m ahead
+// (with the cars at the south wall and the burning one to the right at the
+// sweep's end), the rig turned left and right through irregular angles and
+// durations (quintic segments, resting at each end: a hand's sweep), after
+// the fade-in of the roll and pitch. Irregular, so that |omega| never
+// repeats and its correlation with the IMU's has a single peak. 39.6 s.
+std::vector<KeyPose> calib_rotation_keys() {
+  constexpr double kX = 6.0, kY = 7.5, kFadeS = 2.0;
+  // (yaw relative to facing the car [rad], seconds to get there)
+  const double sweeps[][2] = {{0.40, 2.6},  {-0.35, 3.1}, {0.25, 2.2},  {-0.45, 3.4}, {0.30, 2.5},
+                              {-0.20, 2.0}, {0.45, 3.3},  {-0.30, 2.7}, {0.15, 1.8},  {-0.40, 3.0},
+                              {0.35, 2.9},  {-0.25, 2.3}, {0.40, 3.2},  {0.00, 2.6}};
+  std::vector<KeyPose> keys;
+  KeyPose k;
+  k.x = kX;
+  k.y = kY;
+  keys.push_back(k);
+  k.t = kFadeS;  // yaw rests while roll and pitch fade in
+  keys.push_back(k);
+  for (const auto& sweep : sweeps) {
+    k.t += sweep[1];
+    k.yaw = sweep[0];
+    keys.push_back(k);
+  }
+  return keys;
+}
+
+}  // namespace
+
 Trajectory make_drive(const SimOptions& o) {
+  if (o.drive == Drive::CalibRotation) return Trajectory(o, calib_rotation_keys());
   const double v = o.speed_mps;
   std::vector<Waypoint> w;
   double initial_yaw = 0.0;

@@ -11,6 +11,14 @@
 // With stationary_start_s > 0 the vehicle first stands still (engine off: no
 // vibration either) at the drive's first pose for that long, and the drive
 // follows shifted by it.
+//
+// The calib_rotation drive (`firebot calib cam-imu`) does not drive: the rig
+// stands at one place and is turned by hand, yaw back and forth through key
+// poses, roll and pitch as slow sums of sines of vibration_deg amplitude
+// faded in over the drive's first 2 s, so that the rates start from zero.
+// Rotation about all three axes is the point: the camera-IMU rotation is
+// fixed by rates about two independent axes at least; about one axis only,
+// any rotation about that axis fits as well (calib/procrustes.h).
 
 #include <opencv2/core.hpp>
 #include <vector>
@@ -58,6 +66,7 @@ class Trajectory {
   double shake_mps2_;  // imu_vibration_mps2
   double height_;
   double vib_rad_;
+  bool hand_held_;  // calib_rotation: vib_rad_ is the hand's roll/pitch amplitude
   double phase_[4];
 };
 

@@ -755,6 +755,35 @@ void Simulator::write(const fs::path& root, const std::function<void(int, int)>&
   std::ofstream out(scene_file);
   out << scene_json().dump(2) << '\n';
   if (!out) throw DataError(scene_file, "cannot write");
+  if (options_.drive == Drive::CalibRotation) {
+    const fs::path truth_file = root / "truth.json";
+    std::ofstream truth(truth_file);
+    truth << cam_imu_truth_json().dump(2) << '\n';
+    if (!truth) throw DataError(truth_file, "cannot write");
+  }
+}
+
+Json Simulator::cam_imu_truth_json() const {
+  auto rows = [](const auto& M, int n, int m) {
+    Json j = Json::array();
+    for (int r = 0; r < n; ++r) {
+      Json row = Json::array();
+      for (int c = 0; c < m; ++c) row.push_back(M(r, c));
+      j.push_back(row);
+    }
+    return j;
+  };
+  return {{"what", "camera-IMU truth of this recording (`firebot calib cam-imu` estimates R_cam0_imu and the offset)"},
+          {"R_cam0_imu", rows(R_ci_, 3, 3)},
+          {"t_cam0_imu_m", {t_ci_[0], t_ci_[1], t_ci_[2]}},
+          {"T_BS_cam0", rows(T_imu_cam0(), 4, 4)},
+          {"imu_time_offset_s", options_.imu_time_offset_s},
+          {"thermal_time_constant_ms", options_.thermal_time_constant_ms},
+          {"note",
+           "R_cam0_imu maps IMU axes to cam0 axes (p_cam0 = R p_imu + t, eqs. 52-53); an IMU sample stamped t "
+           "measures the motion at t - imu_time_offset_s; the images lag the scene by about the thermal time "
+           "constant as well, so the offset between image content and IMU stamps is about imu_time_offset_s - "
+           "thermal_time_constant_ms"}};
 }
 
 }  // namespace firebot::sim

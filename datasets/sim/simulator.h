@@ -12,6 +12,8 @@
 //   <out>/groundtruth.tum                  pose of the left camera at the image stamps
 //   <out>/mav0/depth0/data/<t_ns>.png      optional: left depth [mm], uint16
 //   <out>/scene.json                       objects, heat level, FFC events, loop closures
+//   <out>/truth.json                       drive calib_rotation only: the camera-IMU
+//                                          rotation, translation and time offset
 //
 // Everything is a pure function of the options and the seed: per-pixel noise
 // is a hash of (seed, frame, camera, pixel), so any number of threads gives
@@ -112,6 +114,9 @@ class Simulator {
   // Frame pairs (i < j) observing the same place from nearby poses.
   std::vector<std::pair<int, int>> loop_closures() const;
   Json scene_json() const;
+  // What truth.json holds (written for the calib_rotation drive): R_cam0_imu,
+  // t_cam0_imu, cam0's T_BS, imu_time_offset_s, the thermal time constant.
+  Json cam_imu_truth_json() const;
 
   // Writes the whole sequence; `progress(done, total)` after each pair.
   void write(const std::filesystem::path& root, const std::function<void(int, int)>& progress = {}) const;
