@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "slam/gyro_integral.h"
 #include "slam/stereo_camera.h"
 
 namespace firebot::slam {
@@ -15,40 +16,6 @@ namespace {
 // minimum within 1 ms of the true offset (an ideal detector) or at the
 // thermal lag below it (sec. note in README).
 constexpr double kMinContrast = 1.15;
-
-// The gyroscope's integral G(t) = int w dt, exact for rates linear between
-// samples, so that the rotation vector over [a, b] is G(b) - G(a) (small
-// rotations: 50 ms of a 0.5 rad/s turn is 0.025 rad, its second-order term
-// 3e-4 rad, below tracking's noise).
-class GyroIntegral {
- public:
-  explicit GyroIntegral(const std::vector<ImuSample>& imu) : imu_(imu) {
-    integral_.resize(imu.size(), Eigen::Vector3d::Zero());
-    for (std::size_t i = 1; i < imu.size(); ++i) {
-      const double h = ns_to_seconds(imu[i].t_ns - imu[i - 1].t_ns);
-      integral_[i] = integral_[i - 1] + 0.5 * h * (rate(i - 1) + rate(i));
-    }
-  }
-  bool covers(double t_s) const {
-    return !imu_.empty() && t_s >= stamp(0) && t_s <= stamp(imu_.size() - 1);
-  }
-  Eigen::Vector3d at(double t_s) const {
-    // Last sample at or before t.
-    auto it = std::upper_bound(imu_.begin(), imu_.end(), t_s,
-                               [](double t, const ImuSample& s) { return t < ns_to_seconds(s.t_ns); });
-    std::size_t i = static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, (it - imu_.begin()) - 1));
-    if (i + 1 >= imu_.size()) return integral_.back();
-    const double h = stamp(i + 1) - stamp(i), tau = t_s - stamp(i);
-    const Eigen::Vector3d w0 = rate(i), w1 = rate(i + 1);
-    return integral_[i] + w0 * tau + (w1 - w0) * (tau * tau / (2 * h));
-  }
-
- private:
-  double stamp(std::size_t i) const { return ns_to_seconds(imu_[i].t_ns); }
-  Eigen::Vector3d rate(std::size_t i) const { return {imu_[i].gyro[0], imu_[i].gyro[1], imu_[i].gyro[2]}; }
-  const std::vector<ImuSample>& imu_;
-  std::vector<Eigen::Vector3d> integral_;
-};
 
 struct Interval {
   double t0 = 0, t1 = 0;       // camera clock [s]
