@@ -17,6 +17,8 @@ expect_error() {
 expect_ok "firebot --help" "$firebot" --help
 grep -q "agc" "$work/out" && pass "--help lists agc" || fail "--help lists agc"
 for sub in plugins agc calib make-tiny simulate train-freak image-stats realism; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
+expect_ok "firebot calib cam-imu --help" "$firebot" calib cam-imu --help
+grep -q -- "--translation" "$work/out" && pass "calib cam-imu --help lists --translation" || fail "calib cam-imu --help: $(cat "$work/out")"
 # Usage errors (apps/usage.h): one "error:" line naming the word, the nearest
 # valid name, and exit 64, whatever CLI11 would have said.
 rc_of() { "$@" >"$work/out" 2>"$work/err"; echo $?; }
@@ -365,6 +367,34 @@ kill -TERM "$slam_pid" 2>/dev/null
 wait "$slam_pid"
 slam_rc=$?
 [[ $slam_rc -eq 143 ]] && pass "slam: SIGTERM exits 143" || fail "slam: SIGTERM exit $slam_rc: $(cat "$work/int_err")"
+
+# firebot calib cam-imu: a short calib-rotation recording at 320 x 256 with
+# an ideal detector (8 s: 2 s still, 6 s turning); its T_BS against the
+# simulator's truth.json; the new sensor.yaml files load; what it refuses.
+echo '{"width": 320, "height": 256, "fx": 204, "fy": 205, "cx_left": 163, "cy_left": 129, "cx_right": 157.5, "cy_right": 126.5, "thermal_time_constant_ms": 0}' >"$work/rot.json"
+expect_ok "simulate calib-rotation, 160 pairs at 320 x 256" "$firebot" simulate --preset calib-rotation --frames 160 --config "$work/rot.json" --out "$work/rot" --quiet
+expect_ok "calib cam-imu on it" "$firebot" calib cam-imu --dataset "$work/rot" --out "$work/camimu" --quiet
+python3 - "$work/camimu/cam_imu.json" "$work/rot/truth.json" <<'PY' && pass "calib cam-imu: rotation within 1 deg and offset within 5 ms of truth.json" || fail "calib cam-imu: $(head -c 600 "$work/camimu/cam_imu.json")"
+import json, math, sys
+d, t = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+R, T = d['rotation']['R_cam0_imu'], t['R_cam0_imu']
+trace = sum(R[i][j] * T[i][j] for i in range(3) for j in range(3))
+angle = math.degrees(math.acos(max(-1.0, min(1.0, (trace - 1) / 2))))
+ok = angle < 1.0 and abs(d['time_offset']['offset_s'] - t['imu_time_offset_s']) < 0.005
+ok = ok and not d['translation']['estimated'] and abs(d['rotation']['determinant'] - 1) < 1e-9
+sys.exit(0 if ok else 1)
+PY
+for f in cam0/sensor.yaml cam1/sensor.yaml cam_imu.md cam_imu_rates.svg; do
+  [[ -s "$work/camimu/$f" ]] && pass "calib cam-imu wrote $f" || fail "calib cam-imu did not write $f"
+done
+cp -r "$work/rot" "$work/rot_new" && cp "$work/camimu/cam0/sensor.yaml" "$work/rot_new/mav0/cam0/" && cp "$work/camimu/cam1/sensor.yaml" "$work/rot_new/mav0/cam1/"
+expect_ok "calib cam-imu's sensor.yaml files load as a stereo calibration" "$firebot" calib --dataset "$work/rot_new" --out "$work/rot_new.yaml"
+rm -rf "$work/rot_new/mav0/imu0"
+expect_error "calib cam-imu: no IMU" "no IMU samples" "$firebot" calib cam-imu --dataset "$work/rot_new" --out "$work/x" --quiet
+python3 -c "import json,sys; d=json.load(open(sys.argv[1])); d['vibration_deg']=0; json.dump(d,open(sys.argv[1],'w'))" "$work/rot.json"
+expect_ok "simulate calib-rotation about the vertical only" "$firebot" simulate --preset calib-rotation --frames 120 --config "$work/rot.json" --out "$work/yaw" --quiet
+expect_error "calib cam-imu: rotation about one axis is refused" "rotation about one axis only" "$firebot" calib cam-imu --dataset "$work/yaw" --out "$work/x" --quiet
+expect_error "calib cam-imu: a bad --translation" "expected x,y,z" "$firebot" calib cam-imu --dataset "$work/rot" --translation 1,2 --out "$work/x" --quiet
 
 echo "$passes passed, $failures failed"
 [[ $failures -eq 0 ]]
