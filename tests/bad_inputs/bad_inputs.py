@@ -289,6 +289,22 @@ def calib(c):
     return ["calib", "--dataset", c.seq, "--out", c.p("rect.yaml")]
 
 
+def calib_cam_imu(c):
+    return ["calib", "cam-imu", "--dataset", c.seq, "--out", c.p("camimu"), "--quiet"]
+
+
+@case("calib cam-imu on a sequence without IMU samples", 1, "imu0/data.csv: no IMU samples", out="camimu")
+def _(c):
+    c.tiny(); os.remove(c.s("mav0", "imu0", "data.csv"))
+    return calib_cam_imu(c)
+
+
+@case("calib cam-imu on a sequence too short to calibrate", 1, "too few frames", out="camimu")
+def _(c):
+    c.tiny()
+    return calib_cam_imu(c)
+
+
 @case("focal length NaN", 1, "cam0/sensor.yaml", out="rect.yaml")
 def _(c):
     c.tiny(); c.edit_yaml(c.s("mav0", "cam0", "sensor.yaml"), "intrinsics", "[.nan, 100.0, 80.0, 64.0]")
