@@ -148,7 +148,7 @@ TEST_CASE("FFT offset: missing samples (gaps) neither move nor weaken the peak",
   CHECK(p.correlation > 0.99);
 }
 
-TEST_CASE("FFT offset: unrelated signals correlate weakly; series on different grids are refused", "[calib][cam-imu]") {
+TEST_CASE("FFT offset: unrelated signals correlate weakly, and series on different grids are refused", "[calib][cam-imu]") {
   std::mt19937_64 rng(5);
   std::normal_distribution<double> noise(0.0, 1.0);
   UniformSeries a = sampled(0, 0.005, 4000, 0.0), b = a;
