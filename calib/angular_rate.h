@@ -1,6 +1,7 @@
 #pragma once
-// The camera's angular rate from two consecutive orientations (thesis sec.
-// 4.1.5, eqs. 30-33):
+// The camera's angular rate from two orientations (thesis sec. 4.1.5, eqs.
+// 30-33; consecutive frames there, a few frames apart with calib/
+// rate_series.h's window):
 //
 //   Omega_k = 1 / (2 (t_k - t_{k-1})) * theta_k / sin(theta_k) * (A_k - A_k^T)   (30)
 //   theta_k = acos((tr(A_k) - 1) / 2)                                            (32)

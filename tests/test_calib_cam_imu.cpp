@@ -20,6 +20,7 @@
 #include "calib/time_offset_fft.h"
 #include "core/error.h"
 #include "datasets/sim/simulator.h"
+#include "reports/svg_line_chart.h"
 #include "slam/slam_config.h"
 #include "tests/sim_fixtures.h"
 #include "tests/tests_support.h"
@@ -354,3 +355,25 @@ TEST_CASE("cam-imu: end to end on a rendered calib-rotation recording (half reso
 
 }  // namespace
 }  // namespace firebot::calib
+
+namespace firebot::report {
+namespace {
+
+TEST_CASE("line chart SVG: a NaN breaks the line, titles are escaped, one legend entry per series",
+          "[calib][cam-imu][report]") {
+  const LinePanel panel{"a < b", "t", "v", {{"one", {0, 1, 2, 3, 4}, {0, 1, std::nan(""), 3, 4}}, {"two", {0, 1}, {1, 0}}}};
+  const std::string svg = line_chart_svg({panel});
+  auto count = [&](const std::string& what) {
+    std::size_t n = 0;
+    for (auto p = svg.find(what); p != std::string::npos; p = svg.find(what, p + 1)) ++n;
+    return n;
+  };
+  CHECK(count("<polyline") == 3);  // "one" in two pieces, "two" in one
+  CHECK(svg.find("a &lt; b") != std::string::npos);
+  CHECK(svg.find(">one<") != std::string::npos);
+  CHECK(svg.find(">two<") != std::string::npos);
+  CHECK(svg.rfind("</svg>") != std::string::npos);
+}
+
+}  // namespace
+}  // namespace firebot::report
