@@ -108,7 +108,7 @@ void add_simulate_command(CLI::App& app, Action& action) {
   auto args = std::make_shared<SimulateArgs>();
   cmd->add_option("--preset", args->preset,
                   "tiny | garage-cold | garage-warm | garage-hot; calibration recordings (README 'Calibrate your "
-                  "rig'): calib-board | calib-imu-static | calib-six-position");
+                  "rig'): calib-board | calib-imu-static | calib-six-position | calib-rotation");
   cmd->add_option("--out", args->out, "Output sequence folder")->required();
   cmd->add_option("--config", args->config, "JSON file overriding any option (scene.json's \"options\" lists them)");
   cmd->add_option("--seed", args->seed, "Seed of every random choice")->check(CLI::NonNegativeNumber);

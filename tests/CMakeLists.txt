@@ -41,6 +41,10 @@ endforeach()
 add_test(NAME "cli: end to end" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:firebot>)
 set_tests_properties("cli: end to end" PROPERTIES TIMEOUT 300)
 
+# `firebot calib stereo|imu|cam-imu` end to end on simulated calibration recordings.
+add_test(NAME "calib: calibration commands end to end" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/calib_cli_test.sh $<TARGET_FILE:firebot>)
+set_tests_properties("calib: calibration commands end to end" PROPERTIES TIMEOUT 900)
+
 # `firebot import` end to end on bags written by tests/tools/make_test_bags.
 add_executable(make_test_bags tools/make_test_bags.cpp)
 target_link_libraries(make_test_bags PRIVATE firebot_datasets firebot_warnings)

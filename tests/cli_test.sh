@@ -17,7 +17,6 @@ expect_error() {
 expect_ok "firebot --help" "$firebot" --help
 grep -q "agc" "$work/out" && pass "--help lists agc" || fail "--help lists agc"
 for sub in plugins agc calib make-tiny simulate train-freak image-stats realism; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
-expect_ok "firebot calib stereo --help" "$firebot" calib stereo --help
 # Usage errors (apps/usage.h): one "error:" line naming the word, the nearest
 # valid name, and exit 64, whatever CLI11 would have said.
 rc_of() { "$@" >"$work/out" 2>"$work/err"; echo $?; }
@@ -110,14 +109,6 @@ json_check "$work/agc_bad/agc.json" "not d['completed'] and len(d['frames'])==4 
 expect_ok "calib from the tiny dataset" "$firebot" calib --dataset "$work/tiny8" --out "$work/rect.yaml"
 grep -q "P2" "$work/rect.yaml" && pass "rectification written" || fail "rectification written"
 expect_error "calib needs exactly one source" "exactly one" "$firebot" calib --out "$work/r.yaml"
-expect_ok "simulate a short calibration-board recording" "$firebot" simulate --preset calib-board --frames 14 --seed 4 --out "$work/board" --quiet
-[[ -f "$work/board/truth/stereo.yaml" && ! -e "$work/board/mav0/cam0/sensor.yaml" ]] && pass "board truth written, no calibration in mav0" || fail "board truth written, no calibration in mav0"
-expect_ok "calib stereo on the board recording" "$firebot" calib stereo --dataset "$work/board" --out "$work/board_cal" --max-frames 8 --compare "$work/board/truth/stereo.yaml" --quiet
-json_check "$work/board_cal/stereo_calibration.json" "d['result']['held_out_eq19_dy_rms_px'] < 0.5 and len(d['table4']) == 4 and abs(d['result']['versus_reference']['baseline_percent']) < 2" \
-  && pass "calib stereo report: dy, table 4, baseline" || fail "calib stereo report: dy, table 4, baseline"
-expect_ok "the calibrated cameras read back" "$firebot" calib --opencv "$work/board_cal/stereo.yaml" --out "$work/board_rect.yaml"
-expect_error "calib stereo: no board in a garage drive" "was found in none of" "$firebot" calib stereo --dataset "$work/tiny8" --out "$work/nocal" --quiet
-expect_error "calib stereo: a malformed --grid" "is not COLUMNSxROWS" "$firebot" calib stereo --dataset "$work/board" --grid 4by11 --out "$work/nocal" --quiet
 
 expect_ok "simulate tiny, 12 pairs" "$firebot" simulate --preset tiny --frames 12 --out "$work/sim" --quiet
 expect_ok "agc on the simulated sequence" "$firebot" agc --dataset "$work/sim" --out "$work/agc_sim" --quiet --no-images
@@ -375,20 +366,6 @@ wait "$slam_pid"
 slam_rc=$?
 [[ $slam_rc -eq 143 ]] && pass "slam: SIGTERM exits 143" || fail "slam: SIGTERM exit $slam_rc: $(cat "$work/int_err")"
 
-# calib imu (issue 17): a short simulated static log (600 s at 100 Hz) and six positions.
-echo '{"duration_s": 600, "rate_hz": 100}' >"$work/imu_static.json"
-echo '{"duration_s": 30, "rate_hz": 100}' >"$work/imu_six.json"
-expect_ok "simulate calib-imu-static" "$firebot" simulate --preset calib-imu-static --config "$work/imu_static.json" --out "$work/imu_static" --quiet
-expect_ok "simulate calib-six-position" "$firebot" simulate --preset calib-six-position --config "$work/imu_six.json" --out "$work/imu_six" --quiet
-expect_ok "calib imu: static log and six positions" "$firebot" calib imu --static "$work/imu_static" --six-position "$work/imu_six" --out "$work/imu_cal"
-json_check "$work/imu_cal/imu_calibration.json" "len(d['axes'])==6 and all(a['noise_density'] is not None for a in d['axes']) and d['defects']==[] and d['six_position']['gyro_scale_determinable']==False" \
-  && [[ -s "$work/imu_cal/imu0/sensor.yaml" && -s "$work/imu_cal/allan.svg" && -s "$work/imu_cal/imu_calibration.md" ]] \
-  && pass "calib imu: json, sensor.yaml, allan.svg and the summary written" || fail "calib imu outputs: $(head -c 300 "$work/imu_cal/imu_calibration.json" 2>/dev/null)"
-echo '{"duraton_s": 600}' >"$work/imu_typo.json"
-expect_error "simulate calib-imu: unknown option lists the valid ones" "duration_s" "$firebot" simulate --preset calib-imu-static --config "$work/imu_typo.json" --out "$work/x"
-expect_error "calib imu: too short log says how long it is and what is needed" "600.0 s long.*at least 3600 s" "$firebot" calib imu --static "$work/imu_static" --min-duration 3600
-rm -r "$work/imu_six/z_down"
-expect_error "calib imu: a missing position is named" "z_down" "$firebot" calib imu --static "$work/imu_static" --six-position "$work/imu_six"
 
 echo "$passes passed, $failures failed"
 [[ $failures -eq 0 ]]
