@@ -11,11 +11,7 @@
 namespace firebot::report {
 namespace {
 
-std::string num(double v, int decimals) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  return buf;
-}
+std::string num(double v, int decimals) { return format_number(v, decimals); }
 
 std::string matrix_rows(const cv::Matx44d& T, int rows) {
   std::string s;

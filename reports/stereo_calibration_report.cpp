@@ -52,13 +52,7 @@ Json fit_json(const calib::CalibrationFit& f, const std::optional<StereoCalibrat
   return j;
 }
 
-std::string fixed(double value, int decimals) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(decimals);
-  s << value;
-  return s.str();
-}
+std::string fixed(double value, int decimals) { return format_number(value, decimals); }
 
 // The eq. 19 map: one cell per region of the left image, coloured from
 // white (0 px) to red (the largest cell), the value written in each.
