@@ -10,12 +10,7 @@ set -uo pipefail
 firebot=$1
 test_cnn=$2
 here=$(cd "$(dirname "$0")/.." && pwd)
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-failures=0
-passes=0
-pass() { passes=$((passes + 1)); echo "ok   - $1"; }
-fail() { failures=$((failures + 1)); echo "FAIL - $1"; }
+source "$(dirname "$0")/cli_lib.sh"
 step() {  # step NAME CMD...: exit 0, else show its stderr
   local name=$1; shift
   if "$@" >"$work/out" 2>"$work/err"; then pass "$name"; else fail "$name (exit $?): $(tail -5 "$work/err")"; fi
