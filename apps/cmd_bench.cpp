@@ -4,7 +4,8 @@
 //
 // Exit codes: 0 done (and no regression), 1 error (the run file is still
 // written, with "completed": false and the error), 3 regression against the
-// baseline (table on stderr).
+// baseline (table on stderr), 128 + signal when SIGINT/SIGTERM stopped it
+// (the run file written with what was measured, "completed": false).
 
 #include <cstdio>
 #include <fstream>
@@ -13,6 +14,7 @@
 #include <sstream>
 
 #include "apps/commands.h"
+#include "apps/stop_signals.h"
 #include "bench/baseline.h"
 #include "bench/bench_runner.h"
 #include "core/data_paths.h"
@@ -118,7 +120,9 @@ int run(const BenchArgs& args) {
   }
 
   Json run;
+  options.stop_signal = &stop_signal();
   try {
+    StopSignals signals;
     run_benchmark(options, pipelines, run);
   } catch (const std::exception&) {
     if (!run.is_null()) write_json(args.out, run);  // keep what was measured
@@ -126,6 +130,10 @@ int run(const BenchArgs& args) {
     throw;
   }
   write_json(args.out, run);
+  if (const int signal = run.value("interrupted_by_signal", 0)) {
+    std::cerr << "bench: stopped by signal " << signal << "; partial results in " << args.out << '\n';
+    return 128 + signal;
+  }
   if (!args.quiet) {
     print_table(run);
     std::cout << "bench: wrote " << args.out << '\n';
@@ -182,7 +190,7 @@ void add_bench_command(CLI::App& app, Action& action) {
   });
 }
 
-const CommandRegistrar kRegister("bench", add_bench_command);
+const CommandRegistrar kRegisterBench("bench", add_bench_command);
 
 }  // namespace
 }  // namespace firebot::cli

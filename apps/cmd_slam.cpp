@@ -7,12 +7,12 @@
 // 128 + signal when SIGINT/SIGTERM stopped it (outputs written).
 
 #include <cmath>
-#include <csignal>
 #include <cstdio>
 #include <iostream>
 #include <string>
 
 #include "apps/commands.h"
+#include "apps/stop_signals.h"
 #include "core/data_paths.h"
 #include "core/error.h"
 #include "slam/evaluation.h"
@@ -39,29 +39,6 @@ struct SlamArgs {
   std::vector<std::string> blackouts;
   bool update_baseline = false;
   bool quiet = false;
-};
-
-std::atomic<int> g_stop_signal{0};
-extern "C" void on_stop_signal(int signal) { g_stop_signal.store(signal); }
-
-// Installs the handlers for the run and restores the previous ones after.
-class StopSignals {
- public:
-  StopSignals() {
-    g_stop_signal.store(0);
-    struct sigaction action {};
-    action.sa_handler = on_stop_signal;
-    sigemptyset(&action.sa_mask);
-    sigaction(SIGINT, &action, &old_int_);
-    sigaction(SIGTERM, &action, &old_term_);
-  }
-  ~StopSignals() {
-    sigaction(SIGINT, &old_int_, nullptr);
-    sigaction(SIGTERM, &old_term_, nullptr);
-  }
-
- private:
-  struct sigaction old_int_ {}, old_term_ {};
 };
 
 slam::SlamConfig resolve_config(const SlamArgs& args) {
@@ -165,7 +142,7 @@ int run(const SlamArgs& args) {
   options.count = args.frames;
   options.stride = args.stride;
   options.progress = args.quiet ? 0 : -1;
-  options.stop_signal = &g_stop_signal;
+  options.stop_signal = &stop_signal();
   for (const std::string& b : args.blackouts) options.blackouts.push_back(parse_blackout(b));
   options.load_map = args.load_map;
   options.save_map = args.save_map;

@@ -12,6 +12,7 @@
 #include "apps/commands.h"
 #include "apps/usage.h"
 #include "core/error.h"
+#include "core/fault_injection.h"
 #include "core/run_environment.h"
 
 namespace {
@@ -31,6 +32,16 @@ std::string version_text() {
 int usage_error(const std::string& message, const std::string& command) {
   std::cerr << "error: " << message << "; see '" << command << " --help'\n";
   return firebot::cli::kExitUsage;
+}
+
+// A leftover FIREBOT_FAULTS must not pass unnoticed: say what is injected,
+// and refuse a malformed value before any work starts.
+void warn_about_injected_faults() {
+  const auto& faults = firebot::faults::active();
+  if (faults.empty()) return;
+  std::cerr << "warning: " << firebot::faults::kEnvironmentVariable << " is set, injecting:";
+  for (const auto& f : faults) std::cerr << ' ' << firebot::faults::kind_name(f.kind) << '@' << f.pair;
+  std::cerr << '\n';
 }
 
 }  // namespace
@@ -69,6 +80,7 @@ int main(int argc, char** argv) {
     // A test hook for exit code 2, which no correct input can reach: the
     // end-to-end test checks that a bug is reported as one.
     if (std::getenv("FIREBOT_TEST_INTERNAL_ERROR")) throw std::logic_error("FIREBOT_TEST_INTERNAL_ERROR is set");
+    warn_about_injected_faults();
     return action ? action() : kExitOk;
   } catch (const firebot::Error& e) {
     std::cerr << "error: " << e.what() << '\n';

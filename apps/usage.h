@@ -22,7 +22,7 @@ enum ExitCode : int {
   kExitInternalError = 2,  // a bug: any other exception
   kExitRegression = 3,     // `bench` / `slam` against a baseline: a metric got worse
   kExitUsage = 64,         // the command line itself (sysexits' EX_USAGE)
-  // 128 + N: stopped by signal N (130 SIGINT, 143 SIGTERM; `firebot slam`)
+  // 128 + N: stopped by signal N (130 SIGINT, 143 SIGTERM; `firebot slam`, `bench`)
 };
 
 struct UsageCheck {

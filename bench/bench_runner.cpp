@@ -189,6 +189,15 @@ std::string dataset_name(const fs::path& root) {
   return name.empty() ? root.string() : name;
 }
 
+bool stop_requested(const BenchOptions& options) { return options.stop_signal && options.stop_signal->load() != 0; }
+
+// Keeps the pairs that every pipeline finished, so all means cover the same pairs.
+void keep_common_pairs(std::vector<std::vector<FrameRecord>>& records) {
+  std::size_t common = records[0].size();
+  for (const auto& r : records) common = std::min(common, r.size());
+  for (auto& r : records) r.resize(common);
+}
+
 // Loads, preprocesses and rectifies pairs [begin, end) of `indices`; frozen
 // pairs are skipped (and counted) when asked. Never timed.
 std::vector<PreparedPair> prepare_chunk(const AslDataset& dataset, const std::vector<std::size_t>& indices,
@@ -216,7 +225,10 @@ void measure_chunk(const std::vector<std::unique_ptr<Pipeline>>& pipelines, cons
                    std::vector<std::vector<FrameRecord>>& records) {
   auto work = [&](std::size_t first, std::size_t step) {
     for (std::size_t p = first; p < pipelines.size(); p += step)
-      for (const PreparedPair& pair : chunk) records[p].push_back(measure(*pipelines[p], pair, options, truth));
+      for (const PreparedPair& pair : chunk) {
+        if (stop_requested(options)) return;  // the caller keeps the pairs every pipeline finished
+        records[p].push_back(measure(*pipelines[p], pair, options, truth));
+      }
   };
   const auto jobs = static_cast<std::size_t>(std::max(1, options.jobs));
   if (jobs == 1) {
@@ -247,8 +259,9 @@ void add_speed_ratios(Json& results, std::size_t first, const std::string& refer
     results[i]["metrics"]["speed_ratio"] = results[i]["metrics"]["time_ms"]["mean"].get<double>() / reference_ms;
 }
 
-void run_dataset(const fs::path& root, const BenchOptions& options,
-                 const std::vector<std::unique_ptr<Pipeline>>& pipelines, Json& run) {
+// Returns the signal that stopped it (BenchOptions::stop_signal), 0 when it ran through.
+int run_dataset(const fs::path& root, const BenchOptions& options, const std::vector<std::unique_ptr<Pipeline>>& pipelines,
+                Json& run) {
   const AslDataset dataset(root);
   if (!dataset.calibration())
     throw DataError(root, "no camera calibration (mav0/cam0/sensor.yaml, cam1/sensor.yaml): the benchmark needs "
@@ -303,19 +316,26 @@ void run_dataset(const fs::path& root, const BenchOptions& options,
       const auto chunk =
           prepare_chunk(dataset, indices, begin, end, options, preparation, truth, frozen_skipped);
       measure_chunk(pipelines, chunk, options, truth.available() ? &truth : nullptr, records);
+      if (stop_requested(options)) {
+        progress.finish();
+        keep_common_pairs(records);
+        const int signal = options.stop_signal->load();
+        record_results(done, ("stopped by signal " + std::to_string(signal)).c_str());
+        return signal;
+      }
       done = end;
       progress.advance(end - begin);
     }
-  } catch (const Error& e) {
-    // Keep the pairs that every pipeline finished, so all means cover the same pairs.
-    std::size_t common = records[0].size();
-    for (const auto& r : records) common = std::min(common, r.size());
-    for (auto& r : records) r.resize(common);
+  } catch (const std::exception& e) {
+    // Any exception, a plugin's own included: what was measured is kept.
+    progress.finish();
+    keep_common_pairs(records);
     record_results(done, e.what());
     throw;
   }
   progress.finish();
   record_results(done, nullptr);
+  return 0;
 }
 
 }  // namespace
@@ -377,14 +397,23 @@ void run_benchmark(const BenchOptions& options, const std::vector<std::unique_pt
   // The timed part is single-threaded (sec. 4.4.2); restore the setting after.
   const int threads_before = cv::getNumThreads();
   cv::setNumThreads(1);
+  int signal = 0;
   try {
-    for (const fs::path& root : options.datasets) run_dataset(root, options, pipelines, run);
+    for (const fs::path& root : options.datasets) {
+      signal = run_dataset(root, options, pipelines, run);
+      if (signal) break;
+    }
   } catch (const std::exception& e) {
     cv::setNumThreads(threads_before);
     run["error"] = e.what();
     throw;
   }
   cv::setNumThreads(threads_before);
+  run["interrupted_by_signal"] = signal;
+  if (signal) {
+    run["error"] = "stopped by signal " + std::to_string(signal) + " (partial: the datasets listed)";
+    return;
+  }
   run["completed"] = true;
 }
 

@@ -2,6 +2,7 @@
 // `firebot bench`: the thesis benchmark protocol (sec. 4.4) over datasets and
 // pipelines, written as a run file of schema firebot.bench/1 (reports/README.md).
 
+#include <atomic>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -31,12 +32,15 @@ struct BenchOptions {
   std::size_t chunk_pairs = 16;       // pairs preprocessed before the timed loop (memory bound)
   std::string reference_pipeline = "ORB";
   int progress = -1;                  // Progress's enabled flag
+  // Nonzero: stop before the next pair, keep what was measured (the signal number).
+  const std::atomic<int>* stop_signal = nullptr;
 };
 
 // Runs every pipeline on every dataset. `run` is filled as the work goes (the
 // header first, then one result block per finished dataset), so that a caller
 // can still write what was done when an error stops the run: it then has
-// "completed": false and the exception propagates.
+// "completed": false and the exception propagates. A stop signal ends it
+// without an exception: "completed": false, "interrupted_by_signal": N.
 void run_benchmark(const BenchOptions& options, const std::vector<std::unique_ptr<Pipeline>>& pipelines, Json& run);
 
 // The header of a run file: schema, environment, protocol; "completed": false

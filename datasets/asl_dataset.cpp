@@ -14,6 +14,7 @@
 #include <system_error>
 
 #include "core/error.h"
+#include "core/fault_injection.h"
 #include "datasets/png_writer.h"
 
 namespace firebot {
@@ -649,7 +650,7 @@ std::vector<std::size_t> AslDataset::select(const FrameSelection& selection) con
   std::vector<std::size_t> indices;
   for (std::size_t i = selection.first; i < available; i += selection.stride) {
     if (selection.count && indices.size() >= *selection.count) break;
-    indices.push_back(i);
+    if (!faults::at(faults::Kind::Drop, i)) indices.push_back(i);
     if (available - i <= selection.stride) break;  // i + stride would pass the end (no overflow)
   }
   return indices;
@@ -681,8 +682,11 @@ StereoFrame AslDataset::load_pair(std::size_t index) const {
   StereoFrame stereo;
   stereo.t_ns = entry.t_ns;
   stereo.index = index;
-  stereo.left = load_thermal_png(entry.left.file, entry.left.t_ns);
-  stereo.right = load_thermal_png(entry.right.file, entry.right.t_ns);
+  // An injected frozen frame repeats the images of the pair before, with
+  // this pair's timestamps (core/fault_injection.h).
+  const StereoEntry& images = index > 0 && faults::at(faults::Kind::Frozen, index) ? pairs()[index - 1] : entry;
+  stereo.left = load_thermal_png(images.left.file, entry.left.t_ns);
+  stereo.right = load_thermal_png(images.right.file, entry.right.t_ns);
   check_same_size(stereo.left, stereo.right, entry);
   if (calibration_) {
     check_calibrated_size(stereo.left, entry.left.file, calibration_->left);
@@ -699,6 +703,7 @@ StereoFrame AslDataset::load_pair(std::size_t index) const {
   if (stereo.left.source_bit_depth != sequence_bit_depth_)
     throw DataError(entry.left.file, "is " + depth_string(stereo.left.source_bit_depth) + " but the sequence is " +
                                          depth_string(sequence_bit_depth_));
+  faults::on_pair_loaded(stereo);
   return stereo;
 }
 

@@ -3,6 +3,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/fault_injection.h"
 #include "core/registry.h"
 
 namespace firebot {
@@ -50,6 +51,7 @@ Pipeline::Pipeline(const Json& spec, const std::string& where) {
 }
 
 FeatureSet Pipeline::features(const Frame& frame, const DetectOptions& options) const {
+  faults::throw_if_armed(frame, extractor_type_);
   return detect_and_describe(*extractor_, descriptor_.get(), frame, options);
 }
 
@@ -65,6 +67,7 @@ PairFeatures Pipeline::run(const Frame& left, const Frame& right) const {
   // scratch): the order the benchmark has always timed. Interleaving them
   // gives the same features but, measured on SIFT, ~15 % more time in page
   // faults, as the allocator hands large pyramid buffers back and forth.
+  faults::throw_if_armed(left, extractor_type_);
   DetectionScratch left_scratch, right_scratch;
   FeatureSet l{&left, extractor_->detect(left, {}, left_scratch), {}, descriptor_->norm()};
   FeatureSet r{&right, extractor_->detect(right, {}, right_scratch), {}, descriptor_->norm()};

@@ -52,6 +52,9 @@ add_test(NAME "import: bags and folders end to end"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/import_cli_test.sh $<TARGET_FILE:firebot> $<TARGET_FILE:make_test_bags>)
 set_tests_properties("import: bags and folders end to end" PROPERTIES TIMEOUT 300)
 
+# Faults injected into `bench` and `slam` (FIREBOT_FAULTS, core/fault_injection.h).
+add_test(NAME "faults: injected into bench and slam" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fault_injection_test.sh $<TARGET_FILE:firebot>)
+set_tests_properties("faults: injected into bench and slam" PROPERTIES TIMEOUT 600)
 
 # The bad-input catalogue (tests/bad_inputs/README.md): one row per thing a
 # user gets wrong, its exit code and message; under 60 s in Release.
