@@ -6,6 +6,7 @@ option(FIREBOT_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(FIREBOT_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" OFF)
 option(FIREBOT_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(FIREBOT_WERROR "Treat compiler warnings as errors" OFF)
+option(FIREBOT_UNITY "Compile the libraries' sources in batches (CMake unity build): the scripts' builds; OFF recompiles only the edited file" OFF)
 option(FIREBOT_FUZZ "Build the libFuzzer targets of tests/fuzz (clang++-14, libfuzzer-14-dev; see scripts/fuzz.sh)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -24,9 +25,18 @@ if(FIREBOT_WERROR)
   target_compile_options(firebot_warnings INTERFACE -Werror)
 endif()
 
+# UBSan's null and alignment checks instrument every pointer access and
+# doubled the instrumented compile time (apps/cmd_bench.cpp: 13 -> 24 s).
+# They are kept where bytes from files are reinterpreted (core, datasets: the
+# readers and parsers, and the fuzz replays of tests/fuzz); elsewhere ASan
+# still reports a null dereference, and misaligned access comes from casting
+# raw buffers, which is the readers' job. scripts/fuzz.sh keeps every check.
+set(FIREBOT_PARSER_SANITIZE_OPTIONS)
 if(FIREBOT_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=null,alignment -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  set(FIREBOT_PARSER_SANITIZE_OPTIONS -fsanitize=null,alignment)
 endif()
 
 # The fuzz build instruments every library for libFuzzer's coverage and the
@@ -48,6 +58,19 @@ find_package(Threads REQUIRED)
 find_package(Ceres REQUIRED)   # slam/: pose and bundle-adjustment optimisation (libceres-dev)
 find_package(ZLIB REQUIRED)  # datasets/png_writer.cpp (zlib1g-dev, pulled in by libopencv-dev)
 find_package(SQLite3 REQUIRED)  # datasets/import/ros2_bag.cpp (libsqlite3-dev)
+
+# Most of a translation unit's compile time here is the same headers
+# (OpenCV, Eigen, Ceres, nlohmann-json, CLI11), parsed and their inline code
+# generated again for each source file; a unity build does that once per
+# batch of 8 sources (measured in the README, "Development"). Names private
+# to a source file must then be unique within its library: a clash is a
+# compile error naming both files.
+if(FIREBOT_UNITY)
+  set(CMAKE_UNITY_BUILD ON)
+  # 0 puts a whole library into one batch: it finds every name clash at once.
+  set(FIREBOT_UNITY_BATCH 8 CACHE STRING "Sources per unity batch (0: a whole library)")
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE ${FIREBOT_UNITY_BATCH})
+endif()
 
 # ---- layers ------------------------------------------------------------------
 # One library per layer, each linking only the layers below it (DESIGN.md):
@@ -74,6 +97,7 @@ endfunction()
 # frames, calibration and rectification, progress, CPU features.
 file(GLOB FIREBOT_CORE_SOURCES CONFIGURE_DEPENDS core/*.cpp)
 add_library(firebot_core STATIC ${FIREBOT_CORE_SOURCES})
+target_compile_options(firebot_core PRIVATE ${FIREBOT_PARSER_SANITIZE_OPTIONS})
 firebot_layer(firebot_core core core)
 target_link_libraries(firebot_core
   PUBLIC ${OpenCV_LIBS} Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
@@ -94,8 +118,12 @@ set_source_files_properties(core/data_paths.cpp PROPERTIES COMPILE_DEFINITIONS
 file(GLOB FIREBOT_DATASETS_SOURCES CONFIGURE_DEPENDS datasets/*.cpp datasets/sim/*.cpp datasets/import/*.cpp)
 list(REMOVE_ITEM FIREBOT_DATASETS_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/datasets/import/ros1_bag.cpp)
 add_library(firebot_datasets STATIC ${FIREBOT_DATASETS_SOURCES})
+target_compile_options(firebot_datasets PRIVATE ${FIREBOT_PARSER_SANITIZE_OPTIONS})
 firebot_layer(firebot_datasets datasets datasets)
 target_link_libraries(firebot_datasets PUBLIC firebot_core PRIVATE ZLIB::ZLIB SQLite::SQLite3 firebot_warnings)
+# Its writer's Impl holds a type of the file's anonymous namespace, which GCC
+# rejects (-Wsubobject-linkage) once the file is included into a batch.
+set_source_files_properties(datasets/import/ros2_bag.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 # ROS 1 bags (datasets/import/ros1_bag.cpp) through Debian's rosbag_storage.
 # Its generated message headers use std::allocator<void>::rebind, which C++20
@@ -111,6 +139,7 @@ find_path(ROS1_TF2_MSGS_INCLUDE tf2_msgs/TFMessage.h)
 find_path(ROS1_SENSOR_MSGS_INCLUDE sensor_msgs/Image.h)
 add_library(firebot_ros1_objects OBJECT datasets/import/ros1_bag.cpp)
 set_target_properties(firebot_ros1_objects PROPERTIES CXX_STANDARD 17)
+target_compile_options(firebot_ros1_objects PRIVATE ${FIREBOT_PARSER_SANITIZE_OPTIONS})
 target_include_directories(firebot_ros1_objects PRIVATE ${CMAKE_BINARY_DIR}/layers/datasets)
 target_link_libraries(firebot_ros1_objects PRIVATE firebot_core firebot_warnings)
 if(ROS1_FOUND AND ROSBAG_STORAGE_LIBRARY AND ROS1_TF2_MSGS_INCLUDE AND ROS1_SENSOR_MSGS_INCLUDE)

@@ -61,7 +61,7 @@ void add_agc_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const CommandRegistrar kRegister("agc", add_agc_command);
+const CommandRegistrar kRegisterAgc("agc", add_agc_command);
 
 }  // namespace
 }  // namespace firebot::cli

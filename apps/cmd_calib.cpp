@@ -59,7 +59,7 @@ void add_calib_command(CLI::App& app, Action& action) {
   });
 }
 
-const CommandRegistrar kRegister("calib", add_calib_command);
+const CommandRegistrar kRegisterCalib("calib", add_calib_command);
 
 }  // namespace
 }  // namespace firebot::cli

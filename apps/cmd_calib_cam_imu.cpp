@@ -20,6 +20,7 @@
 #include "reports/cam_imu_report.h"
 #include "slam/imu_stream.h"
 #include "slam/slam_config.h"
+#include "slam/point_cloud.h"  // write_file_atomically
 
 namespace firebot::cli {
 namespace {
@@ -51,12 +52,6 @@ Json rows(const cv::Matx44d& T) {
   Json j = Json::array();
   for (int r = 0; r < 4; ++r) j.push_back(Json::array({T(r, 0), T(r, 1), T(r, 2), T(r, 3)}));
   return j;
-}
-
-void write_text(const fs::path& file, const std::string& text) {
-  std::ofstream out(file);
-  out << text;
-  if (!out) throw DataError(file, "cannot write");
 }
 
 // The IMU fit for the calibration, before the long tracking: sorted, finite.
@@ -144,9 +139,9 @@ int run(const CamImuArgs& args) {
   j["T_BS_cam1"] = rows(rep.T_BS_cam1);
   j["tracking"] = {{"lost_frames", track.lost}, {"frozen_frames", track.frozen}, {"seconds", track.seconds}};
   j["total_seconds"] = rep.total_s;
-  write_text(out / "cam_imu.json", j.dump(2) + "\n");
-  write_text(out / "cam_imu.md", report::cam_imu_markdown(result, rep));
-  write_text(out / "cam_imu_rates.svg", report::cam_imu_rates_svg(result));
+  slam::write_file_atomically(out / "cam_imu.json", j.dump(2) + "\n");
+  slam::write_file_atomically(out / "cam_imu.md", report::cam_imu_markdown(result, rep));
+  slam::write_file_atomically(out / "cam_imu_rates.svg", report::cam_imu_rates_svg(result));
   if (!args.quiet) {
     print_result(result);
     std::printf("calib cam-imu: translation not estimated (%s); wrote %s/cam0|cam1/sensor.yaml, cam_imu.json, "
@@ -181,7 +176,7 @@ void add_cam_imu_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const ChildCommandRegistrar kRegister("calib", "cam-imu", add_cam_imu_command);
+const ChildCommandRegistrar kRegisterCalibCamImu("calib", "cam-imu", add_cam_imu_command);
 
 }  // namespace
 }  // namespace firebot::cli

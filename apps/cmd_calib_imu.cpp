@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "reports/allan_plot.h"
+#include "slam/point_cloud.h"  // write_file_atomically
 
 namespace firebot::cli {
 namespace {
@@ -23,22 +24,15 @@ struct CalibImuArgs {
   bool quiet = false;
 };
 
-void write_text(const fs::path& file, const std::string& text) {
-  std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  if (!out) throw DataError(file, "cannot open file for writing");
-  out << text;
-  if (!out) throw DataError(file, "write error");
-}
-
 void write_outputs(const calib::ImuCalibrationResult& r, const fs::path& out) {
   std::error_code ec;
   fs::create_directories(out / "imu0", ec);
   if (ec) throw DataError(out / "imu0", "cannot create folder: " + ec.message());
   write_euroc_imu(out / "imu0" / "sensor.yaml", r.model,
                   "firebot calib imu from " + r.log_file.string() + ": the maximum over the good axes");
-  write_text(out / "allan.svg", report::allan_plot_svg(r));
-  write_text(out / "imu_calibration.json", calib::to_json(r).dump(2) + "\n");
-  write_text(out / "imu_calibration.md", calib::to_markdown(r));
+  slam::write_file_atomically(out / "allan.svg", report::allan_plot_svg(r));
+  slam::write_file_atomically(out / "imu_calibration.json", calib::to_json(r).dump(2) + "\n");
+  slam::write_file_atomically(out / "imu_calibration.md", calib::to_markdown(r));
 }
 
 int run(CalibImuArgs& args) {
@@ -96,7 +90,7 @@ void add_calib_imu_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const ChildCommandRegistrar kRegister("calib", "imu", add_calib_imu_command);
+const ChildCommandRegistrar kRegisterCalibImu("calib", "imu", add_calib_imu_command);
 
 }  // namespace
 }  // namespace firebot::cli

@@ -134,7 +134,7 @@ void add_calib_stereo_command(CLI::App& parent, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const ChildCommandRegistrar kRegister("calib", "stereo", add_calib_stereo_command);
+const ChildCommandRegistrar kRegisterCalibStereo("calib", "stereo", add_calib_stereo_command);
 
 }  // namespace
 }  // namespace firebot::cli

@@ -69,7 +69,7 @@ void add_cnn_patches_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const CommandRegistrar kRegister("cnn-patches", add_cnn_patches_command);
+const CommandRegistrar kRegisterCnnPatches("cnn-patches", add_cnn_patches_command);
 
 }  // namespace
 }  // namespace firebot::cli

@@ -122,7 +122,7 @@ void add_completion_command(CLI::App& app, Action& action) {
   });
 }
 
-const CommandRegistrar kRegister("completion", add_completion_command);
+const CommandRegistrar kRegisterCompletion("completion", add_completion_command);
 
 }  // namespace
 }  // namespace firebot::cli

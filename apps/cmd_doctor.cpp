@@ -219,7 +219,7 @@ void add_doctor_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const CommandRegistrar kRegister("doctor", add_doctor_command);
+const CommandRegistrar kRegisterDoctor("doctor", add_doctor_command);
 
 }  // namespace
 }  // namespace firebot::cli

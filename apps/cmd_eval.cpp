@@ -129,7 +129,7 @@ void add_eval_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const CommandRegistrar kRegister("eval", add_eval_command);
+const CommandRegistrar kRegisterEval("eval", add_eval_command);
 
 }  // namespace
 }  // namespace firebot::cli

@@ -74,7 +74,7 @@ void add_eval_map_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const CommandRegistrar kRegister("eval-map", add_eval_map_command);
+const CommandRegistrar kRegisterEvalMap("eval-map", add_eval_map_command);
 
 }  // namespace
 }  // namespace firebot::cli

@@ -85,7 +85,7 @@ void add_image_stats_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const CommandRegistrar kRegister("image-stats", add_image_stats_command);
+const CommandRegistrar kRegisterImageStats("image-stats", add_image_stats_command);
 
 }  // namespace
 }  // namespace firebot::cli

@@ -87,7 +87,7 @@ int run_import(const CommonArgs& args, const std::string& source, Importer impor
   return 0;
 }
 
-std::string joined(const std::vector<std::string>& parts) {
+std::string space_joined(const std::vector<std::string>& parts) {
   std::string s;
   for (const std::string& p : parts) s += (s.empty() ? "" : " ") + p;
   return s;
@@ -122,7 +122,7 @@ void add_import_command(CLI::App& app, Action& action) {
         print_topics(list_ros1_bags(files));
         return 0;
       }
-      return run_import(*common_bag, "firebot import rosbag " + joined(bag->bags),
+      return run_import(*common_bag, "firebot import rosbag " + space_joined(bag->bags),
                         [&](ImportSink& sink, int progress) { import_ros1_bags(files, bag->topics, sink, progress); });
     };
   });
@@ -170,7 +170,7 @@ void add_import_command(CLI::App& app, Action& action) {
   });
 }
 
-const CommandRegistrar kRegister("import", add_import_command);
+const CommandRegistrar kRegisterImport("import", add_import_command);
 
 }  // namespace
 }  // namespace firebot::cli

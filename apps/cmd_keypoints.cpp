@@ -60,7 +60,7 @@ void add_keypoints_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const CommandRegistrar kRegister("keypoints", add_keypoints_command);
+const CommandRegistrar kRegisterKeypoints("keypoints", add_keypoints_command);
 
 }  // namespace
 }  // namespace firebot::cli

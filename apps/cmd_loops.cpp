@@ -109,7 +109,7 @@ void add_loops_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const CommandRegistrar kRegister("loops", add_loops_command);
+const CommandRegistrar kRegisterLoops("loops", add_loops_command);
 
 }  // namespace
 }  // namespace firebot::cli

@@ -27,7 +27,7 @@ void add_make_tiny_command(CLI::App& app, Action& action) {
   });
 }
 
-const CommandRegistrar kRegister("make-tiny", add_make_tiny_command);
+const CommandRegistrar kRegisterMakeTiny("make-tiny", add_make_tiny_command);
 
 }  // namespace
 }  // namespace firebot::cli

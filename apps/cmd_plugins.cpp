@@ -50,7 +50,7 @@ void add_plugins_command(CLI::App& app, Action& action) {
   });
 }
 
-const CommandRegistrar kRegister("plugins", add_plugins_command);
+const CommandRegistrar kRegisterPlugins("plugins", add_plugins_command);
 
 }  // namespace
 }  // namespace firebot::cli

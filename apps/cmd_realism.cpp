@@ -11,6 +11,7 @@
 #include "core/data_paths.h"
 #include "core/error.h"
 #include "reports/realism_document.h"
+#include "slam/point_cloud.h"  // write_file_atomically
 
 namespace firebot::cli {
 namespace {
@@ -24,12 +25,6 @@ struct RealismArgs {
   report::RealismTolerances tolerances;
   bool quiet = false;
 };
-
-void write_text(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  if (!out) throw DataError(path, "cannot write");
-}
 
 int run(const RealismArgs& args) {
   std::vector<report::RunFile> runs;
@@ -45,8 +40,8 @@ int run(const RealismArgs& args) {
   const auto comparison = report::compare_with_thesis(report::merge_runs(runs), thesis, args.tolerances);
   const std::string markdown = report::realism_markdown(comparison, inputs);
   if (!args.quiet) std::cout << markdown;
-  if (!args.markdown.empty()) write_text(args.markdown, markdown);
-  if (!args.json.empty()) write_text(args.json, report::realism_json(comparison, inputs).dump(1) + "\n");
+  if (!args.markdown.empty()) slam::write_file_atomically(args.markdown, markdown);
+  if (!args.json.empty()) slam::write_file_atomically(args.json, report::realism_json(comparison, inputs).dump(1) + "\n");
   return 0;
 }
 
@@ -72,7 +67,7 @@ void add_realism_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const CommandRegistrar kRegister("realism", add_realism_command);
+const CommandRegistrar kRegisterRealism("realism", add_realism_command);
 
 }  // namespace
 }  // namespace firebot::cli

@@ -48,7 +48,7 @@ void add_report_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const CommandRegistrar kRegister("report", add_report_command);
+const CommandRegistrar kRegisterReport("report", add_report_command);
 
 }  // namespace
 }  // namespace firebot::cli

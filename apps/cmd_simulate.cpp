@@ -24,10 +24,6 @@ struct SimulateArgs {
   bool quiet = false;
 };
 
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
 // Runs `write(progress)` with done/total, rate and ETA on a terminal
 // (silent in logs and with --quiet); returns the seconds it took.
 template <typename Write>
@@ -117,7 +113,7 @@ void add_simulate_command(CLI::App& app, Action& action) {
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 
-const CommandRegistrar kRegister("simulate", add_simulate_command);
+const CommandRegistrar kRegisterSimulate("simulate", add_simulate_command);
 
 }  // namespace
 }  // namespace firebot::cli

@@ -120,7 +120,7 @@ void add_train_freak_command(CLI::App& app, Action& action) {
   });
 }
 
-const CommandRegistrar kRegister("train-freak", add_train_freak_command);
+const CommandRegistrar kRegisterTrainFreak("train-freak", add_train_freak_command);
 
 }  // namespace
 }  // namespace firebot::cli

@@ -113,7 +113,7 @@ void add_vocab_command(CLI::App& app, Action& action) {
   add_info(*cmd, action);
 }
 
-const CommandRegistrar kRegister("vocab", add_vocab_command);
+const CommandRegistrar kRegisterVocab("vocab", add_vocab_command);
 
 }  // namespace
 }  // namespace firebot::cli

@@ -20,7 +20,7 @@ const CLI::App* find_subcommand(const CLI::App& app, const std::string& name) {
   return nullptr;
 }
 
-std::string joined(const std::vector<std::string>& names) {
+std::string comma_joined(const std::vector<std::string>& names) {
   std::string text;
   for (const auto& n : names) text += (text.empty() ? "" : ", ") + n;
   return text;
@@ -81,7 +81,7 @@ UsageCheck check_usage(const CLI::App& app, const std::vector<std::string>& args
       const std::string suggestion = did_you_mean(arg, names);
       const std::string where = current == &app ? "" : " of '" + check.command + "'";
       check.error = "unknown command '" + arg + "'" + where +
-                    (suggestion.empty() ? " (commands: " + joined(names) + ")" : suggestion);
+                    (suggestion.empty() ? " (commands: " + comma_joined(names) + ")" : suggestion);
       return check;
     }
   }

@@ -7,16 +7,13 @@
 #include "calib/imu_log.h"
 #include "core/calibration_formats.h"
 #include "core/error.h"
+#include "core/progress.h"  // seconds_since
 
 namespace firebot::calib {
 namespace fs = std::filesystem;
 namespace {
 
 const std::array<std::string, 6> kPositions = {"x_up", "x_down", "y_up", "y_down", "z_up", "z_down"};
-
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 void check_long_enough(const ImuLog& log, double min_duration_s) {
   if (log.size() < 2 || log.duration_s() < min_duration_s) {

@@ -7,6 +7,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "core/error.h"
+#include "core/progress.h"  // seconds_since
 #include "datasets/asl_dataset.h"
 #include "datasets/sim/sim_parallel.h"
 
@@ -15,10 +16,6 @@ namespace fs = std::filesystem;
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
-
 int distortion_flags(const std::string& distortion) {
   if (distortion == "k2") return cv::CALIB_FIX_K3;
   if (distortion == "k3") return 0;

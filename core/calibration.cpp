@@ -126,17 +126,6 @@ void check_intrinsics(const CameraModel& camera, const std::string& what) {
   }
 }
 
-// Inverse of a rigid transform without a general 4x4 inversion:
-// [R t]^-1 = [R^T, -R^T t].
-cv::Matx44d rigid_inverse(const cv::Matx44d& T) {
-  const cv::Matx33d Rt = T.get_minor<3, 3>(0, 0).t();
-  const cv::Vec3d t(T(0, 3), T(1, 3), T(2, 3));
-  const cv::Vec3d ti = -(Rt * t);
-  return cv::Matx44d(Rt(0, 0), Rt(0, 1), Rt(0, 2), ti[0],  //
-                     Rt(1, 0), Rt(1, 1), Rt(1, 2), ti[1],  //
-                     Rt(2, 0), Rt(2, 1), Rt(2, 2), ti[2],  //
-                     0.0, 0.0, 0.0, 1.0);
-}
 
 // ---------------------------------------------------------------------------
 // EuRoC sensor.yaml reading
@@ -427,6 +416,17 @@ cv::Mat remap_with(const cv::Mat& image, bool is_mask, const cv::Mat& map1, cons
 }
 
 }  // namespace
+
+// Without a general 4x4 inversion: [R t]^-1 = [R^T, -R^T t].
+cv::Matx44d rigid_inverse(const cv::Matx44d& T) {
+  const cv::Matx33d Rt = T.get_minor<3, 3>(0, 0).t();
+  const cv::Vec3d t(T(0, 3), T(1, 3), T(2, 3));
+  const cv::Vec3d ti = -(Rt * t);
+  return cv::Matx44d(Rt(0, 0), Rt(0, 1), Rt(0, 2), ti[0],  //
+                     Rt(1, 0), Rt(1, 1), Rt(1, 2), ti[1],  //
+                     Rt(2, 0), Rt(2, 1), Rt(2, 2), ti[2],  //
+                     0.0, 0.0, 0.0, 1.0);
+}
 
 // ---------------------------------------------------------------------------
 // validate

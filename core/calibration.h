@@ -64,6 +64,9 @@ void write_euroc_camera(const std::filesystem::path& sensor_yaml, const CameraMo
 void write_euroc_imu(const std::filesystem::path& sensor_yaml, const ImuModel& imu,
                      const std::string& comment = "");
 
+// The inverse of a rigid transform [R t; 0 1].
+cv::Matx44d rigid_inverse(const cv::Matx44d& T);
+
 // The stereo calibration of two EuRoC cameras: R, T from their T_BS.
 StereoCalibration stereo_from_euroc(const CameraModel& left, const CameraModel& right);
 // The other way: the right camera's T_BS that R, T and the left camera's T_BS

@@ -115,15 +115,6 @@ cv::Matx44d kalibr_matrix(const cv::FileNode& node, const fs::path& file, const 
   return T;
 }
 
-cv::Matx44d rigid_inverse(const cv::Matx44d& T) {
-  const cv::Matx33d R(T(0, 0), T(0, 1), T(0, 2), T(1, 0), T(1, 1), T(1, 2), T(2, 0), T(2, 1), T(2, 2));
-  const cv::Vec3d t(T(0, 3), T(1, 3), T(2, 3));
-  const cv::Matx33d Rt = R.t();
-  const cv::Vec3d ti = -(Rt * t);
-  return cv::Matx44d(Rt(0, 0), Rt(0, 1), Rt(0, 2), ti[0], Rt(1, 0), Rt(1, 1), Rt(1, 2), ti[1], Rt(2, 0), Rt(2, 1),
-                     Rt(2, 2), ti[2], 0, 0, 0, 1);
-}
-
 CameraModel kalibr_camera(const cv::FileNode& cam, const fs::path& file, const std::string& name) {
   if (!cam.isMap()) throw DataError(file, "key '" + name + "': expected a camera block");
   const std::string prefix = name + ".";

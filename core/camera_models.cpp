@@ -17,7 +17,7 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-[[noreturn]] void invalid(const std::string& what, const std::string& problem) {
+[[noreturn]] void invalid_model(const std::string& what, const std::string& problem) {
   throw CalibrationError(what + ": " + problem);
 }
 
@@ -145,7 +145,7 @@ std::string describe_distortion_models() {
 std::string canonical_distortion_model(std::string_view name, const std::string& what) {
   const DistortionModelInfo* model = find_distortion_model(name);
   if (model == nullptr) {
-    invalid(what, "distortion_model '" + std::string(name) + "' is unknown; known models: " +
+    invalid_model(what, "distortion_model '" + std::string(name) + "' is unknown; known models: " +
                       describe_distortion_models());
   }
   return std::string(model->name);
@@ -168,13 +168,13 @@ void validate_distortion(std::string_view model_name, const std::vector<double>&
     for (const DistortionModelInfo& other : distortion_models()) {
       if (takes(other, n)) others += (others.empty() ? "" : ", ") + std::string(other.name);
     }
-    invalid(what, "distortion has " + std::to_string(n) + " coefficients, but distortion model '" +
+    invalid_model(what, "distortion has " + std::to_string(n) + " coefficients, but distortion model '" +
                       std::string(model->name) + "' takes " + counts_text(model->counts) + " (" +
                       std::string(model->coefficients) + ")" +
                       (others.empty() ? "" : "; " + std::to_string(n) + " coefficients fit: " + others));
   }
   for (const double d : coefficients) {
-    if (!std::isfinite(d)) invalid(what, "distortion has non-finite values");
+    if (!std::isfinite(d)) invalid_model(what, "distortion has non-finite values");
   }
 }
 
@@ -246,7 +246,7 @@ void stereo_rectify(const StereoCalibration& stereo, double alpha, cv::Matx33d& 
   const DistortionModelInfo& left = model_of(stereo.left);
   const DistortionModelInfo& right = model_of(stereo.right);
   if (left.family != right.family) {
-    invalid("stereo calibration",
+    invalid_model("stereo calibration",
             "the left camera's distortion model '" + std::string(left.name) + "' and the right camera's '" +
                 std::string(right.name) +
                 "' cannot be rectified together: OpenCV rectifies two cameras of the OpenCV models "
@@ -261,7 +261,7 @@ void stereo_rectify(const StereoCalibration& stereo, double alpha, cv::Matx33d& 
   cv::Rodrigues(-0.5 * rvec, half);
   const cv::Vec3d t = half * stereo.T;
   if (std::abs(t[1]) > std::abs(t[0])) {
-    invalid("stereo calibration", "the cameras are displaced vertically; only side-by-side "
+    invalid_model("stereo calibration", "the cameras are displaced vertically; only side-by-side "
                                   "stereo is supported");
   }
   const cv::Size size = stereo.left.resolution;

@@ -13,6 +13,11 @@
 
 namespace firebot {
 
+// Seconds of steady-clock time since `start` (the timings the runs report).
+inline double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
 class Progress {
  public:
   // enabled: -1 = auto (redraw on a terminal, log lines otherwise), 0 = off,

@@ -4,16 +4,13 @@
 #include <system_error>
 
 #include "core/error.h"
+#include "core/progress.h"  // seconds_since
 #include "core/run_environment.h"
 #include "places/vocabulary_header.h"
 
 namespace firebot::places {
 namespace fs = std::filesystem;
 namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 // The descriptors of every stride-th usable left image of one dataset,
 // appended to `images`; returns the frozen images skipped.

@@ -11,7 +11,7 @@ namespace firebot::report {
 namespace {
 
 constexpr double kPanelW = 520, kPanelH = 380, kLeft = 70, kTop = 40, kPlotW = 420, kPlotH = 290;
-const char* kColours[3] = {"#d62728", "#2ca02c", "#1f77b4"};
+const char* kAxisColours[3] = {"#d62728", "#2ca02c", "#1f77b4"};
 
 // Decade-aligned log range of the positive values.
 struct LogRange {
@@ -100,13 +100,13 @@ void panel(std::ostringstream& svg, const calib::ImuCalibrationResult& r, std::s
       << kPlotW << "\" height=\"" << kPlotH << "\"/></clipPath><g clip-path=\"url(#clip" << sensor << ")\">\n";
   for (std::size_t a = 0; a < 3; ++a) {
     const calib::ChannelNoise& ch = r.channels[3 * sensor + a];
-    polyline(svg, p, ch.curve.tau, ch.curve.adev, kColours[a], "stroke-width=\"2\"");
+    polyline(svg, p, ch.curve.tau, ch.curve.adev, kAxisColours[a], "stroke-width=\"2\"");
     if (ch.fit.white.found)
-      slope_line(svg, p, ch.fit.white.value, 1.0, -0.5, ch.fit.white.tau_from / 3, ch.fit.white.tau_to * 3, kColours[a],
+      slope_line(svg, p, ch.fit.white.value, 1.0, -0.5, ch.fit.white.tau_from / 3, ch.fit.white.tau_to * 3, kAxisColours[a],
                  "6,3");
     if (ch.fit.random_walk.found)
       slope_line(svg, p, ch.fit.random_walk.value, 3.0, 0.5, ch.fit.random_walk.tau_from / 3,
-                 ch.fit.random_walk.tau_to * 3, kColours[a], "6,3");
+                 ch.fit.random_walk.tau_to * 3, kAxisColours[a], "6,3");
   }
   if (r.datasheet) {
     const calib::SensorSpec& s = (*r.datasheet)[sensor];
@@ -117,7 +117,7 @@ void panel(std::ostringstream& svg, const calib::ImuCalibrationResult& r, std::s
   // Legend.
   for (std::size_t a = 0; a < 3; ++a)
     svg << "<text x=\"" << fmt(x0 + kLeft + 8) << "\" y=\"" << kTop + 16 + 14 * static_cast<double>(a)
-        << "\" font-size=\"11\" fill=\"" << kColours[a] << "\">" << xml_escape(r.channels[3 * sensor + a].name)
+        << "\" font-size=\"11\" fill=\"" << kAxisColours[a] << "\">" << xml_escape(r.channels[3 * sensor + a].name)
         << "</text>\n";
   svg << "<text x=\"" << fmt(x0 + kLeft + 8) << "\" y=\"" << kTop + 58 << "\" font-size=\"10\" fill=\"#444\">"
       << "dashed: fitted -1/2, +1/2 lines" << (r.datasheet ? "; dotted: datasheet" : "") << "</text>\n";

@@ -9,7 +9,7 @@
 namespace firebot::report {
 namespace {
 
-std::string format(const char* pattern, double value) {
+std::string format_with(const char* pattern, double value) {
   char text[48];
   std::snprintf(text, sizeof text, pattern, value);
   return text;
@@ -39,18 +39,18 @@ std::string dataset_section(const DatasetComparison& d, const RealismTolerances&
   md << table_row(header) << table_rule(header.size(), 1);
   for (const auto& r : d.rows) {
     const auto rate = [](double ours, double thesis) {
-      return std::vector<std::string>{format("%.3f", ours), format("%.3f", thesis), format("%+.3f", ours - thesis)};
+      return std::vector<std::string>{format_with("%.3f", ours), format_with("%.3f", thesis), format_with("%+.3f", ours - thesis)};
     };
-    std::vector<std::string> cells = {r.pipeline + (r.cnn ? " (CNN)" : ""), format("%.0f", r.ours.keypoints),
-                                      format("%.0f", r.thesis.keypoints),
-                                      format("%+.0f %%", 100.0 * (r.ours.keypoints / r.thesis.keypoints - 1.0))};
+    std::vector<std::string> cells = {r.pipeline + (r.cnn ? " (CNN)" : ""), format_with("%.0f", r.ours.keypoints),
+                                      format_with("%.0f", r.thesis.keypoints),
+                                      format_with("%+.0f %%", 100.0 * (r.ours.keypoints / r.thesis.keypoints - 1.0))};
     for (const auto& part : {rate(r.ours.match_rate, r.thesis.match_rate), rate(r.ours.recall, r.thesis.recall),
                              rate(r.ours.efficiency, r.thesis.efficiency)})
       cells.insert(cells.end(), part.begin(), part.end());
     md << table_row(cells);
   }
-  md << "\n- rows with recall and match rate within ±" << format("%.2f", tol.rate_abs) << ": " << d.rates_within
-     << " of " << d.rows.size() << "\n- keypoints within ±" << format("%.0f", 100.0 * tol.keypoints_rel)
+  md << "\n- rows with recall and match rate within ±" << format_with("%.2f", tol.rate_abs) << ": " << d.rates_within
+     << " of " << d.rows.size() << "\n- keypoints within ±" << format_with("%.0f", 100.0 * tol.keypoints_rel)
      << " %: " << d.keypoints_within << " of " << d.rows.size() << "\n";
   auto list = [&md](const char* label, const std::vector<std::string>& names) {
     if (names.empty()) return;
@@ -79,8 +79,8 @@ std::string stat_cell(const Json& stats, const char* key, const char* pattern, d
   if (!stats.is_object() || !stats.contains(key)) return "-";
   const Json& s = stats.at(key);
   if (!s.is_object() || !s.contains("mean") || !s.at("mean").is_number()) return "-";
-  std::string cell = format(pattern, scale * s.at("mean").get<double>());
-  if (s.contains("std") && s.at("std").is_number()) cell += " ± " + format(pattern, scale * s.at("std").get<double>());
+  std::string cell = format_with(pattern, scale * s.at("mean").get<double>());
+  if (s.contains("std") && s.at("std").is_number()) cell += " ± " + format_with(pattern, scale * s.at("std").get<double>());
   return cell;
 }
 

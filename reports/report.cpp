@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "reports/scoring.h"
 #include "reports/svg_plot.h"
+#include "slam/point_cloud.h"  // write_file_atomically
 
 namespace firebot::report {
 namespace {
@@ -777,13 +778,6 @@ std::string render_markdown(const Document& doc) {
   return out.str();
 }
 
-void write_file(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  out.close();
-  if (!out) throw DataError(path, "cannot write the report");
-}
-
 }  // namespace
 
 ReportFiles write_report(const std::vector<RunFile>& runs, const std::filesystem::path& out_dir) {
@@ -801,10 +795,10 @@ ReportFiles write_report(const std::vector<RunFile>& runs, const std::vector<Sla
   std::filesystem::create_directories(out_dir, ec);
   if (ec || !std::filesystem::is_directory(out_dir)) throw DataError(out_dir, "cannot create the output folder");
   ReportFiles files{out_dir / "report.md", out_dir / "report.html"};
-  write_file(files.markdown, render_markdown(doc));
-  write_file(files.html, render_html(doc));
+  slam::write_file_atomically(files.markdown, render_markdown(doc));
+  slam::write_file_atomically(files.html, render_html(doc));
   for (const Block& b : doc)
-    if (b.kind == Block::Kind::Svg) write_file(out_dir / b.file, b.svg + "\n");
+    if (b.kind == Block::Kind::Svg) slam::write_file_atomically(out_dir / b.file, b.svg + "\n");
   return files;
 }
 

@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "reports/svg_plot.h"
+#include "slam/point_cloud.h"  // write_file_atomically
 
 namespace firebot::report {
 namespace fs = std::filesystem;
@@ -115,12 +116,6 @@ std::string significant(double value) {
   return s.str();
 }
 
-void write_file(const fs::path& file, const std::string& text) {
-  std::ofstream out(file);
-  out << text;
-  if (!out) throw DataError(file, "cannot write");
-}
-
 }  // namespace
 
 Json stereo_calibration_json(const calib::StereoCalibrationResult& r, const calib::StereoCalibrationOptions& o,
@@ -166,9 +161,9 @@ void write_stereo_calibration_report(const fs::path& out, const calib::StereoCal
                                      const calib::StereoCalibrationOptions& o,
                                      const std::optional<StereoCalibration>& reference) {
   const Json j = stereo_calibration_json(r, o, reference);
-  write_file(out / "stereo_calibration.json", j.dump(2) + "\n");
-  write_file(out / "row_error_map.svg", row_error_svg(r.result.held_out_rows, r.image_size));
-  write_file(out / "coverage.svg", coverage_svg(r, o));
+  slam::write_file_atomically(out / "stereo_calibration.json", j.dump(2) + "\n");
+  slam::write_file_atomically(out / "row_error_map.svg", row_error_svg(r.result.held_out_rows, r.image_size));
+  slam::write_file_atomically(out / "coverage.svg", coverage_svg(r, o));
 
   std::ostringstream md;
   const auto& f = r.result;
@@ -218,7 +213,7 @@ void write_stereo_calibration_report(const fs::path& out, const calib::StereoCal
           "the reprojection RMS of this column, so compare the trend between settings, not the values.\n\n";
   }
   md << "## Where the rows disagree\n\n![eq. 19 per region](row_error_map.svg)\n\n![fitted views](coverage.svg)\n";
-  write_file(out / "stereo_calibration.md", md.str());
+  slam::write_file_atomically(out / "stereo_calibration.md", md.str());
 }
 
 }  // namespace firebot::report

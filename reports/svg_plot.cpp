@@ -15,21 +15,6 @@ constexpr double kPlotHeight = 300;  // px of the value axis
 constexpr double kValueSpace = 56;   // px kept free for the vertical value labels beyond the bars
 constexpr double kCharWidth = 6.6;   // px per character at 12 px (a generous average)
 
-std::string px(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.1f", v);
-  return buf;
-}
-
-// 1, 2 or 5 times a power of ten, close to range / 5: round tick values.
-double nice_step(double range) {
-  const double raw = range / 5.0;
-  const double power = std::pow(10.0, std::floor(std::log10(raw)));
-  const double f = raw / power;
-  const double nice = f <= 1.0 ? 1.0 : f <= 2.0 ? 2.0 : f <= 5.0 ? 5.0 : 10.0;
-  return nice * power;
-}
-
 struct Axis {
   double lo = 0, hi = 1, step = 0.2;
   int decimals = 1;
@@ -77,6 +62,20 @@ std::vector<LegendItem> layout_legend(const BarChart& chart, double x0, double y
 }
 
 }  // namespace
+
+std::string svg_px(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", v);
+  return buf;
+}
+
+double nice_step(double range) {
+  const double raw = range / 5.0;
+  const double power = std::pow(10.0, std::floor(std::log10(raw)));
+  const double f = raw / power;
+  const double nice = f <= 1.0 ? 1.0 : f <= 2.0 ? 2.0 : f <= 5.0 ? 5.0 : 10.0;
+  return nice * power;
+}
 
 std::string xml_escape(const std::string& text) {
   std::string out;
@@ -141,35 +140,35 @@ std::string bar_chart_svg(const BarChart& chart) {
   const double height = labels_top + label_reach + 24;
 
   std::ostringstream svg;
-  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" role=\"img\" width=\"" << px(width) << "\" height=\"" << px(height)
-      << "\" viewBox=\"0 0 " << px(width) << ' ' << px(height) << "\" font-family=\"sans-serif\" font-size=\"12\">\n";
+  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" role=\"img\" width=\"" << svg_px(width) << "\" height=\"" << svg_px(height)
+      << "\" viewBox=\"0 0 " << svg_px(width) << ' ' << svg_px(height) << "\" font-family=\"sans-serif\" font-size=\"12\">\n";
   svg << "<title>" << xml_escape(chart.title) << "</title>\n";
-  svg << "<rect x=\"0\" y=\"0\" width=\"" << px(width) << "\" height=\"" << px(height)
+  svg << "<rect x=\"0\" y=\"0\" width=\"" << svg_px(width) << "\" height=\"" << svg_px(height)
       << "\" fill=\"#ffffff\"></rect>\n";
-  svg << "<text x=\"" << px(left) << "\" y=\"22\" font-size=\"15\" font-weight=\"bold\">" << xml_escape(chart.title)
+  svg << "<text x=\"" << svg_px(left) << "\" y=\"22\" font-size=\"15\" font-weight=\"bold\">" << xml_escape(chart.title)
       << "</text>\n";
 
   // Legend.
   for (std::size_t s = 0; s < chart.series.size(); ++s) {
     const LegendItem& item = legend[s];
-    svg << "<rect x=\"" << px(item.x) << "\" y=\"" << px(item.y - 10) << "\" width=\"14\" height=\"12\" fill=\""
-        << kColours[s % 8] << "\"></rect><text x=\"" << px(item.x + 20) << "\" y=\"" << px(item.y) << "\">"
+    svg << "<rect x=\"" << svg_px(item.x) << "\" y=\"" << svg_px(item.y - 10) << "\" width=\"14\" height=\"12\" fill=\""
+        << kColours[s % 8] << "\"></rect><text x=\"" << svg_px(item.x + 20) << "\" y=\"" << svg_px(item.y) << "\">"
         << xml_escape(chart.series[s].name) << "</text>\n";
   }
 
   // Value axis: grid lines, tick labels, its name; the zero line darker.
   for (double v = axis.lo; v <= axis.hi + axis.step * 1e-6; v += axis.step) {
     const double y = y_of(v);
-    svg << "<line x1=\"" << px(left) << "\" y1=\"" << px(y) << "\" x2=\"" << px(left + plot_w) << "\" y2=\"" << px(y)
-        << "\" stroke=\"#dddddd\"></line><text x=\"" << px(left - 6) << "\" y=\"" << px(y + 4)
+    svg << "<line x1=\"" << svg_px(left) << "\" y1=\"" << svg_px(y) << "\" x2=\"" << svg_px(left + plot_w) << "\" y2=\"" << svg_px(y)
+        << "\" stroke=\"#dddddd\"></line><text x=\"" << svg_px(left - 6) << "\" y=\"" << svg_px(y + 4)
         << "\" text-anchor=\"end\">" << format_number(v, axis.decimals) << "</text>\n";
   }
-  svg << "<line x1=\"" << px(left) << "\" y1=\"" << px(y_of(0)) << "\" x2=\"" << px(left + plot_w) << "\" y2=\""
-      << px(y_of(0)) << "\" stroke=\"#333333\"></line>\n";
-  svg << "<line x1=\"" << px(left) << "\" y1=\"" << px(plot_top) << "\" x2=\"" << px(left) << "\" y2=\""
-      << px(plot_bottom) << "\" stroke=\"#333333\"></line>\n";
+  svg << "<line x1=\"" << svg_px(left) << "\" y1=\"" << svg_px(y_of(0)) << "\" x2=\"" << svg_px(left + plot_w) << "\" y2=\""
+      << svg_px(y_of(0)) << "\" stroke=\"#333333\"></line>\n";
+  svg << "<line x1=\"" << svg_px(left) << "\" y1=\"" << svg_px(plot_top) << "\" x2=\"" << svg_px(left) << "\" y2=\""
+      << svg_px(plot_bottom) << "\" stroke=\"#333333\"></line>\n";
   const double mid = (plot_top + plot_bottom) / 2;
-  svg << "<text transform=\"translate(16," << px(mid) << ") rotate(-90)\" text-anchor=\"middle\">"
+  svg << "<text transform=\"translate(16," << svg_px(mid) << ") rotate(-90)\" text-anchor=\"middle\">"
       << xml_escape(chart.y_label) << "</text>\n";
 
   // Bars with a tooltip first, then all value labels, so that no bar hides a
@@ -191,8 +190,8 @@ std::string bar_chart_svg(const BarChart& chart) {
       if (!v) continue;
       const double y0 = y_of(0), y1 = y_of(*v);
       const double top = std::min(y0, y1), h = std::max(std::abs(y1 - y0), 0.5);
-      svg << "<rect x=\"" << px(bar_x(g, s) + 1) << "\" y=\"" << px(top) << "\" width=\"" << px(bar_w - 2)
-          << "\" height=\"" << px(h) << "\" fill=\"" << kColours[s % 8] << "\"><title>" << xml_escape(chart.groups[g])
+      svg << "<rect x=\"" << svg_px(bar_x(g, s) + 1) << "\" y=\"" << svg_px(top) << "\" width=\"" << svg_px(bar_w - 2)
+          << "\" height=\"" << svg_px(h) << "\" fill=\"" << kColours[s % 8] << "\"><title>" << xml_escape(chart.groups[g])
           << ", " << xml_escape(chart.series[s].name) << ": " << xml_escape(label_of(v)) << "</title></rect>\n";
     }
   for (std::size_t g = 0; g < chart.groups.size(); ++g) {
@@ -202,15 +201,15 @@ std::string bar_chart_svg(const BarChart& chart) {
       // for "n/a", from the zero line), down for negative ones.
       const bool up = !v || *v >= 0;
       const double y = v ? y_of(*v) : y_of(0);
-      svg << "<text transform=\"translate(" << px(bar_x(g, s) + bar_w / 2 + 3.5) << ',' << px(up ? y - 3 : y + 3)
+      svg << "<text transform=\"translate(" << svg_px(bar_x(g, s) + bar_w / 2 + 3.5) << ',' << svg_px(up ? y - 3 : y + 3)
           << ") rotate(-90)\" text-anchor=\"" << (up ? "start" : "end") << "\" font-size=\"10\""
           << (v ? "" : " fill=\"#777777\"") << '>' << xml_escape(label_of(v)) << "</text>\n";
     }
     const double label_x = bar_x(g, 0) + static_cast<double>(n_series) * bar_w / 2;
-    svg << "<text transform=\"translate(" << px(label_x) << ',' << px(labels_top + 10)
+    svg << "<text transform=\"translate(" << svg_px(label_x) << ',' << svg_px(labels_top + 10)
         << ") rotate(-45)\" text-anchor=\"end\">" << xml_escape(chart.groups[g]) << "</text>\n";
   }
-  if (chart.groups.empty()) svg << "<text x=\"" << px(left + 12) << "\" y=\"" << px(mid) << "\">no data</text>\n";
+  if (chart.groups.empty()) svg << "<text x=\"" << svg_px(left + 12) << "\" y=\"" << svg_px(mid) << "\">no data</text>\n";
   svg << "</svg>\n";
   return svg.str();
 }

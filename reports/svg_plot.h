@@ -33,6 +33,12 @@ std::string markdown_cell(const std::string& text);
 // `value` with `decimals` digits after the point ("-" when none).
 std::string format_number(std::optional<double> value, int decimals);
 
+// A coordinate for an SVG attribute: one decimal ("12.5").
+std::string svg_px(double v);
+
+// 1, 2 or 5 times a power of ten, close to range / 5: round tick steps.
+double nice_step(double range);
+
 // One <svg> element, sized to the number of bars.
 std::string bar_chart_svg(const BarChart& chart);
 

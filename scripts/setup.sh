@@ -34,5 +34,7 @@ fi
 
 if [[ "${1:-}" == "--no-build" ]]; then exit 0; fi
 
-cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DFIREBOT_WERROR=ON -DFIREBOT_BUILD_BENCHMARKS=ON >/dev/null
+# Unity batches (CMakeLists.txt, FIREBOT_UNITY) for a fresh build; a developer
+# who edits one file at a time may reconfigure with -DFIREBOT_UNITY=OFF.
+cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DFIREBOT_WERROR=ON -DFIREBOT_BUILD_BENCHMARKS=ON -DFIREBOT_UNITY=ON >/dev/null
 cmake --build build/release -j"$(nproc)"

@@ -1,3 +1,6 @@
+# Each test executable and fuzz replay has its own few sources: no unity batches.
+set(CMAKE_UNITY_BUILD OFF)
+
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
@@ -18,11 +21,27 @@ target_link_libraries(firebot_test_support PUBLIC firebot_reports PRIVATE firebo
 # missing at PATH" (tests/reference_data.h; under CI it fails instead): ctest
 # then lists it as skipped, not passed.
 file(GLOB FIREBOT_TEST_SOURCES CONFIGURE_DEPENDS test_*.cpp)
+# The headers every test parses (Catch2, OpenCV, nlohmann-json: about 4 s of
+# each test's compile) are precompiled once, by the first test, and the others
+# reuse that header (they share every compile flag).
+set(test_pch_owner "")
 foreach(test_source ${FIREBOT_TEST_SOURCES})
   get_filename_component(test_name ${test_source} NAME_WE)
   add_executable(${test_name} ${test_source})
   target_link_libraries(${test_name} PRIVATE firebot_plugins firebot_test_support firebot_catch_main firebot_warnings)
   target_compile_definitions(${test_name} PRIVATE FIREBOT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  # A test that includes Ceres first and then undefines glog's CHECK for
+  # Catch's (test_imu_factors.cpp) cannot take Catch from the precompiled header.
+  file(READ ${test_source} test_text)
+  string(FIND "${test_text}" "#undef CHECK" undefines_check)
+  if(NOT undefines_check EQUAL -1)
+    # no precompiled header
+  elseif(test_pch_owner STREQUAL "")
+    target_precompile_headers(${test_name} PRIVATE <catch2/catch.hpp> <opencv2/core.hpp> <nlohmann/json.hpp>)
+    set(test_pch_owner ${test_name})
+  else()
+    target_precompile_headers(${test_name} REUSE_FROM ${test_pch_owner})
+  endif()
   # A test name with ";" is cut in two by the discovery (a CMake list), and
 # Catch exits 0 when a name matches nothing: FAIL_REGULAR_EXPRESSION makes
 # such a test fail instead of passing without running.

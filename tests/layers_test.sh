@@ -17,8 +17,13 @@ command_for() {
   python3 - "$build/compile_commands.json" "$1" "$work" <<'PY'
 import json, shlex, sys
 entries, layer, work = json.load(open(sys.argv[1])), sys.argv[2], sys.argv[3]
+# A unity build (FIREBOT_UNITY) lists its batches, CMakeFiles/firebot_<layer>.dir/Unity/unity_N_cxx.cxx.
+# The plugins' folders (features/plugins/...) are the library firebot_plugins.
+target = "plugins" if layer.startswith("features/plugins") else layer
+def of_layer(f):
+    return (f.endswith(".cpp") and f.rsplit("/", 1)[0].endswith("/" + layer)) or f"/firebot_{target}.dir/Unity/" in f
 for e in entries:
-    if e["file"].endswith(".cpp") and e["file"].rsplit("/", 1)[0].endswith("/" + layer):
+    if of_layer(e["file"]):
         args = shlex.split(e["command"])
         out = [a for a in args if a not in (e["file"],)]
         if "-o" in out:

@@ -528,7 +528,7 @@ TEST_CASE("rectify_left/right keep the size and masks mark pixels without a sour
     const cv::Mat mask = rect.rectify_left(all_usable, true);
     REQUIRE(mask.size() == rect.size);
     // Nearest neighbour: only 0 and 255, no interpolated grey.
-    CHECK(cv::countNonZero(mask != 0 & mask != 255) == 0);
+    CHECK(cv::countNonZero((mask != 0) & (mask != 255)) == 0);
     // Each rectified pixel is 0 exactly when the maps fall outside the raw
     // image (pixels within 1 px of the raw border are left out of the check).
     cv::Mat map_x, map_y;

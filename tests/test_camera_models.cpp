@@ -458,7 +458,7 @@ TEST_CASE("camera models: rectify_frame and masks work with a fisheye pair", "[c
     const Rectification tight = build_rectification(s, 0.0);
     CHECK(rect.P1(0, 0) < tight.P1(0, 0));  // zoomed out
     const cv::Mat mask = rect.rectify_right(cv::Mat(512, 640, CV_8UC1, cv::Scalar(255)), true);
-    CHECK(cv::countNonZero(mask != 0 & mask != 255) == 0);
+    CHECK(cv::countNonZero((mask != 0) & (mask != 255)) == 0);
     CHECK(cv::countNonZero(mask == 0) > 1000);
   }
   SECTION("images keep size and type; alpha -1 works") {

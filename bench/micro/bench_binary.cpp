@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 
+#include "bench/micro/bench_frames.h"
 #include "features/features.h"
 #include "core/registry.h"
 #include "features/hamming.h"
@@ -20,6 +21,7 @@
 
 namespace {
 
+using firebot::microbench::random_binary_descriptors;
 using firebot::Descriptor;
 using firebot::Registry;
 
@@ -46,18 +48,11 @@ BENCHMARK(BM_Brief64_Describe1000)->Unit(benchmark::kMillisecond);
 void BM_Freak_Describe1000(benchmark::State& state) { describe_1000(state, "freak", firebot::Json::object()); }
 BENCHMARK(BM_Freak_Describe1000)->Unit(benchmark::kMillisecond);
 
-cv::Mat random_descriptors(int rows, unsigned seed) {
-  cv::Mat descriptors(rows, 64, CV_8UC1);
-  cv::RNG rng(seed);
-  rng.fill(descriptors, cv::RNG::UNIFORM, 0, 256);
-  return descriptors;
-}
-
 void BM_BruteForceMatcher_Hamming1500x1500(benchmark::State& state) {
   cv::setNumThreads(1);
   firebot::FeatureSet left, right;
-  left.descriptors = random_descriptors(1500, 1);
-  right.descriptors = random_descriptors(1500, 2);
+  left.descriptors = random_binary_descriptors(1500, 1);
+  right.descriptors = random_binary_descriptors(1500, 2);
   left.norm = right.norm = firebot::DescriptorNorm::Hamming;
   const auto matcher = Registry<firebot::Matcher>::instance().create("bruteforce", {{"crossCheck", true}});
   std::size_t matches = 0;
@@ -72,7 +67,7 @@ BENCHMARK(BM_BruteForceMatcher_Hamming1500x1500)->Unit(benchmark::kMillisecond);
 
 void BM_PopcountMatcher_Hamming1500x1500(benchmark::State& state) {
   cv::setNumThreads(1);
-  const cv::Mat query = random_descriptors(1500, 1), train = random_descriptors(1500, 2);
+  const cv::Mat query = random_binary_descriptors(1500, 1), train = random_binary_descriptors(1500, 2);
   std::size_t matches = 0;
   for (auto _ : state) {
     const auto result = firebot::binary::match_hamming(query, train, true);

@@ -11,6 +11,7 @@
 
 #include <benchmark/benchmark.h>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 
 #include "core/frame.h"
@@ -33,6 +34,14 @@ inline void set_keypoint_counters(benchmark::State& state, std::size_t keypoints
   state.counters["keypoints"] = static_cast<double>(keypoints);
   state.counters["s_per_1000kp"] = benchmark::Counter(
       static_cast<double>(keypoints) / 1000.0, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
+// `rows` uniformly random 64-byte binary descriptors (matchers, vocabularies).
+inline cv::Mat random_binary_descriptors(int rows, std::uint64_t seed) {
+  cv::Mat descriptors(rows, 64, CV_8UC1);
+  cv::RNG rng(seed);
+  rng.fill(descriptors, cv::RNG::UNIFORM, 0, 256);
+  return descriptors;
 }
 
 }  // namespace firebot::microbench

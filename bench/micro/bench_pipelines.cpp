@@ -71,7 +71,7 @@ std::string benchmark_name(const std::string& combination) {
 
 // Runs before main (benchmark_main): reads the config and registers one
 // benchmark per combination and image; a broken config registers one that fails.
-const bool kRegistered = [] {
+const bool kRegisteredPipelines = [] {
   const std::string file = FIREBOT_SOURCE_DIR "/configs/thesis.json";
   try {
     std::ifstream in(file);

@@ -17,21 +17,16 @@
 #include <filesystem>
 #include <opencv2/core.hpp>
 
+#include "bench/micro/bench_frames.h"
 #include "places/bow_database.h"
 #include "places/vocabulary.h"
 
 namespace {
 
+using firebot::microbench::random_binary_descriptors;
 using firebot::places::BowDatabase;
 using firebot::places::BowVector;
 using firebot::places::Vocabulary;
-
-cv::Mat random_descriptors(int rows, std::uint64_t seed) {
-  cv::RNG rng(seed);
-  cv::Mat m(rows, 64, CV_8U);
-  rng.fill(m, cv::RNG::UNIFORM, 0, 256);
-  return m;
-}
 
 const Vocabulary& vocabulary() {
   static const Vocabulary v = [] {
@@ -43,7 +38,7 @@ const Vocabulary& vocabulary() {
     info.norm = firebot::DescriptorNorm::Hamming;
     info.pipeline_name = "random";
     std::vector<cv::Mat> images;
-    for (int i = 0; i < 200; ++i) images.push_back(random_descriptors(1000, 100 + static_cast<std::uint64_t>(i)));
+    for (int i = 0; i < 200; ++i) images.push_back(random_binary_descriptors(1000, 100 + static_cast<std::uint64_t>(i)));
     return Vocabulary::train(images, info, {});
   }();
   return v;
@@ -52,7 +47,7 @@ const Vocabulary& vocabulary() {
 void BM_Vocabulary_Transform1500(benchmark::State& state) {
   cv::setNumThreads(1);
   const Vocabulary& v = vocabulary();
-  const cv::Mat descriptors = random_descriptors(1500, 7);
+  const cv::Mat descriptors = random_binary_descriptors(1500, 7);
   firebot::places::FeatureVector direct;
   for (auto _ : state) {
     BowVector bow = v.transform(descriptors, direct, 2);
@@ -69,7 +64,7 @@ void BM_BowDatabase_Query5000Keyframes(benchmark::State& state) {
     std::vector<BowVector> out;
     // 1000 distinct keyframes, each entered 5 times: the postings are as
     // long as with 5000 keyframes, the set-up 5x shorter.
-    for (int i = 0; i < 1000; ++i) out.push_back(v.transform(random_descriptors(1500, 5000 + static_cast<std::uint64_t>(i))));
+    for (int i = 0; i < 1000; ++i) out.push_back(v.transform(random_binary_descriptors(1500, 5000 + static_cast<std::uint64_t>(i))));
     return out;
   }();
   BowDatabase db(v);

@@ -54,7 +54,7 @@ void describe(benchmark::State& state, const char* descriptor_name, const char* 
   state.counters["described"] = static_cast<double>(descriptors.rows);
 }
 
-const bool kRegistered = [] {
+const bool kRegisteredPlugins = [] {
   const std::pair<const char*, BenchImage> images[] = {{"textured", BenchImage::Textured},
                                                        {"garage_hot", BenchImage::GarageHot}};
   for (const char* name :

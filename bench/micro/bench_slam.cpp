@@ -355,7 +355,7 @@ void BM_Slam_PoseOptimisation(benchmark::State& state) {
 }
 
 // Registered at start, one per pipeline (names with '-' are no identifiers).
-const bool kRegistered = [] {
+const bool kRegisteredSlam = [] {
   for (const char* name : {"SURF-BRIEF", "ORB-BRIEF", "ORB", "GFTT-BRIEF"})
     benchmark::RegisterBenchmark((std::string("BM_Slam_FrontendPair/") + name).c_str(),
                                  [name](benchmark::State& state) { frontend_pair(state, name); })

@@ -20,7 +20,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr double kGravity = 9.81;
-constexpr int kTile = 16;  // pixels per side of a culling tile
+constexpr int kCullTile = 16;  // pixels per side of a culling tile
 // The time constant's smear: the motion is computed every kMotionGrid
 // pixels (it varies smoothly but for depth edges), over kMotionSpans time
 // constants (the kernel's tail beyond holds exp(-5) = 0.7 % of its weight),
@@ -127,7 +127,7 @@ Simulator::Simulator(SimOptions options)
       }
   }
   // Undistorted rays of every pixel, and the vignetting (cos^4-like falloff).
-  const int tiles_x = (o.width + kTile - 1) / kTile, tiles_y = (o.height + kTile - 1) / kTile;
+  const int tiles_x = (o.width + kCullTile - 1) / kCullTile, tiles_y = (o.height + kCullTile - 1) / kCullTile;
   parallel_for(2, o.threads, [&](int cam) {
     {
       const CameraModel& c = cam == 0 ? calibration_.left : calibration_.right;
@@ -152,7 +152,7 @@ Simulator::Simulator(SimOptions options)
           float_rays_[cam].length[i] = static_cast<float>(std::sqrt(r[0] * r[0] + r[1] * r[1] + 1.0));
           const double rr = std::hypot(x - c.K(0, 2), y - c.K(1, 2)) / corner;
           vignetting_[cam][i] = static_cast<float>((cam == 0 ? o.vignetting_counts : o.right_vignetting_counts) * rr * rr);
-          cv::Vec4f& b = tile_bounds_[cam][static_cast<std::size_t>((y / kTile) * tiles_x + x / kTile)];
+          cv::Vec4f& b = tile_bounds_[cam][static_cast<std::size_t>((y / kCullTile) * tiles_x + x / kCullTile)];
           // Rounded outwards so that float bounds still contain every ray.
           b[0] = std::min(b[0], std::nextafter(static_cast<float>(r[0]), std::numeric_limits<float>::lowest()));
           b[1] = std::max(b[1], std::nextafter(static_cast<float>(r[0]), std::numeric_limits<float>::max()));
@@ -364,10 +364,10 @@ void Simulator::render_scene_band(const FrameView& view, Shading shading, cv::Ma
   const cv::Vec3d& C = view.C;
   const std::vector<double>& rays = rays_[camera];
   std::vector<int> candidates;
-  const int tiles_x = (o.width + kTile - 1) / kTile;
-  const int y0 = band * kTile, y1 = std::min(o.height, y0 + kTile);
+  const int tiles_x = (o.width + kCullTile - 1) / kCullTile;
+  const int y0 = band * kCullTile, y1 = std::min(o.height, y0 + kCullTile);
   for (int tx = 0; tx < tiles_x; ++tx) {
-    const int x0 = tx * kTile, x1 = std::min(o.width, x0 + kTile);
+    const int x0 = tx * kCullTile, x1 = std::min(o.width, x0 + kCullTile);
     tile_candidates(camera, view.objects, band * tiles_x + tx, candidates);
     for (int y = y0; y < y1; ++y) {
       auto* dst = counts.ptr<float>(y);
@@ -411,14 +411,14 @@ cv::Mat Simulator::motion_field(const FrameView& view) const {
   cv::Vec3d C_then;
   camera_pose(view.camera, view.t_s - span_s, R_then, C_then);
   const CameraModel& cam = view.camera == 0 ? calibration_.left : calibration_.right;
-  const int tiles_x = (o.width + kTile - 1) / kTile;
+  const int tiles_x = (o.width + kCullTile - 1) / kCullTile;
   parallel_for(rows, o.threads, [&](int gy) {
     std::vector<int> candidates;
     for (int gx = 0; gx < cols; ++gx) {
       const int x = std::min(gx * kMotionGrid, o.width - 1), y = std::min(gy * kMotionGrid, o.height - 1);
       const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
       const cv::Vec3d ray(rays_[view.camera][2 * i], rays_[view.camera][2 * i + 1], 1.0);
-      tile_candidates(view.camera, view.objects, (y / kTile) * tiles_x + x / kTile, candidates);
+      tile_candidates(view.camera, view.objects, (y / kCullTile) * tiles_x + x / kCullTile, candidates);
       const Hit h = scene_.cast(view.C, view.R * ray, candidates);
       // Where nothing is hit, the point is far: only the rotation moves it.
       const cv::Vec3d X = h.valid ? h.point : view.C + 1e3 * (view.R * ray);
@@ -454,7 +454,7 @@ void Simulator::blur_band(int camera, const cv::Mat& in, cv::Mat& out, int band)
   const std::vector<float>& psf = psf_[camera];
   const int radius = static_cast<int>(psf.size() / 2);
   const int w = in.cols;
-  for (int y = band * kTile; y < std::min(in.rows, (band + 1) * kTile); ++y) {
+  for (int y = band * kCullTile; y < std::min(in.rows, (band + 1) * kCullTile); ++y) {
     const float* src = in.ptr<float>(y);
     float* dst = out.ptr<float>(y);
     auto blurred_at = [&](int x) {  // border pixels repeat the edge
@@ -483,7 +483,7 @@ void Simulator::sensor_band(int camera, const SensorState& s, const cv::Mat& cou
   const std::vector<float>& psf = psf_[camera];
   const int radius = static_cast<int>(psf.size() / 2);
   std::vector<float> line(static_cast<std::size_t>(o.width));
-  for (int y = band * kTile; y < std::min(o.height, (band + 1) * kTile); ++y) {
+  for (int y = band * kCullTile; y < std::min(o.height, (band + 1) * kCullTile); ++y) {
     // The vertical half of the optics' blur, then the detector.
     const float* src[16];
     for (int k = -radius; k <= radius; ++k) src[k + radius] = counts.ptr<float>(std::clamp(y + k, 0, o.height - 1));
@@ -510,8 +510,8 @@ void Simulator::sensor_band(int camera, const SensorState& s, const cv::Mat& cou
       dst[x] = static_cast<std::uint16_t>(c14 * 4);
     }
   }
-  const std::size_t first = static_cast<std::size_t>(band) * kTile * o.width;
-  const std::size_t end = std::min(static_cast<std::size_t>(o.height), static_cast<std::size_t>(band + 1) * kTile) *
+  const std::size_t first = static_cast<std::size_t>(band) * kCullTile * o.width;
+  const std::size_t end = std::min(static_cast<std::size_t>(o.height), static_cast<std::size_t>(band + 1) * kCullTile) *
                           static_cast<std::size_t>(o.width);
   for (const DeadPixel& d : dead_[camera])
     if (d.index >= first && d.index < end) out.ptr<std::uint16_t>()[d.index] = d.value;
@@ -519,7 +519,7 @@ void Simulator::sensor_band(int camera, const SensorState& s, const cv::Mat& cou
 
 cv::Mat Simulator::render(int camera, int frame, Shading shading) const {
   const SimOptions& o = options_;
-  const int bands = (o.height + kTile - 1) / kTile;
+  const int bands = (o.height + kCullTile - 1) / kCullTile;
   // Scene radiance in counts, the time constant's smear along the motion,
   // the optics' blur (rows here, columns in the sensor pass), then the
   // detector: passes over bands of rows.
@@ -544,7 +544,7 @@ cv::Mat Simulator::render(int camera, int frame, Shading shading) const {
     pad_for_smear(counts, padded);
     smeared.create(o.height, o.width, CV_32FC1);
     parallel_for(bands, o.threads, [&](int band) {
-      smear_rows(padded, field, settings, smeared, band * kTile, std::min(o.height, (band + 1) * kTile));
+      smear_rows(padded, field, settings, smeared, band * kCullTile, std::min(o.height, (band + 1) * kCullTile));
       blur_band(camera, smeared, blurred, band);
     });
   }
@@ -559,13 +559,13 @@ cv::Mat Simulator::render_depth(int camera, int frame) const {
   cv::Mat depth(o.height, o.width, CV_32FC1, cv::Scalar(0));
   const FrameView view = frame_view(camera, frame);
   // Tiles culled as in render().
-  const int bands = (o.height + kTile - 1) / kTile, tiles_x = (o.width + kTile - 1) / kTile;
+  const int bands = (o.height + kCullTile - 1) / kCullTile, tiles_x = (o.width + kCullTile - 1) / kCullTile;
   parallel_for(bands, o.threads, [&](int band) {
     std::vector<int> candidates;
     for (int tx = 0; tx < tiles_x; ++tx) {
       tile_candidates(camera, view.objects, band * tiles_x + tx, candidates);
-      for (int y = band * kTile; y < std::min(o.height, (band + 1) * kTile); ++y)
-        for (int x = tx * kTile; x < std::min(o.width, (tx + 1) * kTile); ++x) {
+      for (int y = band * kCullTile; y < std::min(o.height, (band + 1) * kCullTile); ++y)
+        for (int x = tx * kCullTile; x < std::min(o.width, (tx + 1) * kCullTile); ++x) {
           const std::size_t i = static_cast<std::size_t>(y) * o.width + x;
           const Hit h =
               scene_.cast(view.C, view.R * cv::Vec3d(rays_[camera][2 * i], rays_[camera][2 * i + 1], 1.0), candidates);

@@ -27,6 +27,7 @@ function(firebot_fuzz_target name)
   add_executable(fuzz_replay_${name} replay_main.cpp ${sources})
   target_include_directories(fuzz_replay_${name} PRIVATE ${extra_includes})
   target_link_libraries(fuzz_replay_${name} PRIVATE ${FZ_LIBS} firebot_warnings)
+  target_compile_options(fuzz_replay_${name} PRIVATE ${FIREBOT_PARSER_SANITIZE_OPTIONS})
   add_test(NAME "fuzz: ${name} corpus replay"
            COMMAND fuzz_replay_${name} ${FIREBOT_FUZZ_CORPUS}/${name})
   set_tests_properties("fuzz: ${name} corpus replay" PROPERTIES TIMEOUT 120)

@@ -38,7 +38,7 @@ class BriskDescriptor final : public Descriptor {
   cv::Ptr<cv::BRISK> brisk_;
 };
 
-const Registrar<Descriptor> kRegisterBrisk({
+const Registrar<Descriptor> kRegisterBriskDescriptor({
     "brisk",
     "BRISK binary descriptor, 64 bytes, Hamming (OpenCV)",
     {

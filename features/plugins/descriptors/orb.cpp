@@ -63,7 +63,7 @@ class OrbDescriptor final : public Descriptor {
   int levels_;
 };
 
-const Registrar<Descriptor> kRegisterOrb({
+const Registrar<Descriptor> kRegisterOrbDescriptor({
     "orb",
     "ORB binary descriptor, 32 bytes (OpenCV)",
     {

@@ -53,7 +53,7 @@ class SiftDescriptor final : public Descriptor {
   double sigma_;
 };
 
-const Registrar<Descriptor> kRegisterSift({
+const Registrar<Descriptor> kRegisterSiftDescriptor({
     "sift",
     "SIFT gradient-histogram descriptor, 128 floats, L2 (OpenCV)",
     {

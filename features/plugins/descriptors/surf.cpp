@@ -68,7 +68,7 @@ class SurfDescriptor final : public Descriptor {
   InputDepth depth_;
 };
 
-const Registrar<Descriptor> kRegisterSurf({
+const Registrar<Descriptor> kRegisterSurfDescriptor({
     "surf",
     "SURF float descriptor, 64-d or 128-d (extended), 8-bit or raw 16-bit (own implementation)",
     {

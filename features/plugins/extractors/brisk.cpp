@@ -43,7 +43,7 @@ class BriskExtractor final : public Extractor {
   cv::Ptr<cv::BRISK> brisk_;
 };
 
-const Registrar<Extractor> kRegisterBrisk({
+const Registrar<Extractor> kRegisterBriskExtractor({
     "brisk",
     "BRISK scale-space AGAST corners on the 8-bit image (OpenCV)",
     {

@@ -84,7 +84,7 @@ class OrbExtractor final : public Extractor {
   int fast_threshold_;
 };
 
-const Registrar<Extractor> kRegisterOrb({
+const Registrar<Extractor> kRegisterOrbExtractor({
     "orb",
     "ORB oriented FAST corners on a scale pyramid, 8-bit image (OpenCV)",
     {

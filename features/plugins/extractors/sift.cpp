@@ -56,7 +56,7 @@ class SiftExtractor final : public Extractor {
   double sigma_;
 };
 
-const Registrar<Extractor> kRegisterSift({
+const Registrar<Extractor> kRegisterSiftExtractor({
     "sift",
     "SIFT difference-of-Gaussian blobs on the 8-bit image (OpenCV)",
     {

@@ -49,7 +49,7 @@ class SurfExtractor final : public Extractor {
   InputDepth depth_;
 };
 
-const Registrar<Extractor> kRegisterSurf({
+const Registrar<Extractor> kRegisterSurfExtractor({
     "surf",
     "SURF Fast-Hessian blobs with orientation, 8-bit or raw 16-bit (own implementation)",
     {
