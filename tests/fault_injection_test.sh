@@ -9,13 +9,6 @@ set -uo pipefail
 firebot=$1
 source "$(dirname "$0")/cli_lib.sh"
 
-# expect_exit NAME CODE CMD...: the exit code is CODE
-expect_exit() {
-  local name=$1 code=$2; shift 2
-  "$@" >"$work/out" 2>"$work/err"
-  local rc=$?
-  if [[ $rc == "$code" ]]; then pass "$name"; else fail "$name (exit $rc, expected $code): $(tail -3 "$work/err")"; fi
-}
 # check NAME FILE PYTHON-EXPRESSION-ON-d
 check() {
   if json_check "$2" "$3"; then pass "$1"; else fail "$1: $3 is false in $2"; fi
