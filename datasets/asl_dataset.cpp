@@ -409,16 +409,25 @@ bool gray_from_equal_channels(const cv::Mat& bgr, cv::Mat& gray) {
   return true;
 }
 
-// A PNG's IHDR size, read before decoding: OpenCV allocates the whole image
-// from the header (up to 2^30 pixels, 2 GiB at 16 bits) before it finds that
-// the pixel data is missing, so a 60-byte file claiming 30000x30000 cost 1.8
-// GB. No thermal camera comes near 16384 pixels a side.
-void check_png_header_size(const fs::path& file) {
+// The PNG signature and IHDR size, read before decoding.
+// - imread picks its decoder by content, not by name: a 223-byte file that
+//   starts "#?RGBE" (Radiance HDR; found by fuzzing) took 13 s and 1.9 GB.
+//   The ASL layout stores PNGs (`firebot import` converts other formats), so
+//   any other content is refused here.
+// - OpenCV allocates the whole image from the header (up to 2^30 pixels,
+//   2 GiB at 16 bits) before it finds that the pixel data is missing, so a
+//   60-byte file claiming 30000x30000 cost 1.8 GB. No thermal camera comes
+//   near 16384 pixels a side.
+void check_png_header(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
   unsigned char h[24] = {};
-  if (!in.read(reinterpret_cast<char*>(h), sizeof h)) return;  // short: imread says it is corrupt
+  in.read(reinterpret_cast<char*>(h), sizeof h);
+  const std::streamsize got = in.gcount();
   static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (std::memcmp(h, kSignature, 8) != 0 || std::memcmp(h + 12, "IHDR", 4) != 0) return;
+  if (got >= 8 && std::memcmp(h, kSignature, 8) != 0)
+    throw DataError(file, "cannot decode image: not a PNG file (it does not start with PNG's signature)");
+  if (got < static_cast<std::streamsize>(sizeof h)) return;  // short: imread says it is corrupt
+  if (std::memcmp(h + 12, "IHDR", 4) != 0) return;
   const auto be32 = [&](int at) {
     return (std::uint32_t{h[at]} << 24) | (std::uint32_t{h[at + 1]} << 16) | (std::uint32_t{h[at + 2]} << 8) | h[at + 3];
   };
@@ -430,7 +439,7 @@ void check_png_header_size(const fs::path& file) {
 }
 
 cv::Mat read_image(const fs::path& file) {
-  check_png_header_size(file);
+  check_png_header(file);
   cv::Mat image;
   try {
     image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);

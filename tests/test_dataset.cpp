@@ -513,6 +513,13 @@ TEST_CASE("missing folders and files of a sequence are named", "[dataset][errors
                                                 Catch::Contains("cannot decode image"));
     CHECK_THROWS_AS(load_thermal_png(left_png(dir.path(), 1), 0), DataError);
   }
+  SECTION("a file of another format is refused before any decoder sees it") {
+    // A Radiance HDR header made OpenCV allocate 1.9 GB (tests/fuzz/corpus/png).
+    write_text(left_png(dir.path(), 1), "#?RGBE\nFORMAT=32-bit_rle_rgbe\n\n-Y 900000 +X 900000\n");
+    const AslDataset dataset(dir.path());
+    CHECK_THROWS_WITH(dataset.load_pair(1), Catch::Contains(std::to_string(left_t(1)) + ".png") &&
+                                                Catch::Contains("not a PNG file"));
+  }
   SECTION("an empty PNG file") {
     write_text(left_png(dir.path(), 0), "");
     CHECK_THROWS_AS(AslDataset(dir.path()).load_pair(0), DataError);
