@@ -424,7 +424,8 @@ void check_png_header(const fs::path& file) {
   in.read(reinterpret_cast<char*>(h), sizeof h);
   const std::streamsize got = in.gcount();
   static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (got >= 8 && std::memcmp(h, kSignature, 8) != 0)
+  if (got == 0) throw DataError(file, "cannot decode image: the file is empty");
+  if (got < 8 || std::memcmp(h, kSignature, 8) != 0)
     throw DataError(file, "cannot decode image: not a PNG file (it does not start with PNG's signature)");
   if (got < static_cast<std::streamsize>(sizeof h)) return;  // short: imread says it is corrupt
   if (std::memcmp(h + 12, "IHDR", 4) != 0) return;
