@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages Firebot needs (skipping those already
 # installed) and configures + builds the Release tree in build/release.
-#   scripts/setup.sh            install + build everything
-#   scripts/setup.sh --no-build install only
+#   scripts/setup.sh              install + build everything
+#   scripts/setup.sh --no-build   install only
+#   scripts/setup.sh --target T…  install + build only the targets T… (scripts/test.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -32,9 +33,15 @@ else
   echo "setup: all ${#PACKAGES[@]} packages already installed"
 fi
 
-if [[ "${1:-}" == "--no-build" ]]; then exit 0; fi
+targets=()
+case "${1:-}" in
+  --no-build) exit 0 ;;
+  --target) shift; targets=(--target "$@") ;;
+  "") ;;
+  *) echo "setup: unknown option '$1' (valid: --no-build, --target T...)" >&2; exit 1 ;;
+esac
 
 # Unity batches (CMakeLists.txt, FIREBOT_UNITY) for a fresh build; a developer
 # who edits one file at a time may reconfigure with -DFIREBOT_UNITY=OFF.
 cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DFIREBOT_WERROR=ON -DFIREBOT_BUILD_BENCHMARKS=ON -DFIREBOT_UNITY=ON >/dev/null
-cmake --build build/release -j"$(nproc)"
+cmake --build build/release -j"$(nproc)" "${targets[@]}"

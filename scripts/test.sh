@@ -1,15 +1,24 @@
 #!/usr/bin/env bash
-# Builds and runs the tests: first every test in the Release build, then
-# under AddressSanitizer + UndefinedBehaviorSanitizer (build/asan) every test
-# but the long whole-sequence end-to-end runs (below). Each phase prints its
-# time, so a CI log shows where the time goes.
-#   scripts/test.sh             both configurations (what CI runs)
-#   scripts/test.sh --release   Release only (quicker while developing)
-#   scripts/test.sh --full      also the long end-to-end runs under the sanitizers
+# Builds and runs the tests, each where it tells most for its time (what CI
+# runs): the tests labelled "long" (the SLAM and bench baselines, the
+# loop-closing drives, the CLI's, calibration's and fault-injection scripts,
+# the layer check) in the Release build, which then builds only what they
+# need; every other test (the unit tests, the short end-to-end tests: bad
+# inputs, import, CNN; the fuzz corpora) under AddressSanitizer +
+# UndefinedBehaviorSanitizer in build/asan. The long tests spend minutes under
+# the sanitizers in code the unit tests and short end-to-end tests also run
+# there. Each phase prints its time, so a CI log shows where the time goes.
+#   scripts/test.sh             the above (what CI runs)
+#   scripts/test.sh --release   every test, in Release only (quick while developing)
+#   scripts/test.sh --full      every test in Release, then every test under the sanitizers
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=$(nproc)
 mode=${1:-}
+case "$mode" in
+  "" | --release | --full) ;;
+  *) echo "test.sh: unknown option '$mode' (valid: --release, --full)" >&2; exit 1 ;;
+esac
 
 phase_start=$SECONDS
 phase() {  # phase NAME: prints the time of the phase that just ended
@@ -17,10 +26,17 @@ phase() {  # phase NAME: prints the time of the phase that just ended
   phase_start=$SECONDS
 }
 
-scripts/setup.sh
+release_tests=(-L '^long$')
+if [[ -z "$mode" ]]; then
+  # firebot_micro: the benchmarks are not run here, but must keep compiling.
+  scripts/setup.sh --target long_tests firebot_micro
+else
+  scripts/setup.sh
+  release_tests=()
+fi
 phase "set-up and Release build"
 echo "== tests (Release) =="
-ctest --test-dir build/release --output-on-failure -j"$jobs"
+ctest --test-dir build/release --output-on-failure -j"$jobs" "${release_tests[@]}"
 phase "tests (Release)"
 
 if [[ "$mode" == "--release" ]]; then exit 0; fi
@@ -31,18 +47,11 @@ echo "== tests (AddressSanitizer + UndefinedBehaviorSanitizer) =="
 # while the tests still run at a usable speed.
 cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
   -DFIREBOT_SANITIZE=ON -DFIREBOT_WERROR=ON -DFIREBOT_UNITY=ON >/dev/null
-cmake --build build/asan -j"$jobs"
+sanitizer_tests=(-LE '^long$')
+sanitizer_targets=()
+if [[ "$mode" == "--full" ]]; then sanitizer_tests=(); sanitizer_targets=(--target all long_tests); fi
+cmake --build build/asan -j"$jobs" "${sanitizer_targets[@]}"
 phase "sanitizer build"
-# The long end-to-end runs (the SLAM and bench baselines, the loop closing
-# drive, the CLI's and the calibration commands' scripts) spend minutes under
-# the sanitizers in the same code that the unit tests and the short end-to-end
-# tests (bad inputs, faults, import, fuzz corpora) run there; they run in
-# Release above, and under the sanitizers with --full.
-long_runs='^(slam: garage-hot 150 pairs vs baseline|bench: thesis config on tiny vs baseline)$'
-long_runs+='|^test_slam_loop_closing:slam: a drive that comes back to its start'
-long_runs+='|^(cli: end to end|calib: calibration commands end to end)$'
-exclude=()
-if [[ "$mode" != "--full" ]]; then exclude=(-E "$long_runs"); fi
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build/asan --output-on-failure -j"$jobs" "${exclude[@]}"
+  ctest --test-dir build/asan --output-on-failure -j"$jobs" "${sanitizer_tests[@]}"
 phase "tests (sanitizers)"

@@ -4,9 +4,25 @@ set(CMAKE_UNITY_BUILD OFF)
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
+# Under the sanitizers (FIREBOT_SANITIZE) the test code itself is compiled
+# without instrumentation: the libraries it calls are instrumented, and
+# ASan's allocator and LeakSanitizer still watch every allocation, while the
+# instrumented compile of Catch2's assertion macros cost 42 % more per test
+# file (test_slam_system.cpp: 29.4 s against 17.1 s). The fuzz replays
+# (tests/fuzz) compile readers into themselves and stay instrumented.
+set(FIREBOT_TEST_CODE_OPTIONS)
+if(FIREBOT_SANITIZE)
+  # At -O1 without instrumentation GCC 12 inlines std::string's appends far
+  # enough to raise its known false -Warray-bounds/-Wrestrict/-Wstringop-overflow
+  # (GCC bug 105329) on `std::string(DIR) + "/file"`; -O3 and the
+  # instrumented build do not.
+  set(FIREBOT_TEST_CODE_OPTIONS -fno-sanitize=all -Wno-array-bounds -Wno-restrict -Wno-stringop-overflow)
+endif()
+
 # One Catch2 main compiled once, shared by every test executable.
 add_library(firebot_catch_main OBJECT catch_main.cpp)
 target_link_libraries(firebot_catch_main PUBLIC Catch2::Catch2)
+target_compile_options(firebot_catch_main PRIVATE ${FIREBOT_TEST_CODE_OPTIONS})
 
 # Helpers shared by the tests (temp dirs, textured images, warps, scores),
 # compiled once.
@@ -14,6 +30,7 @@ target_link_libraries(firebot_catch_main PUBLIC Catch2::Catch2)
 add_library(firebot_test_support STATIC tests_support.cpp feature_fixtures.cpp)
 firebot_layer(firebot_test_support tests tests)
 target_link_libraries(firebot_test_support PUBLIC firebot_reports PRIVATE firebot_warnings)
+target_compile_options(firebot_test_support PRIVATE ${FIREBOT_TEST_CODE_OPTIONS})
 
 # One executable per tests/test_*.cpp: a module's tests build (and fail) on
 # their own, and `ctest -R calibration` runs one module.
@@ -30,6 +47,7 @@ foreach(test_source ${FIREBOT_TEST_SOURCES})
   add_executable(${test_name} ${test_source})
   target_link_libraries(${test_name} PRIVATE firebot_plugins firebot_test_support firebot_catch_main firebot_warnings)
   target_compile_definitions(${test_name} PRIVATE FIREBOT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  target_compile_options(${test_name} PRIVATE ${FIREBOT_TEST_CODE_OPTIONS})
   # A test that includes Ceres first and then undefines glog's CHECK for
   # Catch's (test_imu_factors.cpp) cannot take Catch from the precompiled header.
   file(READ ${test_source} test_text)
@@ -46,34 +64,42 @@ foreach(test_source ${FIREBOT_TEST_SOURCES})
 # Catch exits 0 when a name matches nothing: FAIL_REGULAR_EXPRESSION makes
 # such a test fail instead of passing without running.
 # Whole-SLAM runs with loop closing render and run drives of 10-80 s; under
-  # the sanitizers they take a few minutes.
+  # the sanitizers they take a few minutes: label "long" (below).
   set(test_timeout 300)
+  set(test_labels unit)
   if(test_name STREQUAL "test_slam_loop_closing")
     set(test_timeout 900)
+    set(test_labels long)
+    # CI runs the long tests in Release only; `scripts/test.sh --full` builds it.
+    if(FIREBOT_SANITIZE)
+      set_target_properties(${test_name} PROPERTIES EXCLUDE_FROM_ALL ON)
+    endif()
   endif()
   catch_discover_tests(${test_name} TEST_PREFIX "${test_name}: "
-                       PROPERTIES TIMEOUT ${test_timeout} SKIP_REGULAR_EXPRESSION "SKIPPED: reference data missing at "
+                       PROPERTIES TIMEOUT ${test_timeout} LABELS ${test_labels}
+                                  SKIP_REGULAR_EXPRESSION "SKIPPED: reference data missing at "
                                   FAIL_REGULAR_EXPRESSION "No test cases matched")
 endforeach()
 
 # End-to-end tests of the firebot executable itself (exit codes, messages).
 add_test(NAME "cli: end to end" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:firebot>)
-set_tests_properties("cli: end to end" PROPERTIES TIMEOUT 300)
+set_tests_properties("cli: end to end" PROPERTIES LABELS long TIMEOUT 300)
 
 # `firebot calib stereo|imu|cam-imu` end to end on simulated calibration recordings.
 add_test(NAME "calib: calibration commands end to end" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/calib_cli_test.sh $<TARGET_FILE:firebot>)
-set_tests_properties("calib: calibration commands end to end" PROPERTIES TIMEOUT 900)
+set_tests_properties("calib: calibration commands end to end" PROPERTIES LABELS long TIMEOUT 900)
 
 # `firebot import` end to end on bags written by tests/tools/make_test_bags.
 add_executable(make_test_bags tools/make_test_bags.cpp)
 target_link_libraries(make_test_bags PRIVATE firebot_datasets firebot_warnings)
+target_compile_options(make_test_bags PRIVATE ${FIREBOT_TEST_CODE_OPTIONS})
 add_test(NAME "import: bags and folders end to end"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/import_cli_test.sh $<TARGET_FILE:firebot> $<TARGET_FILE:make_test_bags>)
-set_tests_properties("import: bags and folders end to end" PROPERTIES TIMEOUT 300)
+set_tests_properties("import: bags and folders end to end" PROPERTIES LABELS end_to_end TIMEOUT 300)
 
 # Faults injected into `bench` and `slam` (FIREBOT_FAULTS, core/fault_injection.h).
 add_test(NAME "faults: injected into bench and slam" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fault_injection_test.sh $<TARGET_FILE:firebot>)
-set_tests_properties("faults: injected into bench and slam" PROPERTIES TIMEOUT 600)
+set_tests_properties("faults: injected into bench and slam" PROPERTIES LABELS long TIMEOUT 600)
 
 # The bad-input catalogue (tests/bad_inputs/README.md): one row per thing a
 # user gets wrong, its exit code and message; under 60 s in Release.
@@ -81,7 +107,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME "bad inputs: catalogue"
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/bad_inputs/bad_inputs.py $<TARGET_FILE:firebot>
                  $<TARGET_FILE:make_test_bags>)
-set_tests_properties("bad inputs: catalogue" PROPERTIES TIMEOUT 300)
+set_tests_properties("bad inputs: catalogue" PROPERTIES LABELS end_to_end TIMEOUT 300)
 
 # Fuzz harnesses: the corpus replayed in every build; live fuzzing with
 # FIREBOT_FUZZ=ON (tests/fuzz/CMakeLists.txt).
@@ -91,7 +117,7 @@ add_subdirectory(fuzz)
 # one tiny training epoch, then the new ONNX model in test_cnn and `firebot bench`.
 add_test(NAME "cnn: train export load" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cnn_train_test.sh
          $<TARGET_FILE:firebot> $<TARGET_FILE:test_cnn>)
-set_tests_properties("cnn: train export load" PROPERTIES TIMEOUT 300)
+set_tests_properties("cnn: train export load" PROPERTIES LABELS end_to_end TIMEOUT 300)
 
 # The benchmark on the tiny sequence against the stored baseline (issue 5).
 set(FIREBOT_BENCH_SANITIZED 0)
@@ -101,17 +127,23 @@ endif()
 add_test(NAME "bench: thesis config on tiny vs baseline"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_baseline_test.sh $<TARGET_FILE:firebot> ${PROJECT_SOURCE_DIR}
                  ${FIREBOT_BENCH_SANITIZED})
-set_tests_properties("bench: thesis config on tiny vs baseline" PROPERTIES TIMEOUT 900)
+set_tests_properties("bench: thesis config on tiny vs baseline" PROPERTIES LABELS long TIMEOUT 900)
 
 # The SLAM on 150 simulated garage pairs against the stored baseline.
 add_test(NAME "slam: garage-hot 150 pairs vs baseline"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slam_baseline_test.sh $<TARGET_FILE:firebot> ${PROJECT_SOURCE_DIR})
-set_tests_properties("slam: garage-hot 150 pairs vs baseline" PROPERTIES TIMEOUT 900)
+set_tests_properties("slam: garage-hot 150 pairs vs baseline" PROPERTIES LABELS long TIMEOUT 900)
 
 # The layers are enforced by the build: an upward include does not compile.
 # Include paths do not depend on the sanitizers, so one configuration checks it.
 if(NOT FIREBOT_SANITIZE)
   add_test(NAME "layers: an upward include does not compile"
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layers_test.sh ${CMAKE_BINARY_DIR})
-  set_tests_properties("layers: an upward include does not compile" PROPERTIES TIMEOUT 300)
+  set_tests_properties("layers: an upward include does not compile" PROPERTIES LABELS long TIMEOUT 300)
 endif()
+
+# What the tests labelled "long" need (the firebot executable, the
+# loop-closing drives): scripts/test.sh builds only this in Release and runs
+# every other test in the sanitizer build.
+add_custom_target(long_tests)
+add_dependencies(long_tests firebot test_slam_loop_closing)

@@ -2,8 +2,9 @@
 # The build enforces the layers (CMakeLists.txt, "layers"): a file of a lower
 # layer that includes a header of a higher one does not compile, and one
 # that includes its own layer's or a lower layer's header does. Each check
-# compiles a one-line file with the exact flags the build uses for a real
-# source file of the lower layer (from compile_commands.json).
+# preprocesses a one-line file with the exact flags the build uses for a real
+# source file of the lower layer (from compile_commands.json): the include
+# path decides, so preprocessing fails exactly where compiling would.
 # Usage: layers_test.sh BUILD_DIR
 set -euo pipefail
 build=$1
@@ -28,7 +29,8 @@ for e in entries:
         out = [a for a in args if a not in (e["file"],)]
         if "-o" in out:
             i = out.index("-o"); del out[i:i + 2]
-        print(shlex.join(out + ["-fsyntax-only", f"{work}/{layer}/probe.cpp"]))
+        # Preprocessing is enough: an include either resolves or is "No such file".
+        print(shlex.join(out + ["-E", "-o", "/dev/null", f"{work}/{layer}/probe.cpp"]))
         break
 PY
 }
