@@ -18,6 +18,7 @@
 #include "core/error.h"
 #include "core/frame.h"
 #include "core/yaml_file.h"
+#include "core/yaml_structure.h"
 
 namespace firebot {
 
@@ -364,10 +365,21 @@ void require_plain_xml_declaration(const fs::path& file) {
   }
 }
 
+// OpenCV reads a file as YAML by its extension or its "%YAML" first line;
+// such a file's structure is checked first (core/yaml_structure.h: OpenCV's
+// parser hangs on some malformed indentation).
+void refuse_malformed_yaml(const fs::path& file) {
+  std::string extension = file.extension().string();
+  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string text = read_whole_file(file);
+  if (extension == ".yaml" || extension == ".yml" || text.rfind("%YAML", 0) == 0) check_yaml_structure(text, file);
+}
+
 cv::FileStorage open_storage(const fs::path& file, int mode) {
   if (mode == cv::FileStorage::READ) {
     refuse_nul_bytes(file);
     require_plain_xml_declaration(file);
+    refuse_malformed_yaml(file);
   }
   cv::FileStorage storage;
   try {

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/yaml_structure.h"
 
 namespace firebot {
 namespace fs = std::filesystem;
@@ -51,6 +52,8 @@ YamlFile open_yaml_file(const fs::path& path, const std::function<std::string(st
   YamlFile doc{path, read_whole_file(path), {}};
   if (doc.text.rfind("\xEF\xBB\xBF", 0) == 0) doc.text.erase(0, 3);  // UTF-8 BOM
   if (prepare) doc.text = prepare(std::move(doc.text));
+  // Before OpenCV's parser, which hangs on some malformed indentation.
+  check_yaml_structure(doc.text, path);
   // OpenCV recognises YAML in memory only by a "%YAML" first line, which the
   // EuRoC, ROS and Kalibr files do not have.
   const bool has_header = doc.text.rfind("%YAML", 0) == 0;
