@@ -47,11 +47,10 @@ echo "== tests (AddressSanitizer + UndefinedBehaviorSanitizer) =="
 # while the tests still run at a usable speed.
 cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
   -DFIREBOT_SANITIZE=ON -DFIREBOT_WERROR=ON -DFIREBOT_UNITY=ON >/dev/null
-sanitizer_tests=(-LE '^long$')
-sanitizer_targets=()
-if [[ "$mode" == "--full" ]]; then sanitizer_tests=(); sanitizer_targets=(--target all long_tests); fi
-cmake --build build/asan -j"$jobs" "${sanitizer_targets[@]}"
+cmake --build build/asan -j"$jobs"
 phase "sanitizer build"
+sanitizer_tests=(-LE '^long$')
+if [[ "$mode" == "--full" ]]; then sanitizer_tests=(); fi
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build/asan --output-on-failure -j"$jobs" "${sanitizer_tests[@]}"
 phase "tests (sanitizers)"

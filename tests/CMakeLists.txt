@@ -5,18 +5,14 @@ find_package(Catch2 2 REQUIRED)
 include(Catch)
 
 # Under the sanitizers (FIREBOT_SANITIZE) the test code itself is compiled
-# without instrumentation: the libraries it calls are instrumented, and
-# ASan's allocator and LeakSanitizer still watch every allocation, while the
-# instrumented compile of Catch2's assertion macros cost 42 % more per test
-# file (test_slam_system.cpp: 29.4 s against 17.1 s). The fuzz replays
-# (tests/fuzz) compile readers into themselves and stay instrumented.
+# without UBSan, which cost 2.2 times the compile time of a test file
+# (test_slam_system.cpp: 40.8 s against 18.6 s with ASan alone, measured
+# side by side); the libraries it calls keep both. ASan stays on: Eigen
+# chooses its allocator by __SANITIZE_ADDRESS__, so mixing instrumented and
+# plain files frees memory the other allocated (ASan: bad-free).
 set(FIREBOT_TEST_CODE_OPTIONS)
 if(FIREBOT_SANITIZE)
-  # At -O1 without instrumentation GCC 12 inlines std::string's appends far
-  # enough to raise its known false -Warray-bounds/-Wrestrict/-Wstringop-overflow
-  # (GCC bug 105329) on `std::string(DIR) + "/file"`; -O3 and the
-  # instrumented build do not.
-  set(FIREBOT_TEST_CODE_OPTIONS -fno-sanitize=all -Wno-array-bounds -Wno-restrict -Wno-stringop-overflow)
+  set(FIREBOT_TEST_CODE_OPTIONS -fno-sanitize=undefined)
 endif()
 
 # One Catch2 main compiled once, shared by every test executable.
@@ -70,10 +66,6 @@ foreach(test_source ${FIREBOT_TEST_SOURCES})
   if(test_name STREQUAL "test_slam_loop_closing")
     set(test_timeout 900)
     set(test_labels long)
-    # CI runs the long tests in Release only; `scripts/test.sh --full` builds it.
-    if(FIREBOT_SANITIZE)
-      set_target_properties(${test_name} PROPERTIES EXCLUDE_FROM_ALL ON)
-    endif()
   endif()
   catch_discover_tests(${test_name} TEST_PREFIX "${test_name}: "
                        PROPERTIES TIMEOUT ${test_timeout} LABELS ${test_labels}
