@@ -40,8 +40,8 @@ class YamlStructureCheck {
     std::size_t indent = 0;
     while (indent < text.size() && text[indent] == ' ') ++indent;
     std::string_view body = text.substr(indent);
-    if (!body.empty() && body.front() == '\t') fail("a tab in the indentation (YAML indents with spaces)");
-    if (is_comment_or_empty(body)) return;
+    if (is_comment_or_empty(body)) return;  // blank lines may hold tabs
+    if (body.front() == '\t') fail("a tab in the indentation (YAML indents with spaces)");
     if (body.front() == '%') return directive(body);
     if (document_marker(body)) return;
     seen_content_ = true;

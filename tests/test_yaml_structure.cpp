@@ -86,6 +86,8 @@ TEST_CASE("yaml structure: the calibration formats' files pass", "[yaml]") {
                      "      - - 1\n"
                      "        - 2\n"
                      "empty:\n"
+                     "\t\n"
+                     "\t# a comment after a tab\n"
                      "last: 1\n") == 0);
 }
 
