@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PACKAGES=(
-  g++ make cmake pkg-config git python3
+  g++ make cmake ninja-build pkg-config git python3
   libopencv-dev libeigen3-dev libceres-dev libopengv-dev
   nlohmann-json3-dev libcli11-dev catch2 libbenchmark-dev
   python3-torch python3-onnx python3-numpy
@@ -41,6 +41,10 @@ case "${1:-}" in
   *) echo "setup: unknown option '$1' (valid: --no-build, --target T...)" >&2; exit 1 ;;
 esac
 
+# Ninja for a new build tree (an existing one keeps its generator): unlike
+# make it compiles a target's files while the libraries it links are still
+# being built, so both cores stay busy through the library chain.
+export CMAKE_GENERATOR=${CMAKE_GENERATOR:-Ninja}
 # Unity batches (CMakeLists.txt, FIREBOT_UNITY) for a fresh build; a developer
 # who edits one file at a time may reconfigure with -DFIREBOT_UNITY=OFF.
 cmake -S . -B build/release -DCMAKE_BUILD_TYPE=Release -DFIREBOT_WERROR=ON -DFIREBOT_BUILD_BENCHMARKS=ON -DFIREBOT_UNITY=ON >/dev/null

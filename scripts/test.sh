@@ -45,6 +45,7 @@ echo "== tests (AddressSanitizer + UndefinedBehaviorSanitizer) =="
 # -O1, the level the sanitizers' documentation recommends, halves the
 # instrumented build against Release's -O3 (test_calibration.cpp 24.8 -> 11.9 s)
 # while the tests still run at a usable speed.
+export CMAKE_GENERATOR=${CMAKE_GENERATOR:-Ninja}  # for a new tree, as scripts/setup.sh
 cmake -S . -B build/asan -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
   -DFIREBOT_SANITIZE=ON -DFIREBOT_WERROR=ON -DFIREBOT_UNITY=ON >/dev/null
 cmake --build build/asan -j"$jobs"

@@ -63,23 +63,32 @@ foreach(test_source ${FIREBOT_TEST_SOURCES})
   # the sanitizers they take a few minutes: label "long" (below).
   set(test_timeout 300)
   set(test_labels unit)
+  set(test_cost 0)
   if(test_name STREQUAL "test_slam_loop_closing")
     set(test_timeout 900)
     set(test_labels long)
   endif()
+  # Executables holding cases of 25-50 s under the sanitizers: started first (COST, below).
+  if(test_name MATCHES "^test_(calib_stereo|calib_cam_imu|slam_system|slam_loop_closing)$")
+    set(test_cost 20)
+  endif()
   catch_discover_tests(${test_name} TEST_PREFIX "${test_name}: "
-                       PROPERTIES TIMEOUT ${test_timeout} LABELS ${test_labels}
+                       PROPERTIES TIMEOUT ${test_timeout} LABELS ${test_labels} COST ${test_cost}
                                   SKIP_REGULAR_EXPRESSION "SKIPPED: reference data missing at "
                                   FAIL_REGULAR_EXPRESSION "No test cases matched")
 endforeach()
 
+# COST: about the seconds each script takes in CI's configuration, so that a
+# first run (a fresh clone has no CTestCostData.txt) starts the long ones
+# first instead of ending on one of them with the other core idle.
+
 # End-to-end tests of the firebot executable itself (exit codes, messages).
 add_test(NAME "cli: end to end" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:firebot>)
-set_tests_properties("cli: end to end" PROPERTIES LABELS long TIMEOUT 300)
+set_tests_properties("cli: end to end" PROPERTIES COST 70 LABELS long TIMEOUT 300)
 
 # `firebot calib stereo|imu|cam-imu` end to end on simulated calibration recordings.
 add_test(NAME "calib: calibration commands end to end" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/calib_cli_test.sh $<TARGET_FILE:firebot>)
-set_tests_properties("calib: calibration commands end to end" PROPERTIES LABELS long TIMEOUT 900)
+set_tests_properties("calib: calibration commands end to end" PROPERTIES COST 20 LABELS long TIMEOUT 900)
 
 # `firebot import` end to end on bags written by tests/tools/make_test_bags.
 add_executable(make_test_bags tools/make_test_bags.cpp)
@@ -87,11 +96,11 @@ target_link_libraries(make_test_bags PRIVATE firebot_datasets firebot_warnings)
 target_compile_options(make_test_bags PRIVATE ${FIREBOT_TEST_CODE_OPTIONS})
 add_test(NAME "import: bags and folders end to end"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/import_cli_test.sh $<TARGET_FILE:firebot> $<TARGET_FILE:make_test_bags>)
-set_tests_properties("import: bags and folders end to end" PROPERTIES LABELS end_to_end TIMEOUT 300)
+set_tests_properties("import: bags and folders end to end" PROPERTIES COST 15 LABELS end_to_end TIMEOUT 300)
 
 # Faults injected into `bench` and `slam` (FIREBOT_FAULTS, core/fault_injection.h).
 add_test(NAME "faults: injected into bench and slam" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fault_injection_test.sh $<TARGET_FILE:firebot>)
-set_tests_properties("faults: injected into bench and slam" PROPERTIES LABELS long TIMEOUT 600)
+set_tests_properties("faults: injected into bench and slam" PROPERTIES COST 30 LABELS long TIMEOUT 600)
 
 # The bad-input catalogue (tests/bad_inputs/README.md): one row per thing a
 # user gets wrong, its exit code and message; under 60 s in Release.
@@ -99,7 +108,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME "bad inputs: catalogue"
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/bad_inputs/bad_inputs.py $<TARGET_FILE:firebot>
                  $<TARGET_FILE:make_test_bags>)
-set_tests_properties("bad inputs: catalogue" PROPERTIES LABELS end_to_end TIMEOUT 300)
+set_tests_properties("bad inputs: catalogue" PROPERTIES COST 45 LABELS end_to_end TIMEOUT 300)
 
 # Fuzz harnesses: the corpus replayed in every build; live fuzzing with
 # FIREBOT_FUZZ=ON (tests/fuzz/CMakeLists.txt).
@@ -109,7 +118,7 @@ add_subdirectory(fuzz)
 # one tiny training epoch, then the new ONNX model in test_cnn and `firebot bench`.
 add_test(NAME "cnn: train export load" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cnn_train_test.sh
          $<TARGET_FILE:firebot> $<TARGET_FILE:test_cnn>)
-set_tests_properties("cnn: train export load" PROPERTIES LABELS end_to_end TIMEOUT 300)
+set_tests_properties("cnn: train export load" PROPERTIES COST 10 LABELS end_to_end TIMEOUT 300)
 
 # The benchmark on the tiny sequence against the stored baseline (issue 5).
 set(FIREBOT_BENCH_SANITIZED 0)
@@ -119,19 +128,19 @@ endif()
 add_test(NAME "bench: thesis config on tiny vs baseline"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_baseline_test.sh $<TARGET_FILE:firebot> ${PROJECT_SOURCE_DIR}
                  ${FIREBOT_BENCH_SANITIZED})
-set_tests_properties("bench: thesis config on tiny vs baseline" PROPERTIES LABELS long TIMEOUT 900)
+set_tests_properties("bench: thesis config on tiny vs baseline" PROPERTIES COST 25 LABELS long TIMEOUT 900)
 
 # The SLAM on 150 simulated garage pairs against the stored baseline.
 add_test(NAME "slam: garage-hot 150 pairs vs baseline"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slam_baseline_test.sh $<TARGET_FILE:firebot> ${PROJECT_SOURCE_DIR})
-set_tests_properties("slam: garage-hot 150 pairs vs baseline" PROPERTIES LABELS long TIMEOUT 900)
+set_tests_properties("slam: garage-hot 150 pairs vs baseline" PROPERTIES COST 15 LABELS long TIMEOUT 900)
 
 # The layers are enforced by the build: an upward include does not compile.
 # Include paths do not depend on the sanitizers, so one configuration checks it.
 if(NOT FIREBOT_SANITIZE)
   add_test(NAME "layers: an upward include does not compile"
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layers_test.sh ${CMAKE_BINARY_DIR})
-  set_tests_properties("layers: an upward include does not compile" PROPERTIES LABELS long TIMEOUT 300)
+  set_tests_properties("layers: an upward include does not compile" PROPERTIES COST 15 LABELS long TIMEOUT 300)
 endif()
 
 # What the tests labelled "long" need (the firebot executable, the

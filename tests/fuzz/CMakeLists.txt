@@ -13,6 +13,11 @@
 
 set(FIREBOT_FUZZ_CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
 
+# The replay main, compiled once for every replay (with the readers' checks).
+add_library(firebot_fuzz_replay_main OBJECT replay_main.cpp)
+target_link_libraries(firebot_fuzz_replay_main PRIVATE firebot_warnings)
+target_compile_options(firebot_fuzz_replay_main PRIVATE ${FIREBOT_PARSER_SANITIZE_OPTIONS})
+
 function(firebot_fuzz_target name)
   cmake_parse_arguments(FZ "" "" "LIBS;SOURCES;LAYERS" ${ARGN})
   set(extra_includes)
@@ -24,7 +29,7 @@ function(firebot_fuzz_target name)
     list(APPEND sources ${PROJECT_SOURCE_DIR}/${source})
   endforeach()
 
-  add_executable(fuzz_replay_${name} replay_main.cpp ${sources})
+  add_executable(fuzz_replay_${name} $<TARGET_OBJECTS:firebot_fuzz_replay_main> ${sources})
   target_include_directories(fuzz_replay_${name} PRIVATE ${extra_includes})
   target_link_libraries(fuzz_replay_${name} PRIVATE ${FZ_LIBS} firebot_warnings)
   target_compile_options(fuzz_replay_${name} PRIVATE ${FIREBOT_PARSER_SANITIZE_OPTIONS})
