@@ -44,6 +44,8 @@ class YamlStructureCheck {
     if (body.front() == '\t') fail("a tab in the indentation (YAML indents with spaces)");
     if (body.front() == '%') return directive(body);
     if (document_marker(body)) return;
+    // OpenCV 4.6 hangs on a "-" after "..." (found by fuzz_calib_euroc).
+    if (ended_) fail("text after the end of the document ('...'); a new document starts with '---'");
     seen_content_ = true;
     place_indentation(indent);
     node(body, indent);
@@ -88,6 +90,7 @@ class YamlStructureCheck {
     indents_.clear();
     opens_block_ = false;
     seen_content_ = false;
+    ended_ = body[0] == '.';
     return true;
   }
 
@@ -250,6 +253,7 @@ class YamlStructureCheck {
   std::size_t flow_opened_at_ = 0;
   bool opens_block_ = false;
   bool seen_content_ = false;
+  bool ended_ = false;  // after "...", until "---"
 };
 
 }  // namespace

@@ -111,6 +111,9 @@ TEST_CASE("yaml structure: the inputs that hang OpenCV 4.6 are refused at their 
   CHECK(refused_line("%YAML:1.\n---t:8\n1: -\n") == 2);
   CHECK(refused_line("---image_width: 128\nK1: -x\n") == 1);
   CHECK(refused_line("---\nimage_width: 128\nK1: -x\n") == 0);
+  // a "-" after the document's end "..." (fuzz_calib_euroc, minimised)
+  CHECK(refused_line("t:a\n...\n-") == 3);
+  CHECK(refused_line("t: a\n...\n---\nb: 1\n") == 0);
   // "key: -": a list item on the key's line
   CHECK_THAT(refusal("a: 1\nb: - 2\n"), Catch::Contains("list item cannot follow"));
 }
