@@ -1,6 +1,7 @@
 #include "core/yaml_file.h"
 
 #include <cctype>
+#include <charconv>
 #include <fstream>
 #include <sstream>
 
@@ -20,7 +21,11 @@ namespace {
     std::size_t end = open + 1;
     while (end < msg.size() && std::isdigit(static_cast<unsigned char>(msg[end]))) ++end;
     if (end == open + 1 || msg.compare(end, 3, "): ") != 0) continue;
-    const long line = std::stol(msg.substr(open + 1, end - open - 1)) - added_lines;
+    // The digits may be the user's own text that OpenCV quotes, too many for
+    // a long (std::stol threw out_of_range; found by fuzz_calib_euroc).
+    long number = 0;
+    if (std::from_chars(msg.data() + open + 1, msg.data() + end, number).ec != std::errc()) continue;
+    const long line = number - added_lines;
     std::string problem = msg.substr(end + 3);
     problem = problem.substr(0, problem.find_first_of("'\n"));
     if (line > 0) throw DataError(path, static_cast<std::size_t>(line), "malformed YAML: " + problem);

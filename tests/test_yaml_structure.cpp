@@ -145,6 +145,10 @@ TEST_CASE("yaml structure: the readers refuse the hanging inputs instead of hang
   write_text(sensor, "  camera_T_:moS0, 80, 64]\n od  - [1, 0, 0, -0.1]\n  - [0, 0, 0, 1]");
   CHECK_THROWS_WITH(read_euroc_camera(sensor),
                     Catch::Contains(sensor.string() + ":2") && Catch::Contains("malformed YAML"));
+  // OpenCV's parse error quotes the text, here "(1892...): ", which once made
+  // the line-number lookup throw std::out_of_range (fuzz_calib_euroc)
+  write_text(sensor, "%YAMLm(n\"k(\xcbk(189200000000000000000000000000000000000): n\"");
+  CHECK_THROWS_AS(read_euroc_camera(sensor), DataError);
   const fs::path stereo = dir.path() / "stereo.yaml";
   write_text(stereo, "%YAML:1.5\n---image_width: 128\nK1: -!o data: [1., 0.]\n");
   CHECK_THROWS_WITH(read_opencv_stereo(stereo),
