@@ -622,6 +622,14 @@ TEST_CASE("time stamps from file names: the unit detected", "[import][images]") 
   CHECK(stamps_from_numbers({"0", "50000", "100000"}, "x").unit == "us");
   CHECK(stamps_from_numbers({"0", "50000000", "100000000"}, "x").unit == "ns");
   CHECK_THROWS_WITH(stamps_from_numbers({"0", "1", "2", "3"}, "left/"), Catch::Contains("frame numbers"));
+  // Numbers that do not fit in 64-bit ns are the user's to fix, named, not std::out_of_range.
+  CHECK_THROWS_AS(stamps_from_numbers({"16000000000000000000000", "16000000000000050000000"}, "left/"), ConfigError);
+  CHECK_THROWS_WITH(stamps_from_numbers({"16000000000000000000000", "16000000000000050000000"}, "left/"),
+                    Catch::Contains("left/") && Catch::Contains("does not fit in 64-bit nanoseconds"));
+  // 9223372036854775807 ns fits; the same count in ms (x 10^6) does not.
+  CHECK_THROWS_AS(stamps_from_numbers({"9223372036854", "9223372036904"}, "x"), ConfigError);
+  CHECK_THROWS_AS(stamps_from_numbers({"99999999999999999999.5", "99999999999999999999.6"}, "x"), ConfigError);
+  CHECK_THROWS_AS(stamps_from_numbers({"9223372036.9", "9223372037.0"}, "x"), ConfigError);  // whole + fraction
 }
 
 TEST_CASE("folders of 16-bit TIFF and PNG import with each timestamp convention", "[import][images]") {

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
+#include <cstdlib>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -33,7 +35,8 @@ std::vector<fs::path> image_files(const fs::path& folder, const std::string& rol
   std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) {
     const std::string na = number_in_name(a), nb = number_in_name(b);
     if (!na.empty() && !nb.empty() && na != nb) {
-      const double da = std::stod(na), db = std::stod(nb);
+      // strtod: a run of digits too long for a double is +inf, not out_of_range
+      const double da = std::strtod(na.c_str(), nullptr), db = std::strtod(nb.c_str(), nullptr);
       if (da != db) return da < db;
     }
     return a.filename() < b.filename();
@@ -41,13 +44,32 @@ std::vector<fs::path> image_files(const fs::path& folder, const std::string& rol
   return files;
 }
 
+// The leading integer of `digits` times `unit_ns`; a ConfigError naming
+// `where` when it does not fit in 64-bit nanoseconds (a long run of digits in
+// a file name, or a stamps file in the wrong unit), where std::stoll threw
+// std::out_of_range and the multiplication could overflow.
+TimestampNs checked_ns(const std::string& digits, long long unit_ns, const std::string& where) {
+  long long value = 0;
+  TimestampNs ns = 0;
+  const char* begin = digits.data();
+  const auto parsed = std::from_chars(begin, begin + digits.size(), value);
+  if (parsed.ec == std::errc::result_out_of_range || __builtin_mul_overflow(value, unit_ns, &ns))
+    throw ConfigError(where + ": the timestamp " + digits.substr(0, 40) + (digits.size() > 40 ? "..." : "") +
+                      " does not fit in 64-bit nanoseconds; pass --stamps FILE with seconds or --rate HZ");
+  return ns;
+}
+
 // "12.25" seconds to ns without the rounding of a double for long epochs.
-TimestampNs decimal_seconds_to_ns(const std::string& text) {
+TimestampNs decimal_seconds_to_ns(const std::string& text, const std::string& where) {
   const std::size_t dot = text.find('.');
   const std::string whole = text.substr(0, dot);
   std::string frac = dot == std::string::npos ? "" : text.substr(dot + 1);
   frac = (frac + "000000000").substr(0, 9);
-  return std::stoll(whole.empty() ? "0" : whole) * 1'000'000'000LL + std::stoll(frac);
+  TimestampNs ns = 0;
+  if (__builtin_add_overflow(checked_ns(whole.empty() ? "0" : whole, 1'000'000'000LL, where),
+                             checked_ns(frac, 1, where), &ns))
+    throw ConfigError(where + ": the timestamp " + text + " does not fit in 64-bit nanoseconds");
+  return ns;
 }
 
 double median_interval(const std::vector<long double>& values) {
@@ -202,12 +224,12 @@ StampsGuess stamps_from_numbers(const std::vector<std::string>& numbers, const s
   const bool decimal = std::any_of(numbers.begin(), numbers.end(),
                                    [](const std::string& s) { return s.find('.') != std::string::npos; });
   if (decimal) {
-    for (const std::string& s : numbers) guess.stamps.push_back(decimal_seconds_to_ns(s));
+    for (const std::string& s : numbers) guess.stamps.push_back(decimal_seconds_to_ns(s, where));
     guess.unit = "s";
     return guess;
   }
   std::vector<long double> values;
-  for (const std::string& s : numbers) values.push_back(std::stold(s));
+  for (const std::string& s : numbers) values.push_back(std::strtold(s.c_str(), nullptr));  // no out_of_range
   std::sort(values.begin(), values.end());
   const Unit* unit = nullptr;
   if (values.size() < 2) {
@@ -234,7 +256,7 @@ StampsGuess stamps_from_numbers(const std::vector<std::string>& numbers, const s
       throw ConfigError(where + ": cannot tell the unit of the timestamps (median step " + std::to_string(step) +
                         "); pass --stamps FILE with seconds or --rate HZ");
   }
-  for (const std::string& s : numbers) guess.stamps.push_back(std::stoll(s) * unit->ns);
+  for (const std::string& s : numbers) guess.stamps.push_back(checked_ns(s, unit->ns, where));
   guess.unit = unit->name;
   return guess;
 }
