@@ -4,6 +4,7 @@
 #include "core/calibration.h"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -11,7 +12,6 @@
 #include <iterator>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
-#include <cctype>
 #include <sstream>
 
 #include "core/camera_models.h"
@@ -37,9 +37,7 @@ std::string num(double value) {
   return out.str();
 }
 
-std::string size_text(const cv::Size& size) {
-  return std::to_string(size.width) + "x" + std::to_string(size.height);
-}
+std::string size_text(const cv::Size& size) { return std::to_string(size.width) + "x" + std::to_string(size.height); }
 
 // A number for a calibration file: the shortest text that parses back to the
 // same double (std::to_chars, locale independent, so files round-trip
@@ -81,8 +79,7 @@ std::string yaml_quoted(const std::string& text) {
 
 template <int m, int n>
 bool all_finite(const cv::Matx<double, m, n>& matrix) {
-  return std::all_of(std::begin(matrix.val), std::end(matrix.val),
-                     [](double v) { return std::isfinite(v); });
+  return std::all_of(std::begin(matrix.val), std::end(matrix.val), [](double v) { return std::isfinite(v); });
 }
 
 // A rotation is orthonormal (to 1e-6, which tolerates values printed with
@@ -93,8 +90,7 @@ void check_rotation(const cv::Matx33d& R, const std::string& what, const std::st
   double max_error = 0.0;
   for (const double e : error.val) max_error = std::max(max_error, std::abs(e));
   if (max_error > 1e-6) {
-    invalid(what, name + " is not a rotation: max |R^T R - I| = " + num(max_error) +
-                      " (allowed 1e-6)");
+    invalid(what, name + " is not a rotation: max |R^T R - I| = " + num(max_error) + " (allowed 1e-6)");
   }
   const double det = cv::determinant(R);
   if (det < 0.0) invalid(what, name + " is a reflection (det = " + num(det) + "), not a rotation");
@@ -104,8 +100,8 @@ void check_rotation(const cv::Matx33d& R, const std::string& what, const std::st
 void check_pose(const cv::Matx44d& T, const std::string& what, const std::string& name) {
   if (!all_finite(T)) invalid(what, name + " has non-finite values");
   if (T(3, 0) != 0.0 || T(3, 1) != 0.0 || T(3, 2) != 0.0 || T(3, 3) != 1.0) {
-    invalid(what, name + " last row is [" + num(T(3, 0)) + " " + num(T(3, 1)) + " " +
-                      num(T(3, 2)) + " " + num(T(3, 3)) + "], expected [0 0 0 1]");
+    invalid(what, name + " last row is [" + num(T(3, 0)) + " " + num(T(3, 1)) + " " + num(T(3, 2)) + " " +
+                      num(T(3, 3)) + "], expected [0 0 0 1]");
   }
   check_rotation(T.get_minor<3, 3>(0, 0), what, name + " rotation");
 }
@@ -122,11 +118,10 @@ void check_intrinsics(const CameraModel& camera, const std::string& what) {
   if (K(1, 1) <= 0.0) invalid(what, "focal length fv = " + num(K(1, 1)) + " must be > 0");
   const double cu = K(0, 2), cv_ = K(1, 2);
   if (cu < 0.0 || cu > camera.resolution.width || cv_ < 0.0 || cv_ > camera.resolution.height) {
-    invalid(what, "principal point (cu, cv) = (" + num(cu) + ", " + num(cv_) +
-                      ") is outside the " + size_text(camera.resolution) + " image");
+    invalid(what, "principal point (cu, cv) = (" + num(cu) + ", " + num(cv_) + ") is outside the " +
+                      size_text(camera.resolution) + " image");
   }
 }
-
 
 // ---------------------------------------------------------------------------
 // EuRoC sensor.yaml reading
@@ -177,8 +172,8 @@ std::string read_string(const YamlDoc& doc, const std::string& key) {
 
 // A flow list of numbers "[a, b, ...]"; `expected` = 0 accepts any length
 // (distortion lengths are checked by validate() as a CalibrationError).
-std::vector<double> read_numbers(const YamlDoc& doc, const std::string& key,
-                                 const cv::FileNode& node, std::size_t expected) {
+std::vector<double> read_numbers(const YamlDoc& doc, const std::string& key, const cv::FileNode& node,
+                                 std::size_t expected) {
   if (!node.isSeq()) bad_value(doc, key, "expected a list of numbers like [1.0, 2.0]");
   std::vector<double> values;
   for (const cv::FileNode item : node) {
@@ -186,8 +181,7 @@ std::vector<double> read_numbers(const YamlDoc& doc, const std::string& key,
     values.push_back(static_cast<double>(item));
   }
   if (expected != 0 && values.size() != expected) {
-    bad_value(doc, key, "expected " + std::to_string(expected) + " numbers, found " +
-                            std::to_string(values.size()));
+    bad_value(doc, key, "expected " + std::to_string(expected) + " numbers, found " + std::to_string(values.size()));
   }
   return values;
 }
@@ -254,10 +248,14 @@ cv::Mat read_matrix(const cv::FileStorage& storage, const fs::path& file, const 
   // `node >> matrix` allocate gigabytes (found by tests/fuzz/fuzz_calib_opencv),
   // and a data list of another length is its assertion. So the block is
   // checked first: small whole rows and cols, data holding rows * cols numbers.
-  const auto whole = [](const cv::FileNode& n) { return n.isInt() && static_cast<int>(n) >= 1 && static_cast<int>(n) <= 64; };
+  const auto whole = [](const cv::FileNode& n) {
+    return n.isInt() && static_cast<int>(n) >= 1 && static_cast<int>(n) <= 64;
+  };
   if (!node.isMap() || !whole(node["rows"]) || !whole(node["cols"]) || !node["data"].isSeq() ||
       node["data"].size() != static_cast<std::size_t>(static_cast<int>(node["rows"]) * static_cast<int>(node["cols"])))
-    throw DataError(file, "key '" + key + "' is not a matrix (expected an opencv-matrix with rows, cols <= 64 and rows * cols data)");
+    throw DataError(
+        file,
+        "key '" + key + "' is not a matrix (expected an opencv-matrix with rows, cols <= 64 and rows * cols data)");
   cv::Mat matrix;
   try {
     node >> matrix;
@@ -272,24 +270,22 @@ cv::Mat read_matrix(const cv::FileStorage& storage, const fs::path& file, const 
   return result;
 }
 
-cv::Matx33d read_matx33(const cv::FileStorage& storage, const fs::path& file,
-                        const std::string& key) {
+cv::Matx33d read_matx33(const cv::FileStorage& storage, const fs::path& file, const std::string& key) {
   const cv::Mat m = read_matrix(storage, file, key);
   if (m.rows != 3 || m.cols != 3) {
-    throw DataError(file, "key '" + key + "' must be 3x3, found " + std::to_string(m.rows) + "x" +
-                              std::to_string(m.cols));
+    throw DataError(file,
+                    "key '" + key + "' must be 3x3, found " + std::to_string(m.rows) + "x" + std::to_string(m.cols));
   }
   return cv::Matx33d(m);
 }
 
 // A row or column vector (D: 1x4, 1x5, 4x1, 5x1; T: 3x1, 1x3). The length of
 // D is checked by validate() so a 1x8 model gets the CalibrationError.
-std::vector<double> read_vector(const cv::FileStorage& storage, const fs::path& file,
-                                const std::string& key) {
+std::vector<double> read_vector(const cv::FileStorage& storage, const fs::path& file, const std::string& key) {
   const cv::Mat m = read_matrix(storage, file, key);
   if (m.rows != 1 && m.cols != 1) {
-    throw DataError(file, "key '" + key + "' must be a row or column vector, found " +
-                              std::to_string(m.rows) + "x" + std::to_string(m.cols));
+    throw DataError(file, "key '" + key + "' must be a row or column vector, found " + std::to_string(m.rows) + "x" +
+                              std::to_string(m.cols));
   }
   return std::vector<double>(m.begin<double>(), m.end<double>());
 }
@@ -307,8 +303,8 @@ int read_int(const cv::FileStorage& storage, const fs::path& file, const std::st
 // The distortion model of camera `index` ("1" or "2") of an OpenCV stereo
 // file: the key distortion_model<index>, else distortion_model (both
 // cameras), else the OpenCV model the number of coefficients implies.
-std::string opencv_distortion_model(const cv::FileStorage& storage, const fs::path& file,
-                                    const std::string& index, const std::vector<double>& coefficients) {
+std::string opencv_distortion_model(const cv::FileStorage& storage, const fs::path& file, const std::string& index,
+                                    const std::vector<double>& coefficients) {
   for (const std::string& key : {"distortion_model" + index, std::string("distortion_model")}) {
     const cv::FileNode node = storage[key];
     if (node.empty() || node.isNone()) continue;
@@ -320,7 +316,8 @@ std::string opencv_distortion_model(const cv::FileStorage& storage, const fs::pa
     invalid(file.string(), "D" + index + " has " + std::to_string(coefficients.size()) +
                                " coefficients; OpenCV's models take 4 or 5 (radial-tangential), 8 "
                                "(rational), 12 (thin-prism) or 14 (tilted), and a 'distortion_model' "
-                               "key can name another model (" + describe_distortion_models() + ")");
+                               "key can name another model (" +
+                               describe_distortion_models() + ")");
   }
   return std::string(model->name);
 }
@@ -329,24 +326,16 @@ std::string opencv_distortion_model(const cv::FileStorage& storage, const fs::pa
 // (a SEGV found by tests/fuzz/fuzz_calib_opencv,
 // corpus/calib_opencv/regress-xml-nul-bytes): a calibration is text, so a NUL
 // byte is refused before OpenCV sees the file.
-void refuse_nul_bytes(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  char buffer[4096];
-  while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
-    if (std::memchr(buffer, '\0', static_cast<std::size_t>(in.gcount())) != nullptr)
-      throw DataError(file, "holds NUL bytes: not a text file (YAML, XML or JSON)");
-    if (!in) break;
-  }
+void refuse_nul_bytes(const fs::path& file, const std::string& text) {
+  if (text.find('\0') != std::string::npos)
+    throw DataError(file, "holds NUL bytes: not a text file (YAML, XML or JSON)");
 }
 
 // The same parser dereferences null on a damaged XML declaration too
 // ("<?xmli veK1rsion=", corpus/calib_opencv/regress-xml-declaration): a file
 // that starts like XML must open with a plain <?xml name="value" ...?>.
-void require_plain_xml_declaration(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::string head(256, '\0');
-  in.read(head.data(), static_cast<std::streamsize>(head.size()));
-  head.resize(static_cast<std::size_t>(in.gcount()));
+void require_plain_xml_declaration(const fs::path& file, const std::string& text) {
+  const std::string head = text.substr(0, 256);
   if (head.rfind("<?xml", 0) != 0) return;
   std::size_t i = 5;
   const auto fail = [&] { throw DataError(file, "malformed XML declaration (expected <?xml version=\"1.0\"?>)"); };
@@ -368,18 +357,19 @@ void require_plain_xml_declaration(const fs::path& file) {
 // OpenCV reads a file as YAML by its extension or its "%YAML" first line;
 // such a file's structure is checked first (core/yaml_structure.h: OpenCV's
 // parser hangs on some malformed indentation).
-void refuse_malformed_yaml(const fs::path& file) {
+void refuse_malformed_yaml(const fs::path& file, const std::string& text) {
   std::string extension = file.extension().string();
   for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  const std::string text = read_whole_file(file);
   if (extension == ".yaml" || extension == ".yml" || text.rfind("%YAML", 0) == 0) check_yaml_structure(text, file);
 }
 
 cv::FileStorage open_storage(const fs::path& file, int mode) {
   if (mode == cv::FileStorage::READ) {
-    refuse_nul_bytes(file);
-    require_plain_xml_declaration(file);
-    refuse_malformed_yaml(file);
+    // Read once for the three checks that guard OpenCV's parsers.
+    const std::string text = read_whole_file(file);
+    refuse_nul_bytes(file, text);
+    require_plain_xml_declaration(file, text);
+    refuse_malformed_yaml(file, text);
   }
   cv::FileStorage storage;
   try {
@@ -390,24 +380,21 @@ cv::FileStorage open_storage(const fs::path& file, int mode) {
     throw DataError(file, std::string("malformed OpenCV FileStorage file: ") + e.what());
   }
   if (!storage.isOpened()) {
-    throw DataError(file, mode == cv::FileStorage::READ
-                              ? "cannot be read as OpenCV FileStorage (YAML, XML or JSON)"
-                              : "cannot be opened for writing");
+    throw DataError(file, mode == cv::FileStorage::READ ? "cannot be read as OpenCV FileStorage (YAML, XML or JSON)"
+                                                        : "cannot be opened for writing");
   }
   return storage;
 }
 
-cv::Mat distortion_row(const CameraModel& camera) {
-  return cv::Mat(camera.distortion, true).reshape(1, 1);
-}
+cv::Mat distortion_row(const CameraModel& camera) { return cv::Mat(camera.distortion, true).reshape(1, 1); }
 
 // Remaps one image or mask with the maps of one camera.
-cv::Mat remap_with(const cv::Mat& image, bool is_mask, const cv::Mat& map1, const cv::Mat& map2,
-                   const cv::Mat& mask_x, const cv::Mat& mask_y, const cv::Size& size, const std::string& side) {
+cv::Mat remap_with(const cv::Mat& image, bool is_mask, const cv::Mat& map1, const cv::Mat& map2, const cv::Mat& mask_x,
+                   const cv::Mat& mask_y, const cv::Size& size, const std::string& side) {
   if (map1.empty()) invalid("rectification", "maps are empty; call build_rectification first");
   if (image.size() != size) {
-    invalid("rectify " + side, "image is " + size_text(image.size()) +
-                                   " but the rectification is for " + size_text(size));
+    invalid("rectify " + side,
+            "image is " + size_text(image.size()) + " but the rectification is for " + size_text(size));
   }
   cv::Mat out;
   if (!is_mask) {
@@ -457,11 +444,10 @@ void validate(const CameraModel& camera, const std::string& what) {
 }
 
 void validate(const ImuModel& imu, const std::string& what) {
-  const std::pair<const char*, double> noises[] = {
-      {"gyroscope_noise_density", imu.gyroscope_noise_density},
-      {"gyroscope_random_walk", imu.gyroscope_random_walk},
-      {"accelerometer_noise_density", imu.accelerometer_noise_density},
-      {"accelerometer_random_walk", imu.accelerometer_random_walk}};
+  const std::pair<const char*, double> noises[] = {{"gyroscope_noise_density", imu.gyroscope_noise_density},
+                                                   {"gyroscope_random_walk", imu.gyroscope_random_walk},
+                                                   {"accelerometer_noise_density", imu.accelerometer_noise_density},
+                                                   {"accelerometer_random_walk", imu.accelerometer_random_walk}};
   for (const auto& [name, value] : noises) {
     if (!std::isfinite(value) || value < 0.0) {
       invalid(what, std::string(name) + " = " + num(value) + " must be finite and >= 0");
@@ -484,8 +470,8 @@ void validate(const StereoCalibration& stereo, const std::string& what) {
   if (cv::norm(T) < 1e-9) invalid(what, "stereo T is zero: the two cameras cannot share a centre");
   // Rectification and matching assume both images have the same size.
   if (stereo.left.resolution != stereo.right.resolution) {
-    invalid(what, "left resolution " + size_text(stereo.left.resolution) +
-                      " differs from right resolution " + size_text(stereo.right.resolution));
+    invalid(what, "left resolution " + size_text(stereo.left.resolution) + " differs from right resolution " +
+                      size_text(stereo.right.resolution));
   }
 }
 
@@ -500,10 +486,8 @@ CameraModel read_euroc_camera(const std::filesystem::path& sensor_yaml) {
   camera.resolution = read_resolution(doc);
   const std::vector<double> k = read_numbers(doc, "intrinsics", required(doc, "intrinsics"), 4);
   camera.K = cv::Matx33d(k[0], 0.0, k[2], 0.0, k[1], k[3], 0.0, 0.0, 1.0);  // fu fv cu cv
-  camera.distortion_model =
-      canonical_distortion_model(read_string(doc, "distortion_model"), sensor_yaml.string());
-  camera.distortion = read_numbers(doc, "distortion_coefficients",
-                                   required(doc, "distortion_coefficients"), 0);
+  camera.distortion_model = canonical_distortion_model(read_string(doc, "distortion_model"), sensor_yaml.string());
+  camera.distortion = read_numbers(doc, "distortion_coefficients", required(doc, "distortion_coefficients"), 0);
   if (!doc.storage["rate_hz"].empty()) camera.rate_hz = read_number(doc, "rate_hz");
   if (!doc.storage["camera_model"].empty()) {
     const std::string model = read_string(doc, "camera_model");
@@ -540,33 +524,27 @@ void write_euroc_camera(const std::filesystem::path& sensor_yaml, const CameraMo
   text += "# Sensor extrinsics wrt. the body-frame.\n" + yaml_T_BS(camera.T_BS) + "\n";
   text += "# Camera specific definitions.\n";
   if (camera.rate_hz > 0.0) text += "rate_hz: " + yaml_number(camera.rate_hz) + "\n";
-  text += "resolution: [" + std::to_string(camera.resolution.width) + ", " +
-          std::to_string(camera.resolution.height) + "]\n";
+  text += "resolution: [" + std::to_string(camera.resolution.width) + ", " + std::to_string(camera.resolution.height) +
+          "]\n";
   text += "camera_model: pinhole\n";
   text += "intrinsics: " + yaml_list(intrinsics, 4) + " #fu, fv, cu, cv\n";
-  text += "distortion_model: " + canonical_distortion_model(camera.distortion_model, sensor_yaml.string()) +
-          "\n";
-  text += "distortion_coefficients: " +
-          yaml_list(camera.distortion.data(), camera.distortion.size()) + "\n";
+  text += "distortion_model: " + canonical_distortion_model(camera.distortion_model, sensor_yaml.string()) + "\n";
+  text += "distortion_coefficients: " + yaml_list(camera.distortion.data(), camera.distortion.size()) + "\n";
   write_whole_file(sensor_yaml, text);
 }
 
-void write_euroc_imu(const std::filesystem::path& sensor_yaml, const ImuModel& imu,
-                     const std::string& comment) {
+void write_euroc_imu(const std::filesystem::path& sensor_yaml, const ImuModel& imu, const std::string& comment) {
   validate(imu, sensor_yaml.string());
   std::string text = "# General sensor definitions.\nsensor_type: imu\n";
   text += "comment: " + yaml_quoted(comment) + "\n\n";
   text += "# Sensor extrinsics wrt. the body-frame.\n" + yaml_T_BS(imu.T_BS);
   text += "rate_hz: " + yaml_number(imu.rate_hz) + "\n\n";
   text += "# inertial sensor noise model parameters (static)\n";
-  text += "gyroscope_noise_density: " + yaml_number(imu.gyroscope_noise_density) +
-          "  # [ rad / s / sqrt(Hz) ]\n";
-  text += "gyroscope_random_walk: " + yaml_number(imu.gyroscope_random_walk) +
-          "  # [ rad / s^2 / sqrt(Hz) ]\n";
-  text += "accelerometer_noise_density: " + yaml_number(imu.accelerometer_noise_density) +
-          "  # [ m / s^2 / sqrt(Hz) ]\n";
-  text += "accelerometer_random_walk: " + yaml_number(imu.accelerometer_random_walk) +
-          "  # [ m / s^3 / sqrt(Hz) ]\n";
+  text += "gyroscope_noise_density: " + yaml_number(imu.gyroscope_noise_density) + "  # [ rad / s / sqrt(Hz) ]\n";
+  text += "gyroscope_random_walk: " + yaml_number(imu.gyroscope_random_walk) + "  # [ rad / s^2 / sqrt(Hz) ]\n";
+  text +=
+      "accelerometer_noise_density: " + yaml_number(imu.accelerometer_noise_density) + "  # [ m / s^2 / sqrt(Hz) ]\n";
+  text += "accelerometer_random_walk: " + yaml_number(imu.accelerometer_random_walk) + "  # [ m / s^3 / sqrt(Hz) ]\n";
   write_whole_file(sensor_yaml, text);
 }
 
@@ -603,8 +581,7 @@ StereoCalibration read_opencv_stereo(const std::filesystem::path& file) {
   const cv::FileStorage storage = open_storage(file, cv::FileStorage::READ);
   StereoCalibration stereo;
   try {
-    const cv::Size size(read_int(storage, file, "image_width"),
-                        read_int(storage, file, "image_height"));
+    const cv::Size size(read_int(storage, file, "image_width"), read_int(storage, file, "image_height"));
     stereo.left.resolution = stereo.right.resolution = size;
     stereo.left.K = read_matx33(storage, file, "K1");
     stereo.left.distortion = read_vector(storage, file, "D1");
@@ -621,10 +598,9 @@ StereoCalibration read_opencv_stereo(const std::filesystem::path& file) {
   }
   validate(stereo, file.string());
   // Body frame = left camera, so stereo_from_euroc(left, right) gives back R, T.
-  const cv::Matx44d T_right_left(stereo.R(0, 0), stereo.R(0, 1), stereo.R(0, 2), stereo.T[0],
-                                 stereo.R(1, 0), stereo.R(1, 1), stereo.R(1, 2), stereo.T[1],
-                                 stereo.R(2, 0), stereo.R(2, 1), stereo.R(2, 2), stereo.T[2],
-                                 0.0, 0.0, 0.0, 1.0);
+  const cv::Matx44d T_right_left(stereo.R(0, 0), stereo.R(0, 1), stereo.R(0, 2), stereo.T[0], stereo.R(1, 0),
+                                 stereo.R(1, 1), stereo.R(1, 2), stereo.T[1], stereo.R(2, 0), stereo.R(2, 1),
+                                 stereo.R(2, 2), stereo.T[2], 0.0, 0.0, 0.0, 1.0);
   stereo.right.T_BS = rigid_inverse(T_right_left);
   return stereo;
 }
@@ -677,10 +653,8 @@ Rectification build_rectification(const StereoCalibration& stereo, double alpha)
   rect.alpha = alpha;
   stereo_rectify(stereo, alpha, rect.R1, rect.R2, rect.P1, rect.P2, rect.Q);
   rect.baseline = -rect.P2(0, 3) / rect.P2(0, 0);
-  init_undistort_rectify_map(stereo.left, rect.R1, rect.P1, rect.size, CV_16SC2, rect.map1_left,
-                             rect.map2_left);
-  init_undistort_rectify_map(stereo.right, rect.R2, rect.P2, rect.size, CV_16SC2, rect.map1_right,
-                             rect.map2_right);
+  init_undistort_rectify_map(stereo.left, rect.R1, rect.P1, rect.size, CV_16SC2, rect.map1_left, rect.map2_left);
+  init_undistort_rectify_map(stereo.right, rect.R2, rect.P2, rect.size, CV_16SC2, rect.map1_right, rect.map2_right);
   cv::convertMaps(rect.map1_left, rect.map2_left, rect.mask_x_left, rect.mask_y_left, CV_32FC1);
   cv::convertMaps(rect.map1_right, rect.map2_right, rect.mask_x_right, rect.mask_y_right, CV_32FC1);
   return rect;

@@ -102,14 +102,22 @@ class YamlStructureCheck {
       indents_.push_back(indent);
     } else if (indent > indents_.back()) {
       if (!opens_block_) fail("indented deeper than the line above, which opens no block ('key:' or '- ')");
-      if (indents_.size() >= kMaxDepth) fail("nested deeper than " + std::to_string(kMaxDepth) + " levels");
-      indents_.push_back(indent);
+      push_level(indent);
     } else {
       while (!indents_.empty() && indents_.back() > indent) indents_.pop_back();
       if (indents_.empty() || indents_.back() != indent)
         fail("its indentation (" + std::to_string(indent) + " spaces) matches no enclosing block");
     }
     opens_block_ = false;
+  }
+
+  void refuse_depth(std::size_t depth) const {
+    if (depth >= kMaxDepth) fail("nested deeper than " + std::to_string(kMaxDepth) + " levels");
+  }
+
+  void push_level(std::size_t indent) {
+    refuse_depth(indents_.size());
+    indents_.push_back(indent);
   }
 
   // One block node: list markers, then "key: value", a flow, a quoted or
@@ -126,8 +134,7 @@ class YamlStructureCheck {
         return;
       }
       // "- key: value" opens a map whose next keys align with "key".
-      indents_.push_back(column);
-      if (indents_.size() >= kMaxDepth) fail("nested deeper than " + std::to_string(kMaxDepth) + " levels");
+      push_level(column);
     }
     const std::size_t colon = key_separator(body);
     if (colon == std::string_view::npos) {
@@ -226,7 +233,7 @@ class YamlStructureCheck {
       } else if (c == '#' && (i == 0 || is_space(s[i - 1]))) {
         return std::string_view::npos;  // a comment to the end of the line
       } else if (c == '[' || c == '{') {
-        if (flows_.size() >= kMaxDepth) fail("nested deeper than " + std::to_string(kMaxDepth) + " levels");
+        refuse_depth(flows_.size());
         flows_.push_back(c);
       } else if (c == ']' || c == '}') {
         const char open = c == ']' ? '[' : '{';
