@@ -41,6 +41,9 @@ struct BenchArgs {
   bool per_frame = false;
   bool keep_frozen = false;
   bool quiet = false;
+  std::string shard;       // "I/N"; empty: the whole run
+  std::size_t shard_block = 16;
+  std::string cost_from;   // a previous run file: the pipelines' times per pair
 };
 
 std::string read_text(const std::string& path) {
@@ -107,6 +110,14 @@ int run(const BenchArgs& args) {
   options.per_frame = args.per_frame;
   options.skip_frozen = !args.keep_frozen;
   options.progress = args.quiet ? 0 : -1;
+  if (!args.shard.empty()) {
+    options.shard = parse_shard(args.shard);
+    options.shard_block_pairs = args.shard_block;
+    std::vector<std::string> names;
+    for (const auto& p : pipelines) names.push_back(p->name());
+    const Json previous = args.cost_from.empty() ? Json() : read_json_file(args.cost_from);
+    options.pipeline_costs = pipeline_costs(names, args.cost_from.empty() ? nullptr : &previous);
+  }
   Json baseline;
   if (!args.baseline.empty() && !args.update_baseline) {
     baseline = read_json_file(args.baseline);
@@ -184,8 +195,19 @@ void add_bench_command(CLI::App& app, Action& action) {
   cmd->add_flag("--per-frame", args->per_frame, "Also write per-pair series");
   cmd->add_flag("--keep-frozen", args->keep_frozen, "Do not skip frozen (FFC) pairs");
   cmd->add_flag("--quiet", args->quiet, "No progress and no table");
+  cmd->add_option("--shard", args->shard,
+                  "Run only shard I of N (I/N, 0-based) of the dataset x pipeline x block work, balanced by estimated "
+                  "cost; join the N run files with `firebot merge`");
+  cmd->add_option("--shard-block", args->shard_block, "Selected pairs per work item of --shard")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--cost-from", args->cost_from,
+                  "Run file of an earlier run: its pipelines' times per pair weight the --shard plan (default: equal)")
+      ->check(CLI::ExistingFile);
   cmd->callback([&action, args] {
     if (args->update_baseline && args->baseline.empty()) throw CLI::ValidationError("--update-baseline needs --baseline FILE");
+    if (!args->shard.empty() && !args->baseline.empty())
+      throw CLI::ValidationError("--shard and --baseline: compare the merged run (firebot merge) with the baseline");
+    if (args->shard.empty() && !args->cost_from.empty()) throw CLI::ValidationError("--cost-from needs --shard I/N");
     action = [args] { return run(*args); };
   });
 }

@@ -9,6 +9,7 @@
 #include <optional>
 #include <thread>
 
+#include "bench/frame_records.h"
 #include "bench/ground_truth.h"
 #include "core/error.h"
 #include "core/run_environment.h"
@@ -21,8 +22,6 @@ namespace {
 
 // ---- environment ----------------------------------------------------------
 
-Json to_json(const MeanStd& s) { return {{"mean", s.mean}, {"std", s.std}}; }
-
 // ---- one prepared stereo pair ----------------------------------------------
 
 struct PreparedPair {
@@ -31,17 +30,6 @@ struct PreparedPair {
 };
 
 // ---- per-frame measurements of one pipeline --------------------------------
-
-struct FrameRecord {
-  std::size_t index = 0;
-  TimestampNs t_ns = 0;
-  std::size_t keypoints = 0, keypoints_right = 0, matches = 0, inliers = 0;
-  double seconds = 0.0;
-  std::optional<double> entropy;  // of the inliers' left positions
-  bool has_ground_truth = false;
-  std::size_t gt_evaluable = 0, gt_correct = 0;                  // matches with a trustworthy true position
-  std::size_t gt_evaluable_inliers = 0, gt_correct_inliers = 0;  // the same among RANSAC inliers
-};
 
 FrameRecord measure(const Pipeline& pipeline, const PreparedPair& pair, const BenchOptions& options,
                     const StereoGroundTruth* truth) {
@@ -86,90 +74,6 @@ FrameRecord measure(const Pipeline& pipeline, const PreparedPair& pair, const Be
     }
   }
   return r;
-}
-
-Json frame_json(const FrameRecord& r) {
-  Json j = {{"index", r.index},         {"t_ns", r.t_ns},       {"keypoints", r.keypoints},
-            {"keypoints_right", r.keypoints_right}, {"matches", r.matches}, {"inliers", r.inliers},
-            {"time_ms", r.seconds * 1e3}, {"entropy", r.entropy ? Json(*r.entropy) : Json()}};
-  if (r.has_ground_truth) {
-    j["true_correct"] = r.gt_correct;
-    j["true_evaluable"] = r.gt_evaluable;
-    j["true_correct_inliers"] = r.gt_correct_inliers;
-    j["true_evaluable_inliers"] = r.gt_evaluable_inliers;
-  }
-  return j;
-}
-
-// The means of DESIGN.md's table over the frames of one dataset x pipeline.
-Json summarise(const Pipeline& pipeline, const std::string& dataset, const std::vector<FrameRecord>& records,
-               bool per_frame) {
-  std::vector<double> kps, kps_r, rate, matches, rec, inliers, ent, ent_counts, ms;
-  std::vector<double> precision, inlier_precision, wrong;
-  std::size_t no_matches = 0, below_ransac = 0, no_inliers = 0, gt_frames = 0;
-  double seconds = 0.0;
-  for (const FrameRecord& r : records) {
-    kps.push_back(static_cast<double>(r.keypoints));
-    kps_r.push_back(static_cast<double>(r.keypoints_right));
-    rate.push_back(match_rate(r.matches, r.keypoints));
-    matches.push_back(static_cast<double>(r.matches));
-    rec.push_back(recall(r.inliers, r.matches));
-    inliers.push_back(static_cast<double>(r.inliers));
-    ms.push_back(r.seconds * 1e3);
-    seconds += r.seconds;
-    no_matches += r.matches == 0;
-    below_ransac += r.matches > 0 && r.matches < 8;
-    if (r.entropy) {
-      ent.push_back(*r.entropy);
-      ent_counts.push_back(*r.entropy * static_cast<double>(r.inliers));
-    } else {
-      ++no_inliers;
-    }
-    if (r.has_ground_truth) {
-      ++gt_frames;
-      if (r.gt_evaluable > 0) precision.push_back(static_cast<double>(r.gt_correct) / r.gt_evaluable);
-      if (r.gt_evaluable_inliers > 0) {
-        inlier_precision.push_back(static_cast<double>(r.gt_correct_inliers) / r.gt_evaluable_inliers);
-        wrong.push_back(static_cast<double>(r.gt_evaluable_inliers - r.gt_correct_inliers));
-      }
-    }
-  }
-  const MeanStd rate_s = mean_std(rate), recall_s = mean_std(rec);
-  auto optional_stat = [](const std::vector<double>& v) { return v.empty() ? Json() : to_json(mean_std(v)); };
-  Json metrics = {
-      {"keypoints", to_json(mean_std(kps))},
-      {"keypoints_right", to_json(mean_std(kps_r))},
-      {"match_rate", to_json(rate_s)},
-      {"matches", to_json(mean_std(matches))},
-      {"recall", to_json(recall_s)},
-      {"correct_matches", to_json(mean_std(inliers))},
-      {"efficiency", efficiency(rate_s.mean, recall_s.mean)},
-      {"entropy", optional_stat(ent)},
-      {"entropy_counts", optional_stat(ent_counts)},
-      {"time_ms", to_json(mean_std(ms))},
-      {"fps", seconds > 0 ? static_cast<double>(records.size()) / seconds : 0.0},
-      {"speed_ratio", Json()},
-      {"true_precision", gt_frames ? optional_stat(precision) : Json()},
-      {"inlier_precision", gt_frames ? optional_stat(inlier_precision) : Json()},
-      {"wrong_inliers", gt_frames ? optional_stat(wrong) : Json()},
-      {"ground_truth_frames", gt_frames},
-  };
-  Json result = {{"dataset", dataset},
-                 {"pipeline", pipeline.name()},
-                 {"extractor", pipeline.extractor_type()},
-                 {"descriptor", pipeline.descriptor_type().empty() ? Json() : Json(pipeline.descriptor_type())},
-                 {"matcher", pipeline.matcher_type()},
-                 {"frames", records.size()},
-                 {"frames_without_matches", no_matches},
-                 {"frames_below_ransac_minimum", below_ransac},
-                 {"frames_without_inliers", no_inliers},
-                 {"metrics", metrics}};
-  if (per_frame) {
-    Json frames = Json::array();
-    for (const FrameRecord& r : records) frames.push_back(frame_json(r));
-    result["per_frame"] = frames;
-  }
-  return result;
 }
 
 // ---- one dataset -------------------------------------------------------------
@@ -218,16 +122,16 @@ std::vector<PreparedPair> prepare_chunk(const AslDataset& dataset, const std::ve
   return chunk;
 }
 
-// Runs the pipelines over a chunk: one thread, or `jobs` threads each taking
-// every jobs-th pipeline.
-void measure_chunk(const std::vector<std::unique_ptr<Pipeline>>& pipelines, const std::vector<PreparedPair>& chunk,
-                   const BenchOptions& options, const StereoGroundTruth* truth,
-                   std::vector<std::vector<FrameRecord>>& records) {
+// Runs the given pipelines (positions in `pipelines`) over a chunk: one
+// thread, or `jobs` threads each taking every jobs-th of them.
+void measure_chunk(const std::vector<std::unique_ptr<Pipeline>>& pipelines, const std::vector<std::size_t>& which,
+                   const std::vector<PreparedPair>& chunk, const BenchOptions& options,
+                   const StereoGroundTruth* truth, std::vector<std::vector<FrameRecord>>& records) {
   auto work = [&](std::size_t first, std::size_t step) {
-    for (std::size_t p = first; p < pipelines.size(); p += step)
+    for (std::size_t k = first; k < which.size(); k += step)
       for (const PreparedPair& pair : chunk) {
         if (stop_requested(options)) return;  // the caller keeps the pairs every pipeline finished
-        records[p].push_back(measure(*pipelines[p], pair, options, truth));
+        records[which[k]].push_back(measure(*pipelines[which[k]], pair, options, truth));
       }
   };
   const auto jobs = static_cast<std::size_t>(std::max(1, options.jobs));
@@ -250,22 +154,35 @@ void measure_chunk(const std::vector<std::unique_ptr<Pipeline>>& pipelines, cons
     if (e) std::rethrow_exception(e);
 }
 
-void add_speed_ratios(Json& results, std::size_t first, const std::string& reference) {
-  double reference_ms = 0.0;
-  for (std::size_t i = first; i < results.size(); ++i)
-    if (results[i]["pipeline"] == reference) reference_ms = results[i]["metrics"]["time_ms"]["mean"].get<double>();
-  if (reference_ms <= 0.0) return;
-  for (std::size_t i = first; i < results.size(); ++i)
-    results[i]["metrics"]["speed_ratio"] = results[i]["metrics"]["time_ms"]["mean"].get<double>() / reference_ms;
+// Consecutive selected pairs [begin, end) and the pipelines to run on them.
+struct Block {
+  std::size_t begin = 0, end = 0;
+  std::vector<std::size_t> pipelines;
+  std::size_t frozen_skipped = 0;
+};
+
+// An unsharded run: every pipeline on chunks of chunk_pairs. A shard: its
+// items of dataset `d` (shard_plan.h), one block per begin.
+std::vector<Block> blocks_of(std::size_t d, std::size_t pairs, std::size_t pipeline_count,
+                             const std::vector<WorkItem>* items, std::size_t chunk_pairs) {
+  std::vector<Block> blocks;
+  if (items == nullptr) {
+    std::vector<std::size_t> all(pipeline_count);
+    for (std::size_t p = 0; p < pipeline_count; ++p) all[p] = p;
+    for (std::size_t begin = 0; begin < pairs; begin += chunk_pairs)
+      blocks.push_back({begin, std::min(pairs, begin + chunk_pairs), all});
+    return blocks;
+  }
+  for (const WorkItem& item : *items) {  // ordered by (dataset, begin, pipeline)
+    if (item.dataset != d) continue;
+    if (blocks.empty() || blocks.back().begin != item.begin) blocks.push_back({item.begin, item.end, {}});
+    blocks.back().pipelines.push_back(item.pipeline);
+  }
+  return blocks;
 }
 
-// Returns the signal that stopped it (BenchOptions::stop_signal), 0 when it ran through.
-int run_dataset(const fs::path& root, const BenchOptions& options, const std::vector<std::unique_ptr<Pipeline>>& pipelines,
-                Json& run) {
-  const AslDataset dataset(root);
-  if (!dataset.calibration())
-    throw DataError(root, "no camera calibration (mav0/cam0/sensor.yaml, cam1/sensor.yaml): the benchmark needs "
-                          "rectified pairs");
+
+std::vector<std::size_t> selected_pairs(const AslDataset& dataset, const fs::path& root, const BenchOptions& options) {
   std::vector<std::size_t> indices;
   try {
     indices = dataset.select(options.selection);
@@ -273,17 +190,38 @@ int run_dataset(const fs::path& root, const BenchOptions& options, const std::ve
     throw DataError(root, e.what());  // name the sequence the selection does not fit
   }
   if (indices.empty()) throw DataError(root, "no stereo pairs to benchmark (none paired, or the selection is empty)");
+  return indices;
+}
+
+Json blocks_json(const std::vector<Block>& blocks, std::size_t done_blocks) {
+  Json j = Json::array();
+  for (std::size_t b = 0; b < done_blocks; ++b)
+    j.push_back({{"begin", blocks[b].begin}, {"end", blocks[b].end}, {"frozen_skipped", blocks[b].frozen_skipped}});
+  return j;
+}
+
+// Returns the signal that stopped it (BenchOptions::stop_signal), 0 when it
+// ran through. `items`: the shard's work (null: the whole run).
+int run_dataset(std::size_t d, const BenchOptions& options, const std::vector<std::unique_ptr<Pipeline>>& pipelines,
+                const std::vector<WorkItem>* items, Json& run) {
+  const fs::path& root = options.datasets[d];
+  const AslDataset dataset(root);
+  if (!dataset.calibration())
+    throw DataError(root, "no camera calibration (mav0/cam0/sensor.yaml, cam1/sensor.yaml): the benchmark needs "
+                          "rectified pairs");
+  const std::vector<std::size_t> indices = selected_pairs(dataset, root, options);
   const Rectification rect = build_rectification(*dataset.calibration(), options.rectification_alpha);
   const StereoGroundTruth truth(root, *dataset.calibration(), rect);
   FramePreparation preparation(options.thermal, rect);
+  std::vector<Block> blocks = blocks_of(d, indices.size(), pipelines.size(), items, options.chunk_pairs);
 
   const std::string name = dataset_name(root);
   std::vector<std::vector<FrameRecord>> records(pipelines.size());
-  std::size_t frozen_skipped = 0;
+  std::size_t frozen_skipped = 0, done_blocks = 0, done = 0;
   // Writes the dataset's block from what was measured; `error` marks a
   // dataset cut short (a corrupt frame), whose means cover the pairs before it.
   const auto wall_start = std::chrono::steady_clock::now();
-  auto record_results = [&](std::size_t pairs_done, const char* error) {
+  auto record_results = [&](const char* error) {
     std::size_t used = records.empty() ? 0 : records[0].size();
     // The runner's own overhead: wall time of the dataset minus the timed part.
     double timed_s = 0.0;
@@ -295,7 +233,7 @@ int run_dataset(const fs::path& root, const BenchOptions& options, const std::ve
                                {"path", root.string()},
                                {"heat_level", heat ? Json(*heat) : Json()},
                                {"pairs_selected", indices.size()},
-                               {"pairs_done", pairs_done},
+                               {"pairs_done", done},
                                {"pairs_used", used},
                                {"frozen_skipped", frozen_skipped},
                                {"ground_truth", truth.available() ? "depth" : "none"},
@@ -303,39 +241,83 @@ int run_dataset(const fs::path& root, const BenchOptions& options, const std::ve
                                {"wall_s", wall_s},
                                {"timed_s", timed_s},
                                {"overhead_share", wall_s > 0 && options.jobs == 1 ? Json(1.0 - timed_s / wall_s) : Json()}});
+    // A shard keeps every pair's record, for the merge; its pairs_used is
+    // then the merge's to compute.
+    if (options.shard.sharded()) run["datasets"].back()["shard_blocks"] = blocks_json(blocks, done_blocks);
     const std::size_t first = run["results"].size();
-    for (std::size_t p = 0; p < pipelines.size(); ++p)
-      run["results"].push_back(summarise(*pipelines[p], name, records[p], options.per_frame));
+    for (std::size_t p = 0; p < pipelines.size(); ++p) {
+      const Pipeline& pipeline = *pipelines[p];
+      const PipelineNames names{pipeline.name(), pipeline.extractor_type(), pipeline.descriptor_type(),
+                                pipeline.matcher_type()};
+      run["results"].push_back(summarise(names, name, records[p], options.per_frame || options.shard.sharded()));
+    }
     add_speed_ratios(run["results"], first, options.reference_pipeline);
   };
-  Progress progress("bench " + name, indices.size(), options.progress);
-  std::size_t done = 0;
+  std::size_t work_pairs = 0;
+  for (const Block& b : blocks) work_pairs += b.end - b.begin;
+  Progress progress("bench " + name, work_pairs, options.progress);
+  std::size_t prepared_up_to = 0;  // frozen detection has seen the pairs before this position
   try {
-    for (std::size_t begin = 0; begin < indices.size(); begin += options.chunk_pairs) {
-      const std::size_t end = std::min(indices.size(), begin + options.chunk_pairs);
-      const auto chunk =
-          prepare_chunk(dataset, indices, begin, end, options, preparation, truth, frozen_skipped);
-      measure_chunk(pipelines, chunk, options, truth.available() ? &truth : nullptr, records);
-      if (stop_requested(options)) {
-        progress.finish();
-        keep_common_pairs(records);
-        const int signal = options.stop_signal->load();
-        record_results(done, ("stopped by signal " + std::to_string(signal)).c_str());
-        return signal;
+    for (Block& block : blocks) {
+      // Frozen detection compares a frame with the one before it: a block
+      // that does not follow the last prepared pair starts from that pair.
+      if (block.begin > 0 && block.begin != prepared_up_to) {
+        StereoFrame previous = dataset.load_pair(indices[block.begin - 1]);
+        preparation.prepare(previous);
       }
-      done = end;
-      progress.advance(end - begin);
+      for (std::size_t begin = block.begin; begin < block.end; begin += options.chunk_pairs) {
+        const std::size_t end = std::min(block.end, begin + options.chunk_pairs);
+        const auto chunk =
+            prepare_chunk(dataset, indices, begin, end, options, preparation, truth, block.frozen_skipped);
+        measure_chunk(pipelines, block.pipelines, chunk, options, truth.available() ? &truth : nullptr, records);
+        prepared_up_to = end;
+        if (stop_requested(options)) {
+          progress.finish();
+          if (!options.shard.sharded()) keep_common_pairs(records);
+          const int signal = options.stop_signal->load();
+          record_results(("stopped by signal " + std::to_string(signal)).c_str());
+          return signal;
+        }
+        done += end - begin;
+        progress.advance(end - begin);
+      }
+      frozen_skipped += block.frozen_skipped;
+      ++done_blocks;
     }
   } catch (const std::exception& e) {
     // Any exception, a plugin's own included: what was measured is kept.
     progress.finish();
-    keep_common_pairs(records);
-    record_results(done, e.what());
+    if (!options.shard.sharded()) keep_common_pairs(records);
+    record_results(e.what());
     throw;
   }
   progress.finish();
-  record_results(done, nullptr);
+  record_results(nullptr);
   return 0;
+}
+
+// The shard's items (shard_plan.h), planned over every dataset's selection.
+std::vector<WorkItem> shard_items(const BenchOptions& options, const std::vector<std::unique_ptr<Pipeline>>& pipelines,
+                                  Json& shard) {
+  std::vector<std::size_t> pairs;
+  for (const fs::path& root : options.datasets) pairs.push_back(selected_pairs(AslDataset(root), root, options).size());
+  std::vector<double> costs = options.pipeline_costs;
+  if (costs.size() != pipelines.size()) costs.assign(pipelines.size(), 10.0);
+  const auto items = plan_shard(pairs, costs, options.shard_block_pairs, options.shard);
+  Json names = Json::array(), item_list = Json::array();
+  for (const auto& p : pipelines) names.push_back(p->name());
+  for (const WorkItem& i : items)
+    item_list.push_back({{"dataset", i.dataset}, {"pipeline", i.pipeline}, {"begin", i.begin}, {"end", i.end}});
+  shard = {{"index", options.shard.index},
+           {"count", options.shard.count},
+           {"block_pairs", options.shard_block_pairs},
+           {"pipelines", names},
+           {"pipeline_costs_ms", costs},
+           {"estimated_cost", shard_costs(pairs, costs, options.shard_block_pairs, options.shard.count)},
+           {"per_frame_requested", options.per_frame},
+           {"host", host_name()},
+           {"items", item_list}};
+  return items;
 }
 
 }  // namespace
@@ -399,8 +381,10 @@ void run_benchmark(const BenchOptions& options, const std::vector<std::unique_pt
   cv::setNumThreads(1);
   int signal = 0;
   try {
-    for (const fs::path& root : options.datasets) {
-      signal = run_dataset(root, options, pipelines, run);
+    std::vector<WorkItem> items;
+    if (options.shard.sharded()) items = shard_items(options, pipelines, run["shard"]);
+    for (std::size_t d = 0; d < options.datasets.size(); ++d) {
+      signal = run_dataset(d, options, pipelines, options.shard.sharded() ? &items : nullptr, run);
       if (signal) break;
     }
   } catch (const std::exception& e) {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "bench/metrics.h"
+#include "bench/shard_plan.h"
 #include "features/pipeline.h"
 #include "core/params.h"
 #include "core/thermal.h"
@@ -30,6 +31,11 @@ struct BenchOptions {
   bool per_frame = false;
   int jobs = 1;                       // > 1: pipelines in parallel threads, timings under load
   std::size_t chunk_pairs = 16;       // pairs preprocessed before the timed loop (memory bound)
+  // --shard I/N: only this shard's items (shard_plan.h); the run file then
+  // keeps every pair's record and a "shard" block for `firebot merge`.
+  ShardSpec shard;
+  std::size_t shard_block_pairs = 16;  // selected pairs per work item
+  std::vector<double> pipeline_costs;  // ms per pair, one per pipeline; empty: all equal
   std::string reference_pipeline = "ORB";
   int progress = -1;                  // Progress's enabled flag
   // Nonzero: stop before the next pair, keep what was measured (the signal number).

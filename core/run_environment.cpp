@@ -1,5 +1,7 @@
 #include "core/run_environment.h"
 
+#include <unistd.h>
+
 #include <sys/resource.h>
 
 #include <cstdio>
@@ -43,6 +45,12 @@ std::string git_commit() {
   if (commit.empty()) return "unknown";
   const std::string dirty = command_output(("git -C '" + dir + "' status --porcelain -uno 2>/dev/null").c_str());
   return dirty.empty() ? commit : commit + "-dirty";
+}
+
+std::string host_name() {
+  char name[256] = {};
+  if (gethostname(name, sizeof name - 1) != 0 || name[0] == '\0') return "unknown";
+  return name;
 }
 
 std::string utc_now() {

@@ -13,6 +13,7 @@ std::string cpu_model();  // /proc/cpuinfo's model name, "unknown" elsewhere
 // has uncommitted changes; "unknown" outside a git checkout.
 std::string git_commit();
 std::string utc_now();  // 2026-12-17T08:00:00Z
+std::string host_name();  // gethostname(), "unknown" when it fails
 // "avx2, popcnt": the SIMD paths this CPU takes (core/cpu_features.h), or
 // "none (x86-64 baseline)" when it takes none.
 std::string simd_paths();

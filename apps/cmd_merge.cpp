@@ -1,0 +1,56 @@
+// `firebot merge SHARD.json... --out RUN.json`: the run files of
+// `firebot bench --shard I/N` joined into the run file of the unsharded run
+// (bench/bench_merge.h): metrics recomputed from every pair's record,
+// timings kept per shard with its host.
+//
+// Exit codes: 0 merged, 1 a shard is missing, duplicated, incomplete or of
+// another run (nothing written).
+
+#include <cstdio>
+#include <fstream>
+#include <memory>
+
+#include "apps/commands.h"
+#include "bench/bench_merge.h"
+#include "core/error.h"
+
+namespace firebot::cli {
+namespace {
+
+struct MergeArgs {
+  std::vector<std::string> shards;
+  std::string out;
+};
+
+int run(const MergeArgs& args) {
+  std::vector<ShardFile> shards;
+  for (const auto& path : args.shards) shards.push_back({path, read_json_file(path)});
+  const Json merged = merge_bench_shards(shards);
+  // Written through a temporary file: a failed write leaves no half file.
+  const std::string temporary = args.out + ".partial";
+  {
+    std::ofstream out(temporary);
+    out << merged.dump(1) << '\n';
+    if (!out) throw DataError(temporary, "cannot write the merged run file");
+  }
+  if (std::rename(temporary.c_str(), args.out.c_str()) != 0) throw DataError(args.out, "cannot replace it");
+  std::size_t pairs = 0;
+  for (const Json& d : merged["datasets"]) pairs += d["pairs_used"].get<std::size_t>();
+  std::printf("merge: %zu shards, %zu datasets, %zu results, %zu pairs per pipeline -> %s\n", shards.size(),
+              merged["datasets"].size(), merged["results"].size(), pairs, args.out.c_str());
+  return 0;
+}
+
+void add_merge_command(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand(
+      "merge", "Join the run files of `firebot bench --shard I/N` into the single run's file (metrics bit-identical)");
+  auto args = std::make_shared<MergeArgs>();
+  cmd->add_option("shards", args->shards, "Every shard's run file (any order)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--out", args->out, "Merged run file to write (schema firebot.bench/1)")->required();
+  cmd->callback([&action, args] { action = [args] { return run(*args); }; });
+}
+
+const CommandRegistrar kRegisterMerge("merge", add_merge_command);
+
+}  // namespace
+}  // namespace firebot::cli

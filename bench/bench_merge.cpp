@@ -1,0 +1,222 @@
+#include "bench/bench_merge.h"
+
+#include <algorithm>
+#include <map>
+#include <set>
+
+#include "bench/frame_records.h"
+#include "bench/shard_plan.h"
+#include "core/error.h"
+
+namespace firebot {
+namespace {
+
+const Json& member(const Json& j, const char* key, const std::string& path, const char* what) {
+  if (!j.is_object() || !j.contains(key)) throw ConfigError(path + ": no \"" + key + "\" (" + what + ")");
+  return j[key];
+}
+
+// The shard block, checked for the fields the merge reads.
+const Json& shard_block(const ShardFile& f) {
+  if (!f.run.is_object() || f.run.value("schema", std::string()) != "firebot.bench/1")
+    throw ConfigError(f.path + ": not a benchmark run file (schema firebot.bench/1)");
+  if (!f.run.contains("shard") || !f.run["shard"].is_object())
+    throw ConfigError(f.path + ": not a shard (written without --shard I/N); nothing to merge");
+  const Json& s = f.run["shard"];
+  for (const char* key : {"index", "count", "block_pairs"})
+    if (!s.contains(key) || !s[key].is_number_integer() || s[key].get<long long>() < 0)
+      throw ConfigError(f.path + ": shard block without a non-negative integer \"" + key + "\"");
+  for (const char* key : {"pipelines", "pipeline_costs_ms", "items"})
+    if (!s.contains(key) || !s[key].is_array()) throw ConfigError(f.path + ": shard block without the array \"" + key + "\"");
+  if (f.run.value("completed", false) != true)
+    throw ConfigError(f.path + ": shard " + std::to_string(s["index"].get<std::size_t>()) +
+                      " did not complete (" + f.run.value("error", Json("no error recorded")).dump() +
+                      "); run it again");
+  return s;
+}
+
+// What must be equal in every shard of one run, with the name it goes by in errors.
+std::vector<std::pair<std::string, Json>> identity(const ShardFile& f) {
+  const Json& s = f.run["shard"];
+  const Json& env = member(f.run, "environment", f.path, "the run's environment");
+  Json datasets = Json::array();
+  for (const Json& d : member(f.run, "datasets", f.path, "the datasets"))
+    datasets.push_back({d.value("path", Json()), d.value("pairs_selected", Json())});
+  return {{"shard count", s["count"]},
+          {"config (hash)", env.value("config_hash", Json())},
+          {"commit", env.value("git_commit", Json())},
+          {"protocol", member(f.run, "protocol", f.path, "the protocol")},
+          {"datasets", datasets},
+          {"pipelines", s["pipelines"]},
+          {"block size", s["block_pairs"]},
+          {"pipeline costs", s["pipeline_costs_ms"]},
+          {"--per-frame", s.value("per_frame_requested", Json())},
+          {"reference pipeline", f.run.value("reference_pipeline", Json())}};
+}
+
+void check_same_run(const std::vector<const ShardFile*>& by_index) {
+  const auto reference = identity(*by_index[0]);
+  for (std::size_t i = 1; i < by_index.size(); ++i) {
+    const auto other = identity(*by_index[i]);
+    for (std::size_t k = 0; k < reference.size(); ++k)
+      if (reference[k].second != other[k].second)
+        throw ConfigError(by_index[i]->path + " and " + by_index[0]->path + " are shards of different runs: their " +
+                          reference[k].first + " differ (" + other[k].second.dump() + " vs " +
+                          reference[k].second.dump() + ")");
+  }
+}
+
+// Orders the shards by index; refuses duplicates and gaps.
+std::vector<const ShardFile*> order_by_index(const std::vector<ShardFile>& shards) {
+  if (shards.empty()) throw ConfigError("merge: no shard files given");
+  const std::size_t count = shard_block(shards[0])["count"].get<std::size_t>();
+  std::vector<const ShardFile*> by_index(count, nullptr);
+  for (const ShardFile& f : shards) {
+    const Json& s = shard_block(f);
+    const auto index = s["index"].get<std::size_t>();
+    if (s["count"].get<std::size_t>() != count)
+      throw ConfigError(f.path + " and " + shards[0].path + " are shards of different runs: their shard count differ (" +
+                        s["count"].dump() + " vs " + std::to_string(count) + ")");
+    if (index >= count) throw ConfigError(f.path + ": shard index " + std::to_string(index) + " is not below its count");
+    if (by_index[index])
+      throw ConfigError("merge: shard " + std::to_string(index) + "/" + std::to_string(count) + " given twice: " +
+                        by_index[index]->path + " and " + f.path);
+    by_index[index] = &f;
+  }
+  std::string missing;
+  for (std::size_t i = 0; i < count; ++i)
+    if (!by_index[i]) missing += (missing.empty() ? "" : ", ") + std::to_string(i);
+  if (!missing.empty())
+    throw ConfigError("merge: shard(s) " + missing + " of " + std::to_string(count) + " missing");
+  return by_index;
+}
+
+// Each shard must hold exactly the items the plan gives it.
+void check_items(const std::vector<const ShardFile*>& by_index) {
+  const ShardFile& first = *by_index[0];
+  std::vector<std::size_t> pairs;
+  for (const Json& d : first.run["datasets"]) pairs.push_back(d.value("pairs_selected", std::size_t{0}));
+  const auto costs = first.run["shard"]["pipeline_costs_ms"].get<std::vector<double>>();
+  const auto block = first.run["shard"]["block_pairs"].get<std::size_t>();
+  for (std::size_t i = 0; i < by_index.size(); ++i) {
+    Json expected = Json::array();
+    for (const WorkItem& w : plan_shard(pairs, costs, block, {i, by_index.size()}))
+      expected.push_back({{"dataset", w.dataset}, {"pipeline", w.pipeline}, {"begin", w.begin}, {"end", w.end}});
+    if (by_index[i]->run["shard"]["items"] != expected)
+      throw ConfigError(by_index[i]->path + ": its items are not those the plan gives shard " + std::to_string(i) +
+                        " (edited, or written by another version)");
+  }
+}
+
+// The dataset block a single run writes, from the shards' blocks of it.
+Json merged_dataset(const std::vector<const ShardFile*>& by_index, std::size_t d, std::size_t pairs_used,
+                    bool single_thread) {
+  Json out = by_index[0]->run["datasets"][d];
+  std::map<std::size_t, std::size_t> frozen_by_block;
+  double wall_s = 0.0, timed_s = 0.0;
+  for (const ShardFile* f : by_index) {
+    const Json& block = f->run["datasets"][d];
+    wall_s += block.value("wall_s", 0.0);
+    timed_s += block.value("timed_s", 0.0);
+    for (const Json& b : block.value("shard_blocks", Json::array()))
+      frozen_by_block[b.value("begin", std::size_t{0})] = b.value("frozen_skipped", std::size_t{0});
+  }
+  std::size_t frozen = 0;
+  for (const auto& [begin, n] : frozen_by_block) frozen += n;
+  const auto selected = out.value("pairs_selected", std::size_t{0});
+  if (pairs_used + frozen != selected)
+    throw ConfigError("merge: " + out.value("name", std::string()) + " has " + std::to_string(selected) +
+                      " selected pairs but the shards hold " + std::to_string(pairs_used) + " measured and " +
+                      std::to_string(frozen) + " frozen ones");
+  out.erase("shard_blocks");
+  out["pairs_done"] = out["pairs_selected"];
+  out["pairs_used"] = pairs_used;
+  out["frozen_skipped"] = frozen;
+  out["error"] = nullptr;
+  out["wall_s"] = wall_s;  // summed over the shards' hosts
+  out["timed_s"] = timed_s;
+  out["overhead_share"] = wall_s > 0 && single_thread ? Json(1.0 - timed_s / wall_s) : Json();
+  return out;
+}
+
+// Every shard's per-pair records of dataset d x pipeline p, in pair order.
+std::vector<FrameRecord> gather(const std::vector<const ShardFile*>& by_index, std::size_t d, std::size_t p,
+                                std::size_t pipeline_count, PipelineNames& names) {
+  std::vector<FrameRecord> records;
+  std::set<std::size_t> seen;
+  for (const ShardFile* f : by_index) {
+    const Json& results = f->run["results"];
+    const std::size_t at = d * pipeline_count + p;
+    if (!results.is_array() || at >= results.size())
+      throw ConfigError(f->path + ": results[" + std::to_string(at) + "] missing");
+    const Json& r = results[at];
+    const std::string where = f->path + ": results[" + std::to_string(at) + "]";
+    if (r.value("pipeline", std::string()) != f->run["shard"]["pipelines"][p].get<std::string>())
+      throw ConfigError(where + " is not pipeline " + f->run["shard"]["pipelines"][p].dump());
+    names = {r.value("pipeline", std::string()), r.value("extractor", std::string()),
+             r.value("descriptor", Json()).is_string() ? r["descriptor"].get<std::string>() : std::string(),
+             r.value("matcher", std::string())};
+    for (const Json& frame : member(r, "per_frame", where, "the per-pair records a shard keeps")) {
+      FrameRecord record = frame_record_from_json(frame, where);
+      if (!seen.insert(record.index).second)
+        throw ConfigError(where + ": pair " + std::to_string(record.index) + " measured by two shards");
+      records.push_back(record);
+    }
+  }
+  std::stable_sort(records.begin(), records.end(),
+                   [](const FrameRecord& a, const FrameRecord& b) { return a.index < b.index; });
+  return records;
+}
+
+Json shard_summary(const ShardFile& f) {
+  double wall_s = 0.0, timed_s = 0.0;
+  for (const Json& d : f.run["datasets"]) {
+    wall_s += d.value("wall_s", 0.0);
+    timed_s += d.value("timed_s", 0.0);
+  }
+  return {{"index", f.run["shard"]["index"]}, {"file", f.path},
+          {"host", f.run["shard"].value("host", Json())}, {"created_utc", f.run.value("created_utc", Json())},
+          {"cpu", f.run["environment"].value("cpu", Json())}, {"wall_s", wall_s}, {"timed_s", timed_s}};
+}
+
+}  // namespace
+
+Json merge_bench_shards(const std::vector<ShardFile>& shards) {
+  const std::vector<const ShardFile*> by_index = order_by_index(shards);
+  check_same_run(by_index);
+  check_items(by_index);
+  const Json& first = by_index[0]->run;
+  const std::size_t pipeline_count = first["shard"]["pipelines"].size();
+  const bool per_frame = first["shard"].value("per_frame_requested", false);
+  const bool single_thread = first["environment"].value("jobs", 1) == 1;
+  Json merged = first;
+  merged.erase("shard");
+  merged["datasets"] = Json::array();
+  merged["results"] = Json::array();
+  for (std::size_t d = 0; d < first["datasets"].size(); ++d) {
+    const std::string name = first["datasets"][d].value("name", std::string());
+    const std::size_t begin = merged["results"].size();
+    std::size_t pairs_used = 0;
+    for (std::size_t p = 0; p < pipeline_count; ++p) {
+      PipelineNames names;
+      const auto records = gather(by_index, d, p, pipeline_count, names);
+      if (p == 0) pairs_used = records.size();
+      if (records.size() != pairs_used)
+        throw ConfigError("merge: pipeline " + names.name + " has " + std::to_string(records.size()) + " pairs of " +
+                          name + " where " + first["shard"]["pipelines"][0].get<std::string>() + " has " +
+                          std::to_string(pairs_used));
+      merged["results"].push_back(summarise(names, name, records, per_frame));
+    }
+    merged["datasets"].push_back(merged_dataset(by_index, d, pairs_used, single_thread));
+    if (merged["reference_pipeline"].is_string())
+      add_speed_ratios(merged["results"], begin, merged["reference_pipeline"].get<std::string>());
+  }
+  merged["completed"] = true;
+  merged["error"] = nullptr;
+  merged["interrupted_by_signal"] = 0;
+  merged["shards"] = Json::array();
+  for (const ShardFile* f : by_index) merged["shards"].push_back(shard_summary(*f));
+  return merged;
+}
+
+}  // namespace firebot
