@@ -91,21 +91,31 @@ std::vector<const ShardFile*> order_by_index(const std::vector<ShardFile>& shard
   return by_index;
 }
 
-// Each shard must hold exactly the items the plan gives it.
-void check_items(const std::vector<const ShardFile*>& by_index) {
-  const ShardFile& first = *by_index[0];
+// A shard must hold exactly the items the plan gives it.
+void check_items(const ShardFile& f) {
+  const Json& s = f.run["shard"];
   std::vector<std::size_t> pairs;
-  for (const Json& d : first.run["datasets"]) pairs.push_back(d.value("pairs_selected", std::size_t{0}));
-  const auto costs = first.run["shard"]["pipeline_costs_ms"].get<std::vector<double>>();
-  const auto block = first.run["shard"]["block_pairs"].get<std::size_t>();
-  for (std::size_t i = 0; i < by_index.size(); ++i) {
-    Json expected = Json::array();
-    for (const WorkItem& w : plan_shard(pairs, costs, block, {i, by_index.size()}))
-      expected.push_back({{"dataset", w.dataset}, {"pipeline", w.pipeline}, {"begin", w.begin}, {"end", w.end}});
-    if (by_index[i]->run["shard"]["items"] != expected)
-      throw ConfigError(by_index[i]->path + ": its items are not those the plan gives shard " + std::to_string(i) +
-                        " (edited, or written by another version)");
+  for (const Json& d : member(f.run, "datasets", f.path, "the datasets")) {
+    if (!d.is_object() || !d.contains("pairs_selected") || !d["pairs_selected"].is_number_integer())
+      throw ConfigError(f.path + ": a dataset block without \"pairs_selected\"");
+    pairs.push_back(d["pairs_selected"].get<std::size_t>());
   }
+  std::vector<double> costs;
+  try {
+    costs = s["pipeline_costs_ms"].get<std::vector<double>>();
+  } catch (const Json::exception&) {
+    throw ConfigError(f.path + ": \"pipeline_costs_ms\" is not a list of numbers");
+  }
+  const auto index = s["index"].get<std::size_t>();
+  Json expected = Json::array();
+  for (const WorkItem& w : plan_shard(pairs, costs, s["block_pairs"].get<std::size_t>(), {index, s["count"].get<std::size_t>()}))
+    expected.push_back({{"dataset", w.dataset}, {"pipeline", w.pipeline}, {"begin", w.begin}, {"end", w.end}});
+  if (s["items"] != expected)
+    throw ConfigError(f.path + ": its items are not those the plan gives shard " + std::to_string(index) +
+                      " (edited, or written by another version)");
+  const std::size_t results = pairs.size() * s["pipelines"].size();
+  if (!f.run.contains("results") || !f.run["results"].is_array() || f.run["results"].size() != results)
+    throw ConfigError(f.path + ": expected " + std::to_string(results) + " result blocks (datasets x pipelines)");
 }
 
 // The dataset block a single run writes, from the shards' blocks of it.
@@ -181,10 +191,20 @@ Json shard_summary(const ShardFile& f) {
 
 }  // namespace
 
+void validate_bench_shard(const ShardFile& shard) {
+  shard_block(shard);
+  check_items(shard);
+  for (std::size_t at = 0; at < shard.run["results"].size(); ++at) {
+    const std::string where = shard.path + ": results[" + std::to_string(at) + "]";
+    for (const Json& frame : member(shard.run["results"][at], "per_frame", where, "the per-pair records a shard keeps"))
+      frame_record_from_json(frame, where);
+  }
+}
+
 Json merge_bench_shards(const std::vector<ShardFile>& shards) {
   const std::vector<const ShardFile*> by_index = order_by_index(shards);
   check_same_run(by_index);
-  check_items(by_index);
+  for (const ShardFile* f : by_index) check_items(*f);
   const Json& first = by_index[0]->run;
   const std::size_t pipeline_count = first["shard"]["pipelines"].size();
   const bool per_frame = first["shard"].value("per_frame_requested", false);

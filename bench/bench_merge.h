@@ -23,4 +23,8 @@ struct ShardFile {
 // complete, files that are not shards, and missing or duplicated shards.
 Json merge_bench_shards(const std::vector<ShardFile>& shards);
 
+// One shard file alone: a complete shard whose results hold every pair record
+// its items need (ConfigError naming the file otherwise).
+void validate_bench_shard(const ShardFile& shard);
+
 }  // namespace firebot

@@ -18,8 +18,8 @@ namespace firebot {
 
 struct ShardSpec {
   std::size_t index = 0;  // 0 .. count-1
-  std::size_t count = 1;
-  bool sharded() const { return count > 1; }
+  std::size_t count = 0;  // 0: not sharded (the whole run); 1: the whole run as shard 0/1
+  bool sharded() const { return count > 0; }
 };
 
 // "I/N" with 0 <= I < N; anything else is a ConfigError that quotes it.

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "reports/seed_spread.h"
 #include "reports/scoring.h"
 #include "reports/svg_plot.h"
 #include "slam/point_cloud.h"  // write_file_atomically
@@ -335,6 +336,47 @@ std::vector<std::string> run_warnings(const std::vector<RunFile>& runs) {
   return notes;
 }
 
+// ---- spread over seeds -------------------------------------------------------
+
+std::string spread_cell(const Spread& s, int decimals) {
+  if (s.n == 0) return "-";
+  return format_number(s.mean, decimals) + " ± " + format_number(s.std, decimals) + " (" +
+         format_number(s.min, decimals) + "–" + format_number(s.max, decimals) + ")";
+}
+
+Table spread_table(const std::vector<SpreadRow>& rows, bool slam) {
+  Table t;
+  t.header = slam ? std::vector<std::string>{"Config / dataset group", "Seeds", "ATE RMSE [m]", "ATE [% of path]",
+                                             "Median time per frame [ms]", "Frames tracked [%]"}
+                  : std::vector<std::string>{"Dataset group", "Combination", "Seeds", "Keypoints", "Match rate",
+                                             "Recall", "Efficiency", "Entropy", "FPS", "True precision"};
+  t.text_columns = slam ? 1 : 2;
+  const std::vector<int> decimals = slam ? std::vector<int>{3, 2, 1, 1} : std::vector<int>{0, 3, 3, 3, 0, 1, 3};
+  for (const SpreadRow& r : rows) {
+    std::vector<std::string> row = {r.group};
+    if (!slam) row.push_back(r.pipeline);
+    std::size_t seeds = 0;
+    for (const Spread& m : r.metrics) seeds = std::max(seeds, m.n);
+    row.push_back(std::to_string(seeds));
+    for (std::size_t m = 0; m < r.metrics.size(); ++m) row.push_back(spread_cell(r.metrics[m], decimals[m]));
+    t.rows.push_back(std::move(row));
+    t.bold.push_back(false);
+  }
+  return t;
+}
+
+void add_spread_section(Document& doc, const std::vector<SpreadRow>& rows, bool slam) {
+  if (rows.empty()) return;
+  doc.push_back(heading(slam ? 3 : 2, slam ? "slam-spread" : "spread", "Spread over seeds"));
+  doc.push_back(text_block(
+      Block::Kind::Paragraph,
+      std::string(slam ? "SLAM output folders" : "Datasets") +
+          " whose names differ only in a trailing -s<seed> (as firebot sweep names the sequences it simulates) are "
+          "seeds of one group. Each cell: mean ± standard deviation (sample, n - 1) (minimum–maximum) over the "
+          "seeds."));
+  doc.push_back(table_block(spread_table(rows, slam)));
+}
+
 void add_bench_sections(Document& doc, const std::vector<RunFile>& runs, const MergedRuns& m) {
   const std::vector<Candidate> top = rank_candidates(m, 6);
   std::set<std::string> top_names;
@@ -368,6 +410,8 @@ void add_bench_sections(Document& doc, const std::vector<RunFile>& runs, const M
     doc.push_back(table_block(results_table(m, dataset, top_names)));
     doc.push_back(table_block(frames_table(m, runs, dataset)));
   }
+
+  add_spread_section(doc, bench_spread(m), false);
 
   doc.push_back(heading(2, "keypoints", "Keypoints per extractor (fig. 5.14)"));
   doc.push_back(chart_block(keypoints_chart(m)));
@@ -619,6 +663,7 @@ void add_slam_section(Document& doc, const std::vector<SlamRun>& runs) {
     b.file = "slam-" + n + "-trajectory.svg";
     doc.push_back(std::move(b));
   }
+  add_spread_section(doc, slam_spread(runs), true);
 }
 
 Document build_document(const std::vector<RunFile>& runs, const MergedRuns& m, const std::vector<SlamRun>& slam_runs) {
@@ -799,6 +844,10 @@ ReportFiles write_report(const std::vector<RunFile>& runs, const std::vector<Sla
   slam::write_file_atomically(files.html, render_html(doc));
   for (const Block& b : doc)
     if (b.kind == Block::Kind::Svg) slam::write_file_atomically(out_dir / b.file, b.svg + "\n");
+  const auto bench_rows = bench_spread(merged);
+  const auto slam_rows = slam_spread(slam_runs);
+  if (!bench_rows.empty() || !slam_rows.empty())
+    slam::write_file_atomically(out_dir / "spread.json", spread_json(bench_rows, slam_rows).dump(1) + "\n");
   return files;
 }
 
