@@ -7,11 +7,14 @@
 // 128 + signal when SIGINT/SIGTERM stopped it (outputs written).
 
 #include <cmath>
+#include <fstream>
+#include <optional>
 #include <cstdio>
 #include <iostream>
 #include <string>
 
 #include "apps/commands.h"
+#include "apps/slam_run_list.h"
 #include "apps/stop_signals.h"
 #include "core/data_paths.h"
 #include "core/error.h"
@@ -39,6 +42,10 @@ struct SlamArgs {
   std::vector<std::string> blackouts;
   bool update_baseline = false;
   bool quiet = false;
+  std::optional<std::uint64_t> seed;  // replaces the config's
+  std::string runs;                   // a run list (apps/slam_run_list.h) instead of --dataset
+  std::string shard;                  // with --runs: "I/N"
+  bool check = false;                 // with --runs: only say whether the shard's runs are complete
 };
 
 slam::SlamConfig resolve_config(const SlamArgs& args) {
@@ -55,6 +62,10 @@ slam::SlamConfig resolve_config(const SlamArgs& args) {
   if (!args.vocabulary.empty()) {
     if (!json.is_object()) throw ConfigError(file + ": a SLAM config must be a JSON object");
     json["loop_closing"]["vocabulary"] = std::filesystem::absolute(args.vocabulary).string();
+  }
+  if (args.seed) {
+    if (!json.is_object()) throw ConfigError(file + ": a SLAM config must be a JSON object");
+    json["seed"] = *args.seed;
   }
   return slam::slam_config_from_json(json, file);
 }
@@ -200,10 +211,68 @@ int run(const SlamArgs& args) {
   return comparison.regression ? 3 : 0;
 }
 
+// --runs: the shard's runs one after another, each in its own folder; a
+// run that fails does not stop the others. 0 when every one ended well.
+int run_list(const SlamArgs& args) {
+  const ShardSpec shard = args.shard.empty() ? ShardSpec{} : parse_shard(args.shard);
+  const auto runs = slam_runs_of_shard(read_slam_runs(args.runs), shard);
+  const std::filesystem::path out(args.out);
+  std::size_t pending = 0;
+  for (const SlamRunEntry& r : runs) pending += !std::filesystem::exists(slam_run_marker(out, r));
+  if (args.check) {
+    std::printf("slam: %zu of %zu run(s) of this shard complete\n", runs.size() - pending, runs.size());
+    return pending == 0 ? 0 : 1;
+  }
+  std::vector<std::string> failed;
+  for (const SlamRunEntry& r : runs) {
+    if (std::filesystem::exists(slam_run_marker(out, r))) {
+      std::printf("slam: skip %s (complete)\n", r.name.c_str());
+      continue;
+    }
+    SlamArgs one = args;
+    one.runs.clear();
+    one.dataset = r.dataset.string();
+    one.config = r.config.string();
+    one.seed = r.seed;
+    one.first = r.first;
+    one.frames = r.frames;
+    one.stride = r.stride;
+    one.imu = r.imu;
+    one.deterministic = r.deterministic;
+    one.out = (out / r.name).string();
+    std::printf("slam: run %s on %s\n", r.name.c_str(), one.dataset.c_str());
+    std::fflush(stdout);
+    int code = 1;
+    try {
+      code = run(one);
+    } catch (const std::exception& e) {
+      std::cerr << "slam: " << r.name << ": " << e.what() << "\n";
+    }
+    if (code >= 128) return code;  // a stop signal ends the shard
+    if (code != 0) {
+      failed.push_back(r.name);
+      continue;
+    }
+    std::ofstream(slam_run_marker(out, r)) << "done\n";
+  }
+  if (failed.empty()) return 0;
+  std::string list;
+  for (const auto& f : failed) list += (list.empty() ? "" : ", ") + f;
+  std::cerr << "slam: " << failed.size() << " run(s) failed: " << list << "\n";
+  return 1;
+}
+
 void add_slam_command(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("slam", "Stereo thermal SLAM on an ASL sequence: trajectory, map, slam.json");
   auto args = std::make_shared<SlamArgs>();
-  cmd->add_option("--dataset", args->dataset, "ASL sequence folder (mav0/cam0, cam1 with sensor.yaml)")->required();
+  cmd->add_option("--dataset", args->dataset, "ASL sequence folder (mav0/cam0, cam1 with sensor.yaml)");
+  cmd->add_option("--runs", args->runs,
+                  "Instead of --dataset: a run list (schema firebot.slam-runs/1: dataset, config, seed per run), "
+                  "each run in --out/<name>")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--shard", args->shard, "With --runs: only shard I of N (I/N) of the runs, balanced by their cost");
+  cmd->add_flag("--check", args->check, "With --runs: exit 0 when every run of the shard is complete, else 1");
+  cmd->add_option("--seed", args->seed, "Replace the config's seed (RANSAC and sampling)");
   cmd->add_option("--out", args->out, "Output folder (trajectory.tum, map.ply, slam.json, ...)")->capture_default_str();
   cmd->add_option("--config", args->config, "SLAM config JSON (default: configs/slam/default.json, SURF-BRIEF)");
   cmd->add_option("--pipeline-config", args->pipeline_config, "A benchmark config (e.g. configs/thesis.json) ...");
@@ -230,7 +299,14 @@ void add_slam_command(CLI::App& app, Action& action) {
   cmd->add_option("--baseline", args->baseline, "Stored SLAM baseline to compare with (exit 3 on a regression)");
   cmd->add_flag("--update-baseline", args->update_baseline, "Write this run's metrics over --baseline");
   cmd->add_flag("--quiet", args->quiet, "No progress and no summary");
-  cmd->callback([&action, args] { action = [args] { return run(*args); }; });
+  cmd->callback([&action, args] {
+    if (args->runs.empty() == args->dataset.empty()) throw CLI::ValidationError("give --dataset DIR or --runs RUNS.json");
+    if (args->runs.empty() && (!args->shard.empty() || args->check))
+      throw CLI::ValidationError("--shard and --check go with --runs RUNS.json");
+    if (!args->runs.empty() && (!args->baseline.empty() || !args->save_map.empty() || !args->load_map.empty()))
+      throw CLI::ValidationError("--runs: --baseline, --save-map and --load-map apply to one run (--dataset)");
+    action = [args] { return args->runs.empty() ? run(*args) : run_list(*args); };
+  });
 }
 
 CommandRegistrar registrar("slam", add_slam_command);

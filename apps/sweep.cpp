@@ -68,6 +68,8 @@ const ParamSchema& slam_schema() {
       {"stride", 1, "every N-th pair", 1.0, {}},
       {"imu", false, "thermal-inertial mode"},
       {"deterministic", true, "same input, same output"},
+      {"seeds", Json::array(), "SLAM seeds, a run per seed (empty: the config's)"},
+      {"shards", 0, "tasks the runs are dealt to (0: one task per run)", 0.0, 10000.0},
   };
   return s;
 }
@@ -199,7 +201,7 @@ void plan_bench(const Json& bench, const fs::path& base, const std::vector<fs::p
       if (!point.settings.empty()) {
         label += "-" + file_label(point.label);
         used_config = out / "configs" / (label + ".json");
-        plan.derived_configs.emplace_back(used_config, apply_grid_point(config, point, config_path.string()));
+        plan.files.emplace_back(used_config, apply_grid_point(config, point, config_path.string()));
       }
       const fs::path run_dir = out / "runs" / label;
       std::string common = "bench";
@@ -207,14 +209,14 @@ void plan_bench(const Json& bench, const fs::path& base, const std::vector<fs::p
       common += " --config " + quoted(used_config);
       auto names = strings(bench["pipelines"], where + ".pipelines");
       if (!point.settings.empty()) {
-        const Json& derived = plan.derived_configs.back().second;
+        const Json& derived = plan.files.back().second;
         // The grid renames the pipelines it changes: the filter follows them.
         for (std::string& n : names)
           for (std::size_t p = 0; p < config["pipelines"].size(); ++p)
             if (config["pipelines"][p].value("name", std::string()) == n) n = derived["pipelines"][p]["name"];
       }
       // A config the runs would refuse is refused now, not on every node.
-      const Json& used = point.settings.empty() ? config : plan.derived_configs.back().second;
+      const Json& used = point.settings.empty() ? config : plan.files.back().second;
       std::set<std::string> known;
       for (const auto& p : load_pipelines(used, used_config.string())) known.insert(p->name());
       for (const std::string& n : names)
@@ -251,22 +253,42 @@ void plan_slam(const Json& slam, const fs::path& base, const std::vector<fs::pat
                const fs::path& out, const std::string& where, SweepPlan& plan, std::vector<std::string>& runs) {
   std::vector<std::string> configs = strings(slam["configs"], where + ".configs");
   if (configs.empty()) configs.push_back(find_data_file("configs/slam/default.json").string());
+  for (const Json& seed : slam["seeds"])
+    if (!seed.is_number_integer() || seed.get<long long>() < 0)
+      throw ConfigError(where + ".seeds: " + seed.dump() + " is not a non-negative integer");
+  // The run list `firebot slam --runs` reads; its shards are the tasks.
+  Json list = Json::array();
+  const auto frames = slam["frames"].get<long long>();
+  const auto stride = slam["stride"].get<long long>();
   for (const std::string& config_name : configs) {
     const fs::path config_path = resolve(base, config_name);
     if (!fs::exists(config_path)) throw ConfigError(where + ".configs: no file " + config_path.string());
+    const std::string config_label = file_label(config_path.stem().string());
     for (const fs::path& d : datasets) {
-      const fs::path run_dir = out / "slam" / file_label(config_path.stem().string()) / file_label(d.filename().string());
-      std::string cmd = "slam --dataset " + quoted(d) + " --config " + quoted(config_path);
-      for (const char* key : {"first", "frames", "stride"})
-        cmd += std::string(" --") + key + " " + std::to_string(slam[key].get<long long>());
-      if (slam["imu"].get<bool>()) cmd += " --imu";
-      if (slam["deterministic"].get<bool>()) cmd += " --deterministic";
-      plan.slam.push_back({"slam " + config_path.stem().string() + " on " + d.filename().string(),
-                           firebot_call(cmd + " --quiet --out " + quoted(run_dir)) + " && touch " +
-                               quoted(run_dir / ".complete"),
-                           "test -f " + quoted(run_dir / ".complete"), slurm["slam_cpus"].get<int>()});
-      runs.push_back(run_dir.string());
+      const Json seeds = slam["seeds"].empty() ? Json::array({Json()}) : slam["seeds"];
+      for (const Json& seed : seeds) {
+        std::string name = config_label + "/" + file_label(d.filename().string());
+        if (!seed.is_null()) name += "-s" + std::to_string(seed.get<long long>());
+        Json entry = {{"dataset", d.string()}, {"config", config_path.string()}, {"name", name},
+                      {"first", slam["first"]},  {"frames", frames},            {"stride", stride},
+                      {"imu", slam["imu"]},      {"deterministic", slam["deterministic"]},
+                      // Sequences simulated on the nodes do not exist yet: the pair count is
+                      // the one known estimate (frames, or a whole drive's ~2300).
+                      {"cost", static_cast<double>(frames > 0 ? frames : 2300) / static_cast<double>(stride)}};
+        if (!seed.is_null()) entry["seed"] = seed;
+        list.push_back(entry);
+        runs.push_back((out / "slam" / name).string());
+      }
     }
+  }
+  const fs::path list_file = out / "slam_runs.json";
+  plan.files.emplace_back(list_file, Json{{"schema", "firebot.slam-runs/1"}, {"runs", list}});
+  const std::size_t shards = slam["shards"].get<std::size_t>() == 0 ? list.size() : slam["shards"].get<std::size_t>();
+  for (std::size_t i = 0; i < shards; ++i) {
+    const std::string shard = std::to_string(i) + "/" + std::to_string(shards);
+    const std::string call = "slam --runs " + quoted(list_file) + " --shard " + shard + " --out " + quoted(out / "slam");
+    plan.slam.push_back({"slam shard " + shard, firebot_call(call + " --quiet"),
+                         firebot_call(call + " --check") + " >/dev/null 2>&1", slurm["slam_cpus"].get<int>()});
   }
 }
 
@@ -499,7 +521,7 @@ bash "$here/tasks.sh" finish
 
 fs::path write_sweep(const SweepPlan& plan, const fs::path& out, const std::string& emit, const fs::path& firebot) {
   if (emit != "slurm" && emit != "shell") throw ConfigError("--emit " + emit + ": expected slurm or shell");
-  for (const auto& [path, config] : plan.derived_configs) write_file(path, config.dump(2) + "\n", false);
+  for (const auto& [path, config] : plan.files) write_file(path, config.dump(2) + "\n", false);
   write_file(out / "tasks.sh", tasks_script(plan, out, firebot), true);
   const fs::path script = out / (emit == "slurm" ? "submit.sh" : "run_all.sh");
   write_file(script, emit == "slurm" ? submit_script(plan) : shell_script(), true);

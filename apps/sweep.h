@@ -31,7 +31,7 @@ struct SweepPlan {
   std::vector<SweepTask> slam;      // ... and SLAM runs, each after every sequence exists
   std::vector<std::string> finish;  // stage 3: merges and the report, in order
   Json slurm;                       // the sweep's "slurm" block, defaults filled in
-  std::vector<std::pair<std::filesystem::path, Json>> derived_configs;  // grid points to write
+  std::vector<std::pair<std::filesystem::path, Json>> files;  // the grid's configs and the SLAM run list, to write
 };
 
 // Reads and checks the sweep file (ConfigError naming it and the key); paths

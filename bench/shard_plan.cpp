@@ -32,25 +32,29 @@ std::vector<WorkItem> all_items(const std::vector<std::size_t>& pairs_per_datase
 // The shard of each item of all_items(), by the longest-processing-time rule.
 std::vector<std::size_t> assign(const std::vector<WorkItem>& items, std::size_t shard_count,
                                 std::vector<double>& load) {
-  std::vector<std::size_t> order(items.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    const WorkItem& x = items[a];
-    const WorkItem& y = items[b];
-    if (x.cost != y.cost) return x.cost > y.cost;
-    return std::tie(x.dataset, x.pipeline, x.begin) < std::tie(y.dataset, y.pipeline, y.begin);
-  });
-  load.assign(shard_count, 0.0);
-  std::vector<std::size_t> shard_of(items.size(), 0);
-  for (const std::size_t i : order) {
-    const auto lightest = static_cast<std::size_t>(std::min_element(load.begin(), load.end()) - load.begin());
-    shard_of[i] = lightest;
-    load[lightest] += items[i].cost;
-  }
-  return shard_of;
+  std::vector<double> costs;
+  for (const WorkItem& w : items) costs.push_back(w.cost);
+  return balance_by_cost(costs, shard_count, &load);  // items are in (dataset, pipeline, begin) order
 }
 
 }  // namespace
+
+std::vector<std::size_t> balance_by_cost(const std::vector<double>& costs, std::size_t shard_count,
+                                         std::vector<double>* load_out) {
+  if (shard_count == 0) throw ConfigError("shard plan: at least one shard");
+  std::vector<std::size_t> order(costs.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return costs[a] > costs[b]; });
+  std::vector<double> load(shard_count, 0.0);
+  std::vector<std::size_t> shard_of(costs.size(), 0);
+  for (const std::size_t i : order) {
+    const auto lightest = static_cast<std::size_t>(std::min_element(load.begin(), load.end()) - load.begin());
+    shard_of[i] = lightest;
+    load[lightest] += costs[i];
+  }
+  if (load_out) *load_out = load;
+  return shard_of;
+}
 
 ShardSpec parse_shard(const std::string& text) {
   const auto slash = text.find('/');

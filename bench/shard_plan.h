@@ -32,6 +32,13 @@ struct WorkItem {
   double cost = 0.0;         // estimated: pairs x the pipeline's cost per pair
 };
 
+// The longest-processing-time rule on any list of jobs: the costliest first
+// (ties: the lower position), each to the shard with the least cost so far
+// (ties: the lowest index). Returns each job's shard; `load` gets the shards'
+// totals. Within 4/3 of the best balance, and deterministic.
+std::vector<std::size_t> balance_by_cost(const std::vector<double>& costs, std::size_t shard_count,
+                                         std::vector<double>* load = nullptr);
+
 // Estimated time per pair of each pipeline, in ms: from a previous run file's
 // "time_ms" means where it has the pipeline (any dataset: the first result
 // found), else `fallback_ms`. Only the ratios matter.
