@@ -102,6 +102,11 @@ set_tests_properties("import: bags and folders end to end" PROPERTIES COST 15 LA
 add_test(NAME "faults: injected into bench and slam" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fault_injection_test.sh $<TARGET_FILE:firebot>)
 set_tests_properties("faults: injected into bench and slam" PROPERTIES COST 30 LABELS long TIMEOUT 600)
 
+# Sweeps on one machine and through a real single-node Slurm (issue 21):
+# sharded bench and SLAM runs, merge, resume, the spread over seeds.
+add_test(NAME "sweep: shards, merge, resume on one machine" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_test.sh $<TARGET_FILE:firebot>)
+set_tests_properties("sweep: shards, merge, resume on one machine" PROPERTIES COST 20 LABELS long TIMEOUT 600)
+
 # The bad-input catalogue (tests/bad_inputs/README.md): one row per thing a
 # user gets wrong, its exit code and message; under 60 s in Release.
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
