@@ -467,28 +467,32 @@ submit_stage() {
   shift 2
   ids=$(bash "$here/tasks.sh" pending "$stage")
   [[ -n $ids ]] || return 0
-  "${sb[@]}" "$@" --array="$ids" --cpus-per-task="$cpus" --output="$here/logs/$stage-%a.log" \
-    --wrap="bash '$here/tasks.sh' run $stage \$SLURM_ARRAY_TASK_ID"
+  local id
+  id=$("${sb[@]}" "$@" --array="$ids" --cpus-per-task="$cpus" --output="$here/logs/$stage-%a.log" \
+    --wrap="bash '$here/tasks.sh' run $stage \$SLURM_ARRAY_TASK_ID")
+  id=${id%%;*}  # --parsable prints "jobid[;cluster]"
+  echo "submitted: $stage array $id (tasks $ids)" >&2
+  echo "$id"
 }
 
 after_simulate=()
 simulate_job=$(submit_stage simulate 1)
 if [[ -n $simulate_job ]]; then
-  echo "submitted: simulate array $simulate_job"
   # A sequence that failed cancels the tasks that need it instead of leaving them pending.
   after_simulate=(--dependency="afterok:$simulate_job" --kill-on-invalid-dep=yes)
 fi
 work=()
 bench_job=$(submit_stage bench "$bench_cpus" "${after_simulate[@]}")
-[[ -z $bench_job ]] || { echo "submitted: bench array $bench_job"; work+=("$bench_job"); }
+[[ -z $bench_job ]] || work+=("$bench_job")
 slam_job=$(submit_stage slam "$slam_cpus" "${after_simulate[@]}")
-[[ -z $slam_job ]] || { echo "submitted: slam array $slam_job"; work+=("$slam_job"); }
+[[ -z $slam_job ]] || work+=("$slam_job")
 [[ -z $simulate_job ]] || work+=("$simulate_job")
 after_work=()
 if ((${#work[@]} > 0)); then after_work=(--dependency="afterany:$(IFS=:; echo "${work[*]}")"); fi
 # afterany: the finish job runs even when a task failed, and says which.
 finish_job=$("${sb[@]}" "${after_work[@]}" --cpus-per-task=1 --output="$here/logs/finish.log" \
   --wrap="bash '$here/tasks.sh' finish")
+finish_job=${finish_job%%;*}
 echo "submitted: merge + report $finish_job (log: $here/logs/finish.log)"
 echo "$finish_job" >"$here/finish_job_id"
 )SH";

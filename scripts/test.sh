@@ -34,6 +34,8 @@ else
   scripts/setup.sh
   release_tests=()
 fi
+# Slurm and munge for the sweep tests' throw-away cluster (nothing is started here).
+bash tests/slurm/local_slurm.sh install
 phase "set-up and Release build"
 echo "== tests (Release) =="
 ctest --test-dir build/release --output-on-failure -j"$jobs" "${release_tests[@]}"

@@ -106,6 +106,14 @@ set_tests_properties("faults: injected into bench and slam" PROPERTIES COST 30 L
 # sharded bench and SLAM runs, merge, resume, the spread over seeds.
 add_test(NAME "sweep: shards, merge, resume on one machine" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep_test.sh $<TARGET_FILE:firebot>)
 set_tests_properties("sweep: shards, merge, resume on one machine" PROPERTIES COST 20 LABELS long TIMEOUT 600)
+# A throw-away single-node Slurm on localhost (tests/slurm/local_slurm.sh;
+# scripts/test.sh installs slurm-wlm and munge). Exit 77: Slurm missing or
+# unable to start here, which ctest reports as skipped, with the reason.
+add_test(NAME "slurm: local cluster runs arrays and dependencies" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/local_slurm_test.sh)
+add_test(NAME "slurm: 4-shard sweep merged equals a local run"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep_test.sh $<TARGET_FILE:firebot>)
+set_tests_properties("slurm: local cluster runs arrays and dependencies" "slurm: 4-shard sweep merged equals a local run"
+                     PROPERTIES LABELS long TIMEOUT 600 SKIP_RETURN_CODE 77 RESOURCE_LOCK slurm)
 
 # The bad-input catalogue (tests/bad_inputs/README.md): one row per thing a
 # user gets wrong, its exit code and message; under 60 s in Release.
