@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "reports/seed_spread.h"
+#include "reports/json_path.h"
 #include "reports/scoring.h"
 #include "reports/svg_plot.h"
 #include "slam/point_cloud.h"  // write_file_atomically
@@ -449,16 +450,6 @@ void add_bench_sections(Document& doc, const std::vector<RunFile>& runs, const M
 
 // ---- SLAM runs ---------------------------------------------------------------
 
-// The number at `path` in `j`, or none (missing, null or not a number).
-std::optional<double> number_at(const Json& j, std::initializer_list<const char*> path) {
-  const Json* node = &j;
-  for (const char* key : path) {
-    if (!node->is_object() || !node->contains(key)) return std::nullopt;
-    node = &node->at(key);
-  }
-  if (!node->is_number()) return std::nullopt;
-  return node->get<double>();
-}
 
 std::optional<double> scaled(std::optional<double> v, double factor) {
   if (v) return *v * factor;

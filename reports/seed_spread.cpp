@@ -5,19 +5,13 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <utility>
+
+#include "reports/json_path.h"
 
 namespace firebot::report {
 namespace {
 
-std::optional<double> number_in(const Json& j, std::initializer_list<const char*> path) {
-  const Json* node = &j;
-  for (const char* key : path) {
-    if (!node->is_object() || !node->contains(key)) return std::nullopt;
-    node = &node->at(key);
-  }
-  if (!node->is_number()) return std::nullopt;
-  return node->get<double>();
-}
 
 using RowMetric = std::function<std::optional<double>(const ResultRow&)>;
 
@@ -35,8 +29,8 @@ const std::vector<RowMetric>& bench_metrics() {
 }
 
 std::optional<double> tracked_percent(const SlamRun& r) {
-  const auto frames = number_in(r.slam, {"totals", "frames"});
-  const auto tracked = number_in(r.slam, {"totals", "tracked"});
+  const auto frames = number_at(r.slam, {"totals", "frames"});
+  const auto tracked = number_at(r.slam, {"totals", "tracked"});
   if (!frames || !tracked || *frames <= 0) return std::nullopt;
   return 100.0 * *tracked / *frames;
 }
@@ -45,9 +39,9 @@ using SlamMetric = std::function<std::optional<double>(const SlamRun&)>;
 
 const std::vector<SlamMetric>& slam_metrics() {
   static const std::vector<SlamMetric> m = {
-      [](const SlamRun& r) { return number_in(r.eval, {"ate", "rmse"}); },
-      [](const SlamRun& r) { return number_in(r.eval, {"ate_percent_of_path"}); },
-      [](const SlamRun& r) { return number_in(r.timing, {"median_ms_per_frame"}); },
+      [](const SlamRun& r) { return number_at(r.eval, {"ate", "rmse"}); },
+      [](const SlamRun& r) { return number_at(r.eval, {"ate_percent_of_path"}); },
+      [](const SlamRun& r) { return number_at(r.timing, {"median_ms_per_frame"}); },
       tracked_percent,
   };
   return m;
@@ -63,6 +57,27 @@ struct Groups {
     members[key].push_back(item);
   }
 };
+
+// One row per group of two or more seeds: each metric's spread over the
+// members that have it. `split` turns a group key into (group, pipeline).
+template <typename T, typename Metric, typename Split>
+std::vector<SpreadRow> spread_rows(Groups<T>& groups, const std::vector<Metric>& metrics, Split split) {
+  std::vector<SpreadRow> out;
+  for (const std::string& key : groups.order) {
+    const auto& members = groups.members[key];
+    if (members.size() < 2) continue;
+    auto [group, pipeline] = split(key);
+    SpreadRow s{group, pipeline, {}};
+    for (const Metric& metric : metrics) {
+      std::vector<double> values;
+      for (const T* m : members)
+        if (const auto v = metric(*m)) values.push_back(*v);
+      s.metrics.push_back(spread_of(values));
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -105,20 +120,9 @@ std::vector<SpreadRow> bench_spread(const MergedRuns& merged) {
   Groups<ResultRow> groups;
   for (const ResultRow& r : merged.rows)
     if (const auto g = seed_group(r.dataset)) groups.add(*g + "\n" + r.pipeline, &r);
-  std::vector<SpreadRow> out;
-  for (const std::string& key : groups.order) {
-    const auto& rows = groups.members[key];
-    if (rows.size() < 2) continue;
-    SpreadRow s{key.substr(0, key.find('\n')), key.substr(key.find('\n') + 1), {}};
-    for (const RowMetric& metric : bench_metrics()) {
-      std::vector<double> values;
-      for (const ResultRow* r : rows)
-        if (const auto v = metric(*r)) values.push_back(*v);
-      s.metrics.push_back(spread_of(values));
-    }
-    out.push_back(std::move(s));
-  }
-  return out;
+  return spread_rows(groups, bench_metrics(), [](const std::string& key) {
+    return std::pair(key.substr(0, key.find('\n')), key.substr(key.find('\n') + 1));
+  });
 }
 
 std::vector<SpreadRow> slam_spread(const std::vector<SlamRun>& runs) {
@@ -129,20 +133,7 @@ std::vector<SpreadRow> slam_spread(const std::vector<SlamRun>& runs) {
     if (const auto g = seed_group(folder.filename().string()))
       groups.add(folder.parent_path().filename().string() + "/" + *g, &r);
   }
-  std::vector<SpreadRow> out;
-  for (const std::string& key : groups.order) {
-    const auto& members = groups.members[key];
-    if (members.size() < 2) continue;
-    SpreadRow s{key, "", {}};
-    for (const SlamMetric& metric : slam_metrics()) {
-      std::vector<double> values;
-      for (const SlamRun* r : members)
-        if (const auto v = metric(*r)) values.push_back(*v);
-      s.metrics.push_back(spread_of(values));
-    }
-    out.push_back(std::move(s));
-  }
-  return out;
+  return spread_rows(groups, slam_metrics(), [](const std::string& key) { return std::pair(key, std::string()); });
 }
 
 Json spread_json(const std::vector<SpreadRow>& bench, const std::vector<SpreadRow>& slam) {

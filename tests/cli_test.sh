@@ -16,7 +16,7 @@ expect_error() {
 
 expect_ok "firebot --help" "$firebot" --help
 grep -q "agc" "$work/out" && pass "--help lists agc" || fail "--help lists agc"
-for sub in plugins agc calib make-tiny simulate train-freak image-stats realism; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
+for sub in plugins agc calib make-tiny simulate train-freak image-stats realism merge sweep; do expect_ok "firebot $sub --help" "$firebot" "$sub" --help; done
 # Usage errors (apps/usage.h): one "error:" line naming the word, the nearest
 # valid name, and exit 64, whatever CLI11 would have said.
 rc_of() { "$@" >"$work/out" 2>"$work/err"; echo $?; }
