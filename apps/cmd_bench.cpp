@@ -115,8 +115,11 @@ int run(const BenchArgs& args) {
     options.shard_block_pairs = args.shard_block;
     std::vector<std::string> names;
     for (const auto& p : pipelines) names.push_back(p->name());
-    const Json previous = args.cost_from.empty() ? Json() : read_json_file(args.cost_from);
-    options.pipeline_costs = pipeline_costs(names, args.cost_from.empty() ? nullptr : &previous);
+    // Without --cost-from: the shipped times of the thesis pipelines (others get their median).
+    const std::string source = args.cost_from.empty() ? find_data_file("configs/bench_costs.json").string() : args.cost_from;
+    const Json costs = read_json_file(source);
+    options.pipeline_costs = pipeline_costs(names, &costs);
+    options.pipeline_costs_source = source;
   }
   Json baseline;
   if (!args.baseline.empty() && !args.update_baseline) {
@@ -201,7 +204,7 @@ void add_bench_command(CLI::App& app, Action& action) {
   cmd->add_option("--shard-block", args->shard_block, "Selected pairs per work item of --shard")
       ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--cost-from", args->cost_from,
-                  "Run file of an earlier run: its pipelines' times per pair weight the --shard plan (default: equal)")
+                  "Run file of an earlier run (or a costs file like configs/bench_costs.json): its pipelines' times per pair weight the --shard plan (default: configs/bench_costs.json)")
       ->check(CLI::ExistingFile);
   cmd->callback([&action, args] {
     if (args->update_baseline && args->baseline.empty()) throw CLI::ValidationError("--update-baseline needs --baseline FILE");

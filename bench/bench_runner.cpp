@@ -313,6 +313,7 @@ std::vector<WorkItem> shard_items(const BenchOptions& options, const std::vector
            {"block_pairs", options.shard_block_pairs},
            {"pipelines", names},
            {"pipeline_costs_ms", costs},
+           {"pipeline_costs_source", options.pipeline_costs_source},
            {"estimated_cost", shard_costs(pairs, costs, options.shard_block_pairs, options.shard.count)},
            {"per_frame_requested", options.per_frame},
            {"host", host_name()},

@@ -36,6 +36,7 @@ struct BenchOptions {
   ShardSpec shard;
   std::size_t shard_block_pairs = 16;  // selected pairs per work item
   std::vector<double> pipeline_costs;  // ms per pair, one per pipeline; empty: all equal
+  std::string pipeline_costs_source;   // the file they came from, recorded
   std::string reference_pipeline = "ORB";
   int progress = -1;                  // Progress's enabled flag
   // Nonzero: stop before the next pair, keep what was measured (the signal number).

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <optional>
 #include <tuple>
 
 #include "core/error.h"
@@ -66,23 +67,36 @@ ShardSpec parse_shard(const std::string& text) {
   return spec;
 }
 
-std::vector<double> pipeline_costs(const std::vector<std::string>& pipelines, const Json* previous_run,
+std::vector<double> pipeline_costs(const std::vector<std::string>& pipelines, const Json* source,
                                    double fallback_ms) {
-  std::vector<double> costs(pipelines.size(), fallback_ms);
-  if (previous_run == nullptr || !previous_run->contains("results") || !(*previous_run)["results"].is_array())
-    return costs;
-  for (std::size_t p = 0; p < pipelines.size(); ++p)
-    for (const Json& r : (*previous_run)["results"]) {
-      if (!r.is_object() || r.value("pipeline", std::string()) != pipelines[p]) continue;
-      const Json* time = r.contains("metrics") && r["metrics"].is_object() && r["metrics"].contains("time_ms")
-                             ? &r["metrics"]["time_ms"]
-                             : nullptr;
-      if (time && time->is_object() && time->contains("mean") && (*time)["mean"].is_number() &&
-          (*time)["mean"].get<double>() > 0.0) {
-        costs[p] = (*time)["mean"].get<double>();
-        break;
+  auto positive = [](const Json& v) { return v.is_number() && v.get<double>() > 0.0; };
+  std::vector<std::optional<double>> found(pipelines.size());
+  if (source != nullptr && source->is_object()) {
+    const Json& table = source->value("time_ms", Json());  // a costs file (configs/bench_costs.json)
+    const Json& results = source->value("results", Json());  // a run file
+    for (std::size_t p = 0; p < pipelines.size(); ++p) {
+      if (table.is_object() && table.contains(pipelines[p]) && positive(table[pipelines[p]]))
+        found[p] = table[pipelines[p]].get<double>();
+      if (!results.is_array()) continue;
+      for (const Json& r : results) {
+        if (found[p] || !r.is_object() || r.value("pipeline", std::string()) != pipelines[p]) continue;
+        const Json time = r.value("metrics", Json::object()).value("time_ms", Json::object());
+        if (time.is_object() && time.contains("mean") && positive(time["mean"])) found[p] = time["mean"].get<double>();
       }
     }
+  }
+  std::vector<double> known;
+  for (const auto& f : found)
+    if (f) known.push_back(*f);
+  // A pipeline the source lacks weighs as its typical one: the median.
+  double unknown = fallback_ms;
+  if (!known.empty()) {
+    std::sort(known.begin(), known.end());
+    const std::size_t n = known.size();
+    unknown = n % 2 ? known[n / 2] : 0.5 * (known[n / 2 - 1] + known[n / 2]);
+  }
+  std::vector<double> costs;
+  for (const auto& f : found) costs.push_back(f.value_or(unknown));
   return costs;
 }
 

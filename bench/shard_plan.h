@@ -39,9 +39,12 @@ struct WorkItem {
 std::vector<std::size_t> balance_by_cost(const std::vector<double>& costs, std::size_t shard_count,
                                          std::vector<double>* load = nullptr);
 
-// Estimated time per pair of each pipeline, in ms: from a previous run file's
-// "time_ms" means where it has the pipeline (any dataset: the first result
-// found), else `fallback_ms`. Only the ratios matter.
+// Estimated time per pair of each pipeline, in ms, from `source`: a costs
+// file (schema firebot.pipeline-costs/1, "time_ms": {name: ms}, as
+// configs/bench_costs.json) or a previous run file (each pipeline's first
+// "time_ms" mean). A pipeline it lacks gets the median of those it has;
+// with none (or no source), every pipeline gets `fallback_ms`. Only the
+// ratios matter.
 std::vector<double> pipeline_costs(const std::vector<std::string>& pipelines, const Json* previous_run,
                                    double fallback_ms = 10.0);
 

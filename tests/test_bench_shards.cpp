@@ -10,6 +10,7 @@
 #include "bench/bench_merge.h"
 #include "bench/bench_runner.h"
 #include "bench/shard_plan.h"
+#include "core/data_paths.h"
 #include "core/error.h"
 #include "datasets/sim/simulator.h"
 #include "features/pipeline.h"
@@ -132,13 +133,24 @@ TEST_CASE("shard plan: every item in exactly one shard, whatever the count", "[b
   }
 }
 
-TEST_CASE("pipeline costs come from a previous run's times, else the fallback", "[bench][shard]") {
+TEST_CASE("pipeline costs come from a costs file or a previous run, the median for the rest", "[bench][shard]") {
   const Json previous = {{"results",
                           {{{"pipeline", "SIFT"}, {"metrics", {{"time_ms", {{"mean", 80.0}}}}}},
                            {{"pipeline", "ORB"}, {"metrics", {{"time_ms", {{"mean", 5.0}}}}}},
                            {{"pipeline", "BAD"}, {"metrics", {{"time_ms", {{"mean", "x"}}}}}}}}};
-  CHECK(pipeline_costs({"ORB", "SIFT", "BAD", "NEW"}, &previous, 7.0) == std::vector<double>{5.0, 80.0, 7.0, 7.0});
+  // Known: 5 and 80, so the median 42.5 for BAD (not a number) and NEW.
+  CHECK(pipeline_costs({"ORB", "SIFT", "BAD", "NEW"}, &previous, 7.0) == std::vector<double>{5.0, 80.0, 42.5, 42.5});
+  const Json table = {{"schema", "firebot.pipeline-costs/1"}, {"time_ms", {{"A", 1.0}, {"B", 2.0}, {"C", 9.0}, {"Z", -1}}}};
+  CHECK(pipeline_costs({"C", "A", "Z", "B"}, &table) == std::vector<double>{9.0, 1.0, 2.0, 2.0});
   CHECK(pipeline_costs({"ORB"}, nullptr) == std::vector<double>{10.0});
+  CHECK(pipeline_costs({"X", "Y"}, &table, 3.0) == std::vector<double>{3.0, 3.0});
+}
+
+TEST_CASE("the shipped costs cover every pipeline of the shipped thesis config", "[bench][shard]") {
+  const Json costs = read_json_file(find_data_file("configs/bench_costs.json").string());
+  REQUIRE(costs["schema"] == "firebot.pipeline-costs/1");
+  for (const auto& p : load_pipelines(find_data_file("configs/thesis.json")))
+    CHECK(costs["time_ms"].contains(p->name()));
 }
 
 TEST_CASE("shards merged in any order are the unsharded run, timings aside", "[bench][shard]") {
