@@ -91,6 +91,44 @@ std::vector<const ShardFile*> order_by_index(const std::vector<ShardFile>& shard
   return by_index;
 }
 
+bool is_count(const Json& j, const char* key) {
+  return j.contains(key) && j[key].is_number_integer() && j[key].get<long long>() >= 0;
+}
+
+// The types of every field the merge reads, so that it reads only what is there.
+void check_layout(const ShardFile& f) {
+  for (const char* key : {"environment", "protocol"})
+    if (!f.run.contains(key) || !f.run[key].is_object()) throw ConfigError(f.path + ": no \"" + key + "\" object");
+  if (f.run.contains("reference_pipeline") && !f.run["reference_pipeline"].is_string() &&
+      !f.run["reference_pipeline"].is_null())
+    throw ConfigError(f.path + ": \"reference_pipeline\" is not a name");
+  for (const Json& name : f.run["shard"]["pipelines"])
+    if (!name.is_string()) throw ConfigError(f.path + ": shard.pipelines holds a non-name");
+  for (std::size_t d = 0; d < f.run["datasets"].size(); ++d) {
+    const Json& block = f.run["datasets"][d];
+    const std::string where = f.path + ": datasets[" + std::to_string(d) + "]";
+    if (!block.contains("name") || !block["name"].is_string()) throw ConfigError(where + ": no \"name\"");
+    for (const char* key : {"wall_s", "timed_s"})
+      if (block.contains(key) && !block[key].is_number()) throw ConfigError(where + ": \"" + key + "\" is not a number");
+    const Json blocks = block.value("shard_blocks", Json::array());
+    if (!blocks.is_array()) throw ConfigError(where + ": \"shard_blocks\" is not a list");
+    for (const Json& b : blocks)
+      if (!b.is_object() || !is_count(b, "begin") || !is_count(b, "frozen_skipped"))
+        throw ConfigError(where + ": a shard block without \"begin\" and \"frozen_skipped\" counts");
+  }
+  for (std::size_t r = 0; r < f.run["results"].size(); ++r) {
+    const Json& result = f.run["results"][r];
+    const std::string where = f.path + ": results[" + std::to_string(r) + "]";
+    if (!result.is_object()) throw ConfigError(where + " is not an object");
+    for (const char* key : {"pipeline", "extractor", "matcher"})
+      if (!result.contains(key) || !result[key].is_string()) throw ConfigError(where + ": no \"" + key + "\" name");
+    if (result.contains("descriptor") && !result["descriptor"].is_string() && !result["descriptor"].is_null())
+      throw ConfigError(where + ": \"descriptor\" is not a name");
+    if (!result.contains("per_frame") || !result["per_frame"].is_array())
+      throw ConfigError(where + ": no \"per_frame\" list (the per-pair records a shard keeps)");
+  }
+}
+
 // A shard must hold exactly the items the plan gives it.
 void check_items(const ShardFile& f) {
   const Json& s = f.run["shard"];
@@ -116,6 +154,7 @@ void check_items(const ShardFile& f) {
   const std::size_t results = pairs.size() * s["pipelines"].size();
   if (!f.run.contains("results") || !f.run["results"].is_array() || f.run["results"].size() != results)
     throw ConfigError(f.path + ": expected " + std::to_string(results) + " result blocks (datasets x pipelines)");
+  check_layout(f);
 }
 
 // The dataset block a single run writes, from the shards' blocks of it.
@@ -189,26 +228,15 @@ Json shard_summary(const ShardFile& f) {
           {"cpu", f.run["environment"].value("cpu", Json())}, {"wall_s", wall_s}, {"timed_s", timed_s}};
 }
 
-}  // namespace
-
-void validate_bench_shard(const ShardFile& shard) {
-  shard_block(shard);
-  check_items(shard);
-  for (std::size_t at = 0; at < shard.run["results"].size(); ++at) {
-    const std::string where = shard.path + ": results[" + std::to_string(at) + "]";
-    for (const Json& frame : member(shard.run["results"][at], "per_frame", where, "the per-pair records a shard keeps"))
-      frame_record_from_json(frame, where);
-  }
-}
-
-Json merge_bench_shards(const std::vector<ShardFile>& shards) {
+// The merge proper, on shards whose layout check_items has checked.
+Json merge_checked(const std::vector<ShardFile>& shards) {
   const std::vector<const ShardFile*> by_index = order_by_index(shards);
-  check_same_run(by_index);
   for (const ShardFile* f : by_index) check_items(*f);
+  check_same_run(by_index);
   const Json& first = by_index[0]->run;
   const std::size_t pipeline_count = first["shard"]["pipelines"].size();
   const bool per_frame = first["shard"].value("per_frame_requested", false);
-  const bool single_thread = first["environment"].value("jobs", 1) == 1;
+  const bool single_thread = !first["environment"].contains("jobs") || first["environment"]["jobs"] == 1;
   Json merged = first;
   merged.erase("shard");
   merged["datasets"] = Json::array();
@@ -237,6 +265,30 @@ Json merge_bench_shards(const std::vector<ShardFile>& shards) {
   merged["shards"] = Json::array();
   for (const ShardFile* f : by_index) merged["shards"].push_back(shard_summary(*f));
   return merged;
+}
+
+}  // namespace
+
+void validate_bench_shard(const ShardFile& shard) {
+  try {
+    shard_block(shard);
+    check_items(shard);
+    for (std::size_t at = 0; at < shard.run["results"].size(); ++at) {
+      const std::string where = shard.path + ": results[" + std::to_string(at) + "]";
+      for (const Json& frame : shard.run["results"][at]["per_frame"]) frame_record_from_json(frame, where);
+    }
+  } catch (const Json::exception& e) {
+    throw ConfigError(shard.path + ": a field of an unexpected type (" + e.what() + ")");
+  }
+}
+
+Json merge_bench_shards(const std::vector<ShardFile>& shards) {
+  try {
+    return merge_checked(shards);
+  } catch (const Json::exception& e) {
+    // A backstop: check_layout types what the merge reads.
+    throw ConfigError(std::string("merge: a shard file has a field of an unexpected type (") + e.what() + ")");
+  }
 }
 
 }  // namespace firebot
