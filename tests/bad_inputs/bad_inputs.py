@@ -553,6 +553,57 @@ def _(c):
     return ["report", c.p("run.json"), "--out", c.p("report")]
 
 
+# ---- sweeps: shards, merge, sweep files, SLAM run lists ----------------------
+@case("merge: a shard truncated mid-write", 1, "shard-0-of-2.json", out="run.json")
+def _(c):
+    c.write(c.p("shard-0-of-2.json"), '{"schema": "firebot.bench/1", "shard": {"index": 0, "count"')
+    return ["merge", c.p("shard-0-of-2.json"), "--out", c.p("run.json")]
+
+
+@case("merge: a shard with a results list of the wrong type", 1, "shard.json", out="run.json")
+def _(c):
+    c.write(c.p("shard.json"), json.dumps({
+        "schema": "firebot.bench/1", "completed": True, "environment": {}, "protocol": {},
+        "datasets": [{"name": "a", "pairs_selected": 2}], "results": "all",
+        "shard": {"index": 0, "count": 1, "block_pairs": 16, "pipelines": ["ORB"], "pipeline_costs_ms": [1.0],
+                  "items": [{"dataset": 0, "pipeline": 0, "begin": 0, "end": 2}]}}))
+    return ["merge", c.p("shard.json"), "--out", c.p("run.json")]
+
+
+@case("merge: a plain run file is not a shard", 1, "not a shard", out="merged.json")
+def _(c):
+    c.tiny()
+    subprocess.run([c.fixtures["firebot"], "bench", "--dataset", c.seq, "--pipelines", "ORB", "--frames", "2",
+                    "--quiet", "--out", c.p("run.json")], check=True, capture_output=True)
+    return ["merge", c.p("run.json"), "--out", c.p("merged.json")]
+
+
+@case("sweep file: a key of the wrong type", 1, "sweep.json: bench: parameter 'shards'", out="sweep")
+def _(c):
+    c.write(c.p("sweep.json"), '{"schema": "firebot.sweep/1", "simulate": {"presets": ["tiny"]}, "bench": {"shards": "4"}}')
+    return ["sweep", c.p("sweep.json"), "--out", c.p("sweep")]
+
+
+@case("sweep file: a config that is not there", 1, "nope.json", out="sweep")
+def _(c):
+    c.write(c.p("sweep.json"), '{"schema": "firebot.sweep/1", "simulate": {"presets": ["tiny"]}, "bench": {"configs": ["nope.json"]}}')
+    return ["sweep", c.p("sweep.json"), "--out", c.p("sweep")]
+
+
+@case("slam run list: a run without a dataset", 1, "runs[0]: \"dataset\" is required", out="slam")
+def _(c):
+    c.write(c.p("runs.json"), '{"schema": "firebot.slam-runs/1", "runs": [{"seed": 1}]}')
+    return ["slam", "--runs", c.p("runs.json"), "--out", c.p("slam")]
+
+
+@case("slam run list: two runs of one name", 1, "a second run named", out="slam")
+def _(c):
+    c.tiny()
+    c.write(c.p("runs.json"), json.dumps({"schema": "firebot.slam-runs/1",
+                                          "runs": [{"dataset": c.seq, "name": "a"}, {"dataset": c.seq, "name": "a"}]}))
+    return ["slam", "--runs", c.p("runs.json"), "--out", c.p("slam")]
+
+
 # ---- usage errors ---------------------------------------------------------------
 @case("make-tiny --pairs 0 is a usage error", 64, "--pairs")
 def _(c):
@@ -669,7 +720,7 @@ def main():
     root = tempfile.mkdtemp(prefix="firebot_bad_inputs_")
     failures = 0
     try:
-        fixtures = {}
+        fixtures = {"firebot": firebot}
         for kind, extra in (("tiny16", ["--pairs", "3"]), ("tiny8", ["--pairs", "3", "--bit-depth", "8"]), ("tiny1", ["--pairs", "1"])):
             fixtures[kind] = os.path.join(root, "_" + kind)
             subprocess.run([firebot, "make-tiny", "--out", fixtures[kind]] + extra, check=True, capture_output=True)
