@@ -43,9 +43,12 @@ void add_sweep_command(CLI::App& app, Action& action) {
                                  "Turn a sweep file (datasets or simulator presets x seeds, bench configs with grids "
                                  "and shards, SLAM configs) into Slurm array jobs or a script for one machine");
   auto args = std::make_shared<SweepArgs>();
-  cmd->add_option("sweep", args->sweep, "Sweep file (JSON, schema firebot.sweep/1)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("sweep", args->sweep, "Sweep file (JSON, schema firebot.sweep/1)")
+      ->required()
+      ->check(CLI::ExistingFile);
   cmd->add_option("--emit", args->emit, "slurm: submit.sh with sbatch arrays; shell: run_all.sh")
-      ->capture_default_str()->check(CLI::IsMember({"slurm", "shell"}));
+      ->capture_default_str()
+      ->check(CLI::IsMember({"slurm", "shell"}));
   cmd->add_option("--out", args->out, "Sweep folder: tasks.sh, the script, data/, runs/, slam/, logs/, report/")
       ->required();
   cmd->add_option("--firebot", args->firebot,

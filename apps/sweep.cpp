@@ -116,7 +116,7 @@ std::string firebot_call(const std::string& subcommand) { return "\"$FIREBOT\" "
 
 // The grid's points: every combination of one value per entry.
 struct GridPoint {
-  std::string label;                                  // "ORB.nFeatures=500+..."
+  std::string label;                                                 // "ORB.nFeatures=500+..."
   std::vector<std::tuple<std::string, std::string, Json>> settings;  // pipeline, dotted param, value
 };
 
@@ -163,7 +163,8 @@ Json apply_grid_point(Json config, const GridPoint& point, const std::string& co
       }
       (*at)[keys.back()] = value;
     }
-    if (!found) throw ConfigError(config_path + ": the grid names pipeline \"" + pipeline + "\", which it does not have");
+    if (!found)
+      throw ConfigError(config_path + ": the grid names pipeline \"" + pipeline + "\", which it does not have");
   }
   for (Json& p : config["pipelines"]) {
     std::string suffix;
@@ -220,7 +221,8 @@ void plan_bench(const Json& bench, const fs::path& base, const std::vector<fs::p
       std::set<std::string> known;
       for (const auto& p : load_pipelines(used, used_config.string())) known.insert(p->name());
       for (const std::string& n : names)
-        if (!known.count(n)) throw ConfigError(where + ".pipelines: " + used_config.string() + " has no pipeline \"" + n + "\"");
+        if (!known.count(n))
+          throw ConfigError(where + ".pipelines: " + used_config.string() + " has no pipeline \"" + n + "\"");
       if (!names.empty()) {
         std::string list;
         for (const auto& n : names) list += (list.empty() ? "" : ",") + n;
@@ -237,10 +239,10 @@ void plan_bench(const Json& bench, const fs::path& base, const std::vector<fs::p
         const std::string shard = std::to_string(i) + "/" + std::to_string(shards);
         const fs::path file = run_dir / ("shard-" + std::to_string(i) + "-of-" + std::to_string(shards) + ".json");
         plan.bench.push_back({"bench " + label + " shard " + shard,
-                             "mkdir -p " + quoted(run_dir) + " && " +
-                                 firebot_call(common + " --shard " + shard + " --quiet --out " + quoted(file)),
-                             firebot_call("merge --validate " + quoted(file)) + " >/dev/null 2>&1",
-                             slurm["bench_cpus"].get<int>()});
+                              "mkdir -p " + quoted(run_dir) + " && " +
+                                  firebot_call(common + " --shard " + shard + " --quiet --out " + quoted(file)),
+                              firebot_call("merge --validate " + quoted(file)) + " >/dev/null 2>&1",
+                              slurm["bench_cpus"].get<int>()});
         merge.append(" ").append(quoted(file));  // (GCC 12 -Wrestrict false positive on += " " + ...)
       }
       plan.finish.push_back(firebot_call(merge + " --out " + quoted(run_dir / "run.json")));
@@ -269,9 +271,14 @@ void plan_slam(const Json& slam, const fs::path& base, const std::vector<fs::pat
       for (const Json& seed : seeds) {
         std::string name = config_label + "/" + file_label(d.filename().string());
         if (!seed.is_null()) name += "-s" + std::to_string(seed.get<long long>());
-        Json entry = {{"dataset", d.string()}, {"config", config_path.string()}, {"name", name},
-                      {"first", slam["first"]},  {"frames", frames},            {"stride", stride},
-                      {"imu", slam["imu"]},      {"deterministic", slam["deterministic"]},
+        Json entry = {{"dataset", d.string()},
+                      {"config", config_path.string()},
+                      {"name", name},
+                      {"first", slam["first"]},
+                      {"frames", frames},
+                      {"stride", stride},
+                      {"imu", slam["imu"]},
+                      {"deterministic", slam["deterministic"]},
                       // Sequences simulated on the nodes do not exist yet: the pair count is
                       // the one known estimate (frames, or a whole drive's ~2300).
                       {"cost", static_cast<double>(frames > 0 ? frames : 2300) / static_cast<double>(stride)}};
@@ -286,7 +293,8 @@ void plan_slam(const Json& slam, const fs::path& base, const std::vector<fs::pat
   const std::size_t shards = slam["shards"].get<std::size_t>() == 0 ? list.size() : slam["shards"].get<std::size_t>();
   for (std::size_t i = 0; i < shards; ++i) {
     const std::string shard = std::to_string(i) + "/" + std::to_string(shards);
-    const std::string call = "slam --runs " + quoted(list_file) + " --shard " + shard + " --out " + quoted(out / "slam");
+    const std::string call =
+        "slam --runs " + quoted(list_file) + " --shard " + shard + " --out " + quoted(out / "slam");
     plan.slam.push_back({"slam shard " + shard, firebot_call(call + " --quiet"),
                          firebot_call(call + " --check") + " >/dev/null 2>&1", slurm["slam_cpus"].get<int>()});
   }
@@ -378,13 +386,17 @@ std::string tasks_script(const SweepPlan& plan, const fs::path& out, const fs::p
       "#   tasks.sh finish            refuse while a task is not done, else merge the shards and write the report\n"
       "# $FIREBOT overrides the binary; it must be reachable at the same path on every node.\n"
       "set -euo pipefail\n"
-      "FIREBOT=${FIREBOT:-" + quoted(firebot) + "}\n"
+      "FIREBOT=${FIREBOT:-" +
+      quoted(firebot) +
+      "}\n"
       "export FIREBOT\n"
-      "OUT=" + quoted(out) + "\n\n";
+      "OUT=" +
+      quoted(out) + "\n\n";
   s += bash_array("simulate_name", plan.simulate, &SweepTask::name) +
        bash_array("simulate_run", plan.simulate, &SweepTask::command) +
        bash_array("simulate_done", plan.simulate, &SweepTask::done);
-  s += bash_array("bench_name", plan.bench, &SweepTask::name) + bash_array("bench_run", plan.bench, &SweepTask::command) +
+  s += bash_array("bench_name", plan.bench, &SweepTask::name) +
+       bash_array("bench_run", plan.bench, &SweepTask::command) +
        bash_array("bench_done", plan.bench, &SweepTask::done);
   s += bash_array("slam_name", plan.slam, &SweepTask::name) + bash_array("slam_run", plan.slam, &SweepTask::command) +
        bash_array("slam_done", plan.slam, &SweepTask::done);
@@ -457,9 +469,14 @@ std::string submit_script(const SweepPlan& plan) {
       "set -euo pipefail\n"
       "here=$(cd \"$(dirname \"$0\")\" && pwd)\n"
       "mkdir -p \"$here/logs\"\n"
-      "sb=(" + common + ")\n"
-      "bench_cpus=" + std::to_string(slurm["bench_cpus"].get<int>()) + "\n"
-      "slam_cpus=" + std::to_string(slurm["slam_cpus"].get<int>()) + "\n";
+      "sb=(" +
+      common +
+      ")\n"
+      "bench_cpus=" +
+      std::to_string(slurm["bench_cpus"].get<int>()) +
+      "\n"
+      "slam_cpus=" +
+      std::to_string(slurm["slam_cpus"].get<int>()) + "\n";
   s += R"SH(
 # An array of the stage's pending tasks; prints the job id (nothing when none is pending).
 submit_stage() {

@@ -26,11 +26,11 @@ struct SweepTask {
 };
 
 struct SweepPlan {
-  std::vector<SweepTask> simulate;  // stage 1: sequences to generate
-  std::vector<SweepTask> bench;     // stage 2: benchmark shards ...
-  std::vector<SweepTask> slam;      // ... and SLAM runs, each after every sequence exists
-  std::vector<std::string> finish;  // stage 3: merges and the report, in order
-  Json slurm;                       // the sweep's "slurm" block, defaults filled in
+  std::vector<SweepTask> simulate;                            // stage 1: sequences to generate
+  std::vector<SweepTask> bench;                               // stage 2: benchmark shards ...
+  std::vector<SweepTask> slam;                                // ... and SLAM runs, each after every sequence exists
+  std::vector<std::string> finish;                            // stage 3: merges and the report, in order
+  Json slurm;                                                 // the sweep's "slurm" block, defaults filled in
   std::vector<std::pair<std::filesystem::path, Json>> files;  // the grid's configs and the SLAM run list, to write
 };
 

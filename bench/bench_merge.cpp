@@ -27,11 +27,11 @@ const Json& shard_block(const ShardFile& f) {
     if (!s.contains(key) || !s[key].is_number_integer() || s[key].get<long long>() < 0)
       throw ConfigError(f.path + ": shard block without a non-negative integer \"" + key + "\"");
   for (const char* key : {"pipelines", "pipeline_costs_ms", "items"})
-    if (!s.contains(key) || !s[key].is_array()) throw ConfigError(f.path + ": shard block without the array \"" + key + "\"");
+    if (!s.contains(key) || !s[key].is_array())
+      throw ConfigError(f.path + ": shard block without the array \"" + key + "\"");
   if (f.run.value("completed", false) != true)
-    throw ConfigError(f.path + ": shard " + std::to_string(s["index"].get<std::size_t>()) +
-                      " did not complete (" + f.run.value("error", Json("no error recorded")).dump() +
-                      "); run it again");
+    throw ConfigError(f.path + ": shard " + std::to_string(s["index"].get<std::size_t>()) + " did not complete (" +
+                      f.run.value("error", Json("no error recorded")).dump() + "); run it again");
   return s;
 }
 
@@ -75,19 +75,20 @@ std::vector<const ShardFile*> order_by_index(const std::vector<ShardFile>& shard
     const Json& s = shard_block(f);
     const auto index = s["index"].get<std::size_t>();
     if (s["count"].get<std::size_t>() != count)
-      throw ConfigError(f.path + " and " + shards[0].path + " are shards of different runs: their shard count differ (" +
-                        s["count"].dump() + " vs " + std::to_string(count) + ")");
-    if (index >= count) throw ConfigError(f.path + ": shard index " + std::to_string(index) + " is not below its count");
+      throw ConfigError(f.path + " and " + shards[0].path +
+                        " are shards of different runs: their shard count differ (" + s["count"].dump() + " vs " +
+                        std::to_string(count) + ")");
+    if (index >= count)
+      throw ConfigError(f.path + ": shard index " + std::to_string(index) + " is not below its count");
     if (by_index[index])
-      throw ConfigError("merge: shard " + std::to_string(index) + "/" + std::to_string(count) + " given twice: " +
-                        by_index[index]->path + " and " + f.path);
+      throw ConfigError("merge: shard " + std::to_string(index) + "/" + std::to_string(count) +
+                        " given twice: " + by_index[index]->path + " and " + f.path);
     by_index[index] = &f;
   }
   std::string missing;
   for (std::size_t i = 0; i < count; ++i)
     if (!by_index[i]) missing += (missing.empty() ? "" : ", ") + std::to_string(i);
-  if (!missing.empty())
-    throw ConfigError("merge: shard(s) " + missing + " of " + std::to_string(count) + " missing");
+  if (!missing.empty()) throw ConfigError("merge: shard(s) " + missing + " of " + std::to_string(count) + " missing");
   return by_index;
 }
 
@@ -109,7 +110,8 @@ void check_layout(const ShardFile& f) {
     const std::string where = f.path + ": datasets[" + std::to_string(d) + "]";
     if (!block.contains("name") || !block["name"].is_string()) throw ConfigError(where + ": no \"name\"");
     for (const char* key : {"wall_s", "timed_s"})
-      if (block.contains(key) && !block[key].is_number()) throw ConfigError(where + ": \"" + key + "\" is not a number");
+      if (block.contains(key) && !block[key].is_number())
+        throw ConfigError(where + ": \"" + key + "\" is not a number");
     const Json blocks = block.value("shard_blocks", Json::array());
     if (!blocks.is_array()) throw ConfigError(where + ": \"shard_blocks\" is not a list");
     for (const Json& b : blocks)
@@ -146,7 +148,8 @@ void check_items(const ShardFile& f) {
   }
   const auto index = s["index"].get<std::size_t>();
   Json expected = Json::array();
-  for (const WorkItem& w : plan_shard(pairs, costs, s["block_pairs"].get<std::size_t>(), {index, s["count"].get<std::size_t>()}))
+  for (const WorkItem& w :
+       plan_shard(pairs, costs, s["block_pairs"].get<std::size_t>(), {index, s["count"].get<std::size_t>()}))
     expected.push_back({{"dataset", w.dataset}, {"pipeline", w.pipeline}, {"begin", w.begin}, {"end", w.end}});
   if (s["items"] != expected)
     throw ConfigError(f.path + ": its items are not those the plan gives shard " + std::to_string(index) +
@@ -223,9 +226,13 @@ Json shard_summary(const ShardFile& f) {
     wall_s += d.value("wall_s", 0.0);
     timed_s += d.value("timed_s", 0.0);
   }
-  return {{"index", f.run["shard"]["index"]}, {"file", f.path},
-          {"host", f.run["shard"].value("host", Json())}, {"created_utc", f.run.value("created_utc", Json())},
-          {"cpu", f.run["environment"].value("cpu", Json())}, {"wall_s", wall_s}, {"timed_s", timed_s}};
+  return {{"index", f.run["shard"]["index"]},
+          {"file", f.path},
+          {"host", f.run["shard"].value("host", Json())},
+          {"created_utc", f.run.value("created_utc", Json())},
+          {"cpu", f.run["environment"].value("cpu", Json())},
+          {"wall_s", wall_s},
+          {"timed_s", timed_s}};
 }
 
 // The merge proper, on shards whose layout check_items has checked.

@@ -24,8 +24,9 @@ T field(const Json& j, const char* key, const std::string& where) {
 }  // namespace
 
 Json frame_json(const FrameRecord& r) {
-  Json j = {{"index", r.index},         {"t_ns", r.t_ns},       {"keypoints", r.keypoints},
-            {"keypoints_right", r.keypoints_right}, {"matches", r.matches}, {"inliers", r.inliers},
+  Json j = {{"index", r.index},           {"t_ns", r.t_ns},
+            {"keypoints", r.keypoints},   {"keypoints_right", r.keypoints_right},
+            {"matches", r.matches},       {"inliers", r.inliers},
             {"time_ms", r.seconds * 1e3}, {"entropy", r.entropy ? Json(*r.entropy) : Json()}};
   if (r.has_ground_truth) {
     j["true_correct"] = r.gt_correct;

@@ -67,12 +67,11 @@ ShardSpec parse_shard(const std::string& text) {
   return spec;
 }
 
-std::vector<double> pipeline_costs(const std::vector<std::string>& pipelines, const Json* source,
-                                   double fallback_ms) {
+std::vector<double> pipeline_costs(const std::vector<std::string>& pipelines, const Json* source, double fallback_ms) {
   auto positive = [](const Json& v) { return v.is_number() && v.get<double>() > 0.0; };
   std::vector<std::optional<double>> found(pipelines.size());
   if (source != nullptr && source->is_object()) {
-    const Json& table = source->value("time_ms", Json());  // a costs file (configs/bench_costs.json)
+    const Json& table = source->value("time_ms", Json());    // a costs file (configs/bench_costs.json)
     const Json& results = source->value("results", Json());  // a run file
     for (std::size_t p = 0; p < pipelines.size(); ++p) {
       if (table.is_object() && table.contains(pipelines[p]) && positive(table[pipelines[p]]))

@@ -26,10 +26,10 @@ struct ShardSpec {
 ShardSpec parse_shard(const std::string& text);
 
 struct WorkItem {
-  std::size_t dataset = 0;   // position in the run's dataset list
-  std::size_t pipeline = 0;  // position in the run's pipeline list
+  std::size_t dataset = 0;         // position in the run's dataset list
+  std::size_t pipeline = 0;        // position in the run's pipeline list
   std::size_t begin = 0, end = 0;  // positions in the dataset's selected pairs, [begin, end)
-  double cost = 0.0;         // estimated: pairs x the pipeline's cost per pair
+  double cost = 0.0;               // estimated: pairs x the pipeline's cost per pair
 };
 
 // The longest-processing-time rule on any list of jobs: the costliest first

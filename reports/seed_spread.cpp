@@ -12,7 +12,6 @@
 namespace firebot::report {
 namespace {
 
-
 using RowMetric = std::function<std::optional<double>(const ResultRow&)>;
 
 const std::vector<RowMetric>& bench_metrics() {
@@ -39,7 +38,9 @@ using SlamMetric = std::function<std::optional<double>(const SlamRun&)>;
 
 const std::vector<SlamMetric>& slam_metrics() {
   static const std::vector<SlamMetric> m = {
-      [](const SlamRun& r) { return number_at(r.eval, {"ate", "rmse"}); },
+      [](const SlamRun& r) {
+        return number_at(r.eval, {"ate", "rmse"});
+      },
       [](const SlamRun& r) { return number_at(r.eval, {"ate_percent_of_path"}); },
       [](const SlamRun& r) { return number_at(r.timing, {"median_ms_per_frame"}); },
       tracked_percent,
@@ -143,8 +144,8 @@ Json spread_json(const std::vector<SpreadRow>& bench, const std::vector<SpreadRo
       Json metrics = Json::object();
       for (std::size_t m = 0; m < names.size(); ++m) {
         const Spread& s = r.metrics[m];
-        metrics[names[m]] = s.n == 0 ? Json()
-                                     : Json{{"n", s.n}, {"mean", s.mean}, {"std", s.std}, {"min", s.min}, {"max", s.max}};
+        metrics[names[m]] =
+            s.n == 0 ? Json() : Json{{"n", s.n}, {"mean", s.mean}, {"std", s.std}, {"min", s.min}, {"max", s.max}};
       }
       Json row = {{"group", r.group}, {"metrics", metrics}};
       if (!r.pipeline.empty()) row["pipeline"] = r.pipeline;

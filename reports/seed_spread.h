@@ -27,8 +27,8 @@ struct Spread {
 Spread spread_of(const std::vector<double>& values);
 
 struct SpreadRow {
-  std::string group;     // the dataset group, or "<config>/<group>" for SLAM
-  std::string pipeline;  // empty for SLAM rows
+  std::string group;            // the dataset group, or "<config>/<group>" for SLAM
+  std::string pipeline;         // empty for SLAM rows
   std::vector<Spread> metrics;  // in the order of the matching *_metric_names()
 };
 

@@ -34,12 +34,15 @@ const std::filesystem::path& tiny_sequence() {
 
 Json config() {
   auto pipeline = [](const char* name, const char* extractor, const char* descriptor) {
-    return Json{{"name", name}, {"extractor", {{"type", extractor}}}, {"descriptor", {{"type", descriptor}}},
+    return Json{{"name", name},
+                {"extractor", {{"type", extractor}}},
+                {"descriptor", {{"type", descriptor}}},
                 {"matcher", {{"type", "bruteforce"}}}};
   };
   return {{"schema", "firebot.pipelines/1"},
-          {"pipelines", {pipeline("ORB", "orb", "orb"), pipeline("GFTT-BRIEF", "gftt", "brief"),
-                         pipeline("FAST-BRIEF", "fast", "brief")}}};
+          {"pipelines",
+           {pipeline("ORB", "orb", "orb"), pipeline("GFTT-BRIEF", "gftt", "brief"),
+            pipeline("FAST-BRIEF", "fast", "brief")}}};
 }
 
 BenchOptions options_for(ShardSpec shard) {
@@ -64,7 +67,8 @@ Json run_with(const BenchOptions& options) {
 const std::vector<ShardFile>& three_shards() {
   static const std::vector<ShardFile> shards = [] {
     std::vector<ShardFile> s;
-    for (std::size_t i = 0; i < 3; ++i) s.push_back({"shard" + std::to_string(i) + ".json", run_with(options_for({i, 3}))});
+    for (std::size_t i = 0; i < 3; ++i)
+      s.push_back({"shard" + std::to_string(i) + ".json", run_with(options_for({i, 3}))});
     return s;
   }();
   return shards;
@@ -140,7 +144,8 @@ TEST_CASE("pipeline costs come from a costs file or a previous run, the median f
                            {{"pipeline", "BAD"}, {"metrics", {{"time_ms", {{"mean", "x"}}}}}}}}};
   // Known: 5 and 80, so the median 42.5 for BAD (not a number) and NEW.
   CHECK(pipeline_costs({"ORB", "SIFT", "BAD", "NEW"}, &previous, 7.0) == std::vector<double>{5.0, 80.0, 42.5, 42.5});
-  const Json table = {{"schema", "firebot.pipeline-costs/1"}, {"time_ms", {{"A", 1.0}, {"B", 2.0}, {"C", 9.0}, {"Z", -1}}}};
+  const Json table = {{"schema", "firebot.pipeline-costs/1"},
+                      {"time_ms", {{"A", 1.0}, {"B", 2.0}, {"C", 9.0}, {"Z", -1}}}};
   CHECK(pipeline_costs({"C", "A", "Z", "B"}, &table) == std::vector<double>{9.0, 1.0, 2.0, 2.0});
   CHECK(pipeline_costs({"ORB"}, nullptr) == std::vector<double>{10.0});
   CHECK(pipeline_costs({"X", "Y"}, &table, 3.0) == std::vector<double>{3.0, 3.0});
@@ -204,8 +209,8 @@ TEST_CASE("merge refuses what is not one complete set of shards of one run", "[b
     auto edited = shards;
     edited[0].run["completed"] = false;
     edited[0].run["error"] = "stopped by signal 15";
-    CHECK_THROWS_WITH(merge_bench_shards(edited), Contains("shard0.json") && Contains("did not complete") &&
-                                                      Contains("signal 15"));
+    CHECK_THROWS_WITH(merge_bench_shards(edited),
+                      Contains("shard0.json") && Contains("did not complete") && Contains("signal 15"));
   }
   SECTION("an unsharded run file") {
     auto edited = shards;

@@ -41,7 +41,7 @@ TEST_CASE("spread over benchmark rows: groups of two or more seeds per pipeline"
     r.keypoints = 100 * recall;
     return r;
   };
-  m.rows = {row("hot-s1", "ORB", 0.8), row("hot-s2", "ORB", 0.9), row("hot-s1", "SIFT", 0.5),
+  m.rows = {row("hot-s1", "ORB", 0.8),  row("hot-s2", "ORB", 0.9),  row("hot-s1", "SIFT", 0.5),
             row("hot-s2", "SIFT", 0.7), row("cold-s1", "ORB", 0.4), row("tsc1", "ORB", 0.1)};
   const auto rows = bench_spread(m);
   REQUIRE(rows.size() == 2);  // cold has one seed, tsc1 none
