@@ -1,6 +1,7 @@
 #include "bench/bench_merge.h"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <set>
 
@@ -26,6 +27,8 @@ const Json& shard_block(const ShardFile& f) {
   for (const char* key : {"index", "count", "block_pairs"})
     if (!s.contains(key) || !s[key].is_number_integer() || s[key].get<long long>() < 0)
       throw ConfigError(f.path + ": shard block without a non-negative integer \"" + key + "\"");
+  if (s["count"].get<long long>() > 100000 || s["count"].get<long long>() == 0)
+    throw ConfigError(f.path + ": shard count " + s["count"].dump() + " is not 1 .. 100000");
   for (const char* key : {"pipelines", "pipeline_costs_ms", "items"})
     if (!s.contains(key) || !s[key].is_array())
       throw ConfigError(f.path + ": shard block without the array \"" + key + "\"");
@@ -136,8 +139,8 @@ void check_items(const ShardFile& f) {
   const Json& s = f.run["shard"];
   std::vector<std::size_t> pairs;
   for (const Json& d : member(f.run, "datasets", f.path, "the datasets")) {
-    if (!d.is_object() || !d.contains("pairs_selected") || !d["pairs_selected"].is_number_integer())
-      throw ConfigError(f.path + ": a dataset block without \"pairs_selected\"");
+    if (!d.is_object() || !is_count(d, "pairs_selected"))
+      throw ConfigError(f.path + ": a dataset block without a \"pairs_selected\" count");
     pairs.push_back(d["pairs_selected"].get<std::size_t>());
   }
   std::vector<double> costs;
@@ -147,6 +150,18 @@ void check_items(const ShardFile& f) {
     throw ConfigError(f.path + ": \"pipeline_costs_ms\" is not a list of numbers");
   }
   const auto index = s["index"].get<std::size_t>();
+  // The plan has an item per block of every dataset x pipeline: a count no
+  // benchmark reaches (10^7 items) is a damaged file, not a plan to compute.
+  const auto block = s["block_pairs"].get<std::size_t>();
+  double items = 0;
+  for (const std::size_t n : pairs)
+    items += std::ceil(static_cast<double>(n) / static_cast<double>(std::max<std::size_t>(block, 1)));
+  if (costs.size() != s["pipelines"].size())
+    throw ConfigError(f.path + ": " + std::to_string(costs.size()) + " pipeline costs for " +
+                      std::to_string(s["pipelines"].size()) + " pipelines");
+  if (items * static_cast<double>(costs.size()) > 1e7)
+    throw ConfigError(f.path + ": implausible plan (" + std::to_string(static_cast<long long>(items)) +
+                      " blocks per pipeline): a damaged file");
   Json expected = Json::array();
   for (const WorkItem& w :
        plan_shard(pairs, costs, s["block_pairs"].get<std::size_t>(), {index, s["count"].get<std::size_t>()}))

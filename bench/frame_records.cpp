@@ -10,15 +10,25 @@ namespace {
 
 Json to_json(const MeanStd& s) { return {{"mean", s.mean}, {"std", s.std}}; }
 
+// The value at `key` as T, with its JSON type checked first: a float or a
+// negative number read as a count would be undefined (or wrap around).
 template <typename T>
 T field(const Json& j, const char* key, const std::string& where) {
   if (!j.is_object() || !j.contains(key)) throw ConfigError(where + ": per-pair record without \"" + key + "\"");
-  try {
-    return j.at(key).get<T>();
-  } catch (const Json::exception&) {
+  const Json& v = j.at(key);
+  bool ok = false;
+  if constexpr (std::is_floating_point_v<T>)
+    ok = v.is_number();
+  else if constexpr (std::is_unsigned_v<T>)
+    ok = v.is_number_unsigned() || (v.is_number_integer() && v.get<long long>() >= 0);
+  else
+    ok = v.is_number_integer();
+  if (!ok)
     throw ConfigError(where + ": per-pair record's \"" + key + "\" is not a " +
-                      (std::is_floating_point_v<T> ? "number" : "non-negative integer"));
-  }
+                      (std::is_floating_point_v<T> ? "number"
+                       : std::is_unsigned_v<T>     ? "non-negative integer"
+                                                   : "integer"));
+  return v.get<T>();
 }
 
 }  // namespace
