@@ -2,8 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ctime>
+#include <iomanip>
 #include <map>
+#include <optional>
 #include <set>
+#include <sstream>
 
 #include "bench/frame_records.h"
 #include "bench/shard_plan.h"
@@ -250,6 +254,39 @@ Json shard_summary(const ShardFile& f) {
           {"timed_s", timed_s}};
 }
 
+// Seconds since the epoch of a "2026-12-21T10:53:25Z" stamp; none otherwise.
+std::optional<double> utc_seconds(const Json& stamp) {
+  if (!stamp.is_string()) return std::nullopt;
+  std::tm tm{};
+  std::istringstream in(stamp.get<std::string>());
+  in >> std::get_time(&tm, "%Y-%m-%dT%H:%M:%SZ");
+  if (in.fail()) return std::nullopt;
+  return static_cast<double>(timegm(&tm));
+}
+
+// Did two shards run at the same time on one host? Their timings then
+// include each other's load. The stamps have whole seconds, so an overlap
+// counts from one second on.
+bool shards_overlapped(const std::vector<const ShardFile*>& by_index) {
+  struct Span {
+    std::string host;
+    double start, end;
+  };
+  std::vector<Span> spans;
+  for (const ShardFile* f : by_index) {
+    const Json summary = shard_summary(*f);
+    const auto start = utc_seconds(summary["created_utc"]);
+    if (!start || !summary["host"].is_string()) continue;
+    spans.push_back({summary["host"].get<std::string>(), *start, *start + summary["wall_s"].get<double>()});
+  }
+  for (std::size_t a = 0; a < spans.size(); ++a)
+    for (std::size_t b = a + 1; b < spans.size(); ++b)
+      if (spans[a].host == spans[b].host &&
+          std::min(spans[a].end, spans[b].end) - std::max(spans[a].start, spans[b].start) > 1.0)
+        return true;
+  return false;
+}
+
 // The merge proper, on shards whose layout check_items has checked.
 Json merge_checked(const std::vector<ShardFile>& shards) {
   const std::vector<const ShardFile*> by_index = order_by_index(shards);
@@ -286,6 +323,10 @@ Json merge_checked(const std::vector<ShardFile>& shards) {
   merged["interrupted_by_signal"] = 0;
   merged["shards"] = Json::array();
   for (const ShardFile* f : by_index) merged["shards"].push_back(shard_summary(*f));
+  if (shards_overlapped(by_index)) {
+    merged["environment"]["timing_under_load"] = true;
+    merged["environment"]["shards_concurrent_on_one_host"] = true;
+  }
   return merged;
 }
 

@@ -328,7 +328,10 @@ std::vector<std::string> run_warnings(const std::vector<RunFile>& runs) {
       notes.push_back(run.path.string() + " did not complete (" + why + "): its results may be partial.");
     }
     const Json& env = j.at("environment");
-    if (env.at("timing_under_load").get<bool>()) {
+    if (env.contains("shards_concurrent_on_one_host") && env.at("shards_concurrent_on_one_host") == true) {
+      notes.push_back(run.path.string() + ": merged from shards that ran at the same time on one host: FPS and "
+                                          "speed ratios include each other's load.");
+    } else if (env.at("timing_under_load").get<bool>()) {
       const std::string jobs = env.contains("jobs") ? json_text(env.at("jobs")) : "several";
       notes.push_back(run.path.string() + ": timings were taken under load (" + jobs +
                       " jobs in parallel): FPS and speed ratios are not isolated.");

@@ -173,7 +173,20 @@ TEST_CASE("shards merged in any order are the unsharded run, timings aside", "[b
   CHECK(merged["shards"][2]["file"] == "shard2.json");
   CHECK(merged["shards"][1]["host"].is_string());
   CHECK_FALSE(merged.contains("shard"));
-  CHECK_FALSE(merged["results"][0].contains("per_frame"));  // not asked for
+  CHECK_FALSE(merged["results"][0].contains("per_frame"));     // not asked for
+  CHECK(merged["environment"]["timing_under_load"] == false);  // one after the other
+
+  // Two shards that ran at the same time on one host: their timings say so.
+  shards[0].run["created_utc"] = "2026-12-21T10:00:00Z";
+  shards[1].run["created_utc"] = "2026-12-21T10:00:01Z";
+  for (auto* s : {&shards[0], &shards[1]})
+    for (Json& d : s->run["datasets"]) d["wall_s"] = 5.0;
+  const Json concurrent = merge_bench_shards(shards);
+  CHECK(concurrent["environment"]["timing_under_load"] == true);
+  CHECK(concurrent["environment"]["shards_concurrent_on_one_host"] == true);
+  CHECK(without_timings(concurrent)["results"] == without_timings(single)["results"]);
+  shards[1].run["shard"]["host"] = "another-node";
+  CHECK(merge_bench_shards(shards)["environment"]["timing_under_load"] == false);
 }
 
 TEST_CASE("merge refuses what is not one complete set of shards of one run", "[bench][shard]") {
