@@ -2,6 +2,7 @@
 
 #include <set>
 
+#include "apps/relative_path.h"
 #include "core/error.h"
 
 namespace firebot::cli {
@@ -24,11 +25,6 @@ const ParamSchema& entry_schema() {
   return s;
 }
 
-fs::path resolve(const fs::path& base, const std::string& path) {
-  const fs::path p(path);
-  return (p.is_absolute() ? p : base / p).lexically_normal();
-}
-
 }  // namespace
 
 std::vector<SlamRunEntry> read_slam_runs(const fs::path& file) {
@@ -46,8 +42,8 @@ std::vector<SlamRunEntry> read_slam_runs(const fs::path& file) {
     const Json e = resolve_params(entry_schema(), j["runs"][i], at);
     SlamRunEntry r;
     if (e["dataset"].get<std::string>().empty()) throw ConfigError(at + ": \"dataset\" is required");
-    r.dataset = resolve(base, e["dataset"]);
-    if (!e["config"].get<std::string>().empty()) r.config = resolve(base, e["config"]);
+    r.dataset = path_beside(base, e["dataset"]);
+    if (!e["config"].get<std::string>().empty()) r.config = path_beside(base, e["config"]);
     if (!e["seed"].is_null()) {
       if (!e["seed"].is_number_integer() || e["seed"].get<long long>() < 0)
         throw ConfigError(at + ": \"seed\" must be a non-negative integer");

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/data_paths.h"
+#include "apps/relative_path.h"
 #include "core/error.h"
 #include "features/pipeline.h"
 
@@ -97,11 +98,6 @@ std::vector<std::string> strings(const Json& array, const std::string& where) {
   return out;
 }
 
-fs::path resolve(const fs::path& base, const std::string& path) {
-  const fs::path p(path);
-  return (p.is_absolute() ? p : base / p).lexically_normal();
-}
-
 // A file or folder name made of what any shell and file system take.
 std::string file_label(const std::string& text) {
   std::string out;
@@ -181,7 +177,7 @@ SweepTask simulate_task(const std::string& preset, long long seed, const Json& s
                         const fs::path& folder) {
   std::string cmd = firebot_call("simulate --preset " + shell_quote(preset) + " --seed " + std::to_string(seed));
   if (sim["frames"].get<long long>() > 0) cmd += " --frames " + std::to_string(sim["frames"].get<long long>());
-  if (!sim["config"].get<std::string>().empty()) cmd += " --config " + quoted(resolve(base, sim["config"]));
+  if (!sim["config"].get<std::string>().empty()) cmd += " --config " + quoted(path_beside(base, sim["config"]));
   // The marker is written last: a sequence cut short by a killed task is simulated again.
   cmd += " --quiet --out " + quoted(folder) + " && touch " + quoted(folder / ".complete");
   return {"simulate " + preset + " seed " + std::to_string(seed), cmd, "test -f " + quoted(folder / ".complete"), 1};
@@ -194,7 +190,7 @@ void plan_bench(const Json& bench, const fs::path& base, const std::vector<fs::p
   const auto points = grid_points(bench["grid"], where);
   const auto shards = bench["shards"].get<std::size_t>();
   for (const std::string& config_name : configs) {
-    const fs::path config_path = resolve(base, config_name);
+    const fs::path config_path = path_beside(base, config_name);
     const Json config = read_json_file(config_path.string());
     for (const GridPoint& point : points) {
       std::string label = file_label(config_path.stem().string());
@@ -232,7 +228,7 @@ void plan_bench(const Json& bench, const fs::path& base, const std::vector<fs::p
         common += std::string(" --") + key + " " + std::to_string(bench[key].get<long long>());
       if (bench["per_frame"].get<bool>()) common += " --per-frame";
       if (!bench["cost_from"].get<std::string>().empty())
-        common += " --cost-from " + quoted(resolve(base, bench["cost_from"]));
+        common += " --cost-from " + quoted(path_beside(base, bench["cost_from"]));
       common += " --shard-block " + std::to_string(bench["block_pairs"].get<long long>());
       std::string merge = "merge";
       for (std::size_t i = 0; i < shards; ++i) {
@@ -263,7 +259,7 @@ void plan_slam(const Json& slam, const fs::path& base, const std::vector<fs::pat
   const auto frames = slam["frames"].get<long long>();
   const auto stride = slam["stride"].get<long long>();
   for (const std::string& config_name : configs) {
-    const fs::path config_path = resolve(base, config_name);
+    const fs::path config_path = path_beside(base, config_name);
     if (!fs::exists(config_path)) throw ConfigError(where + ".configs: no file " + config_path.string());
     const std::string config_label = file_label(config_path.stem().string());
     for (const fs::path& d : datasets) {
@@ -318,7 +314,7 @@ SweepPlan plan_sweep(const fs::path& sweep_file, const fs::path& out) {
 
   std::vector<fs::path> datasets;
   for (const auto& d : strings(sweep["datasets"], where + ": datasets")) {
-    const fs::path path = resolve(base, d);
+    const fs::path path = path_beside(base, d);
     if (!fs::is_directory(path)) throw ConfigError(where + ": datasets: no folder " + path.string());
     datasets.push_back(path);
   }
