@@ -332,6 +332,12 @@ SweepPlan plan_sweep(const fs::path& sweep_file, const fs::path& out) {
   if (sweep["bench"].is_null() && sweep["slam"].is_null())
     throw ConfigError(where + ": neither \"bench\" nor \"slam\": nothing to run");
 
+  // Run files and SLAM folders name a dataset by its folder's name.
+  std::set<std::string> dataset_names;
+  for (const fs::path& d : datasets)
+    if (!dataset_names.insert(d.filename().string()).second)
+      throw ConfigError(where + ": two datasets named \"" + d.filename().string() +
+                        "\" (the runs name a dataset by its folder): rename or link one");
   std::vector<std::string> reported;
   if (!sweep["bench"].is_null()) {
     const Json bench = resolve_params(bench_schema(), sweep["bench"], where + ": bench");
@@ -341,6 +347,10 @@ SweepPlan plan_sweep(const fs::path& sweep_file, const fs::path& out) {
     const Json slam = resolve_params(slam_schema(), sweep["slam"], where + ": slam");
     plan_slam(slam, base, datasets, plan.slurm, out, where + ": slam", plan, reported);
   }
+  std::set<std::string> outputs;
+  for (const auto& r : reported)
+    if (!outputs.insert(r).second)
+      throw ConfigError(where + ": two runs would write " + r + " (configs of one file name in two folders?)");
   std::string report = "report";
   for (const auto& r : reported) report += " " + shell_quote(r);
   plan.finish.push_back(firebot_call(report + " --out " + quoted(out / "report")));

@@ -97,6 +97,12 @@ echo '{"schema": "firebot.sweep/1", "simulate": {"presets": ["tiny"]}}' >"$work/
 expect_error "sweep: nothing to run" "neither" "$firebot" sweep "$work/bad4.json" --out "$work/b"
 echo '{"schema": "firebot.sweep/1", ' >"$work/bad5.json"
 expect_error "sweep: malformed JSON names the file" "bad5.json" "$firebot" sweep "$work/bad5.json" --out "$work/b"
+mkdir -p "$work/a/seq" "$work/b/seq"
+echo '{"schema": "firebot.sweep/1", "datasets": ["a/seq", "b/seq"], "bench": {}}' >"$work/bad6.json"
+expect_error "sweep: two datasets of one folder name" "two datasets named" "$firebot" sweep "$work/bad6.json" --out "$work/b"
+mkdir -p "$work/c1" "$work/c2" && cp "$work/s/configs/"*.json "$work/c1/x.json" && cp "$work/c1/x.json" "$work/c2/x.json"
+echo '{"schema": "firebot.sweep/1", "simulate": {"presets": ["tiny"]}, "bench": {"configs": ["c1/x.json", "c2/x.json"]}}' >"$work/bad7.json"
+expect_error "sweep: two configs of one file name" "two runs would write" "$firebot" sweep "$work/bad7.json" --out "$work/b"
 expect_error "sweep: --emit takes slurm or shell" "emit" "$firebot" sweep "$work/sweep.json" --emit pbs --out "$work/b"
 expect_error "bench --shard: a malformed spec" "expected I/N" "$firebot" bench --dataset "$work/s/data/tiny-s1" --shard 3/3 --out "$work/x.json"
 expect_error "slam --shard needs --runs" "go with --runs" "$firebot" slam --dataset "$work/s/data/tiny-s1" --shard 0/2
