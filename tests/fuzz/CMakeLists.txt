@@ -57,9 +57,11 @@ firebot_fuzz_target(png LIBS firebot_datasets)
 firebot_fuzz_target(cdr_ros2 LIBS firebot_datasets)
 firebot_fuzz_target(run_file LIBS firebot_core SOURCES reports/run_file.cpp LAYERS reports)
 firebot_fuzz_target(baseline LIBS firebot_core SOURCES bench/baseline.cpp LAYERS bench)
-firebot_fuzz_target(merge_shard LIBS firebot_features
-                    SOURCES bench/bench_merge.cpp bench/shard_plan.cpp bench/frame_records.cpp bench/metrics.cpp
-                    LAYERS bench)
+# The merge's sources come with the bench library, built anyway: compiling
+# them again for the replay cost the sanitizer build a minute. Its replay
+# then runs without UBSan's null and alignment checks (the sanitizer build
+# keeps those for core and datasets); the live fuzz build has every check.
+firebot_fuzz_target(merge_shard LIBS firebot_bench)
 firebot_fuzz_target(vocabulary LIBS firebot_features SOURCES places/vocabulary.cpp LAYERS places)
 # The pipelines need every plugin registered (the OBJECT library).
 firebot_fuzz_target(config_json LIBS firebot_plugins firebot_features SOURCES slam/slam_config.cpp LAYERS slam)
