@@ -77,6 +77,22 @@ json_check "$work/s/report/spread.json" "len(d['bench'])==2 and d['bench'][0]['g
   && pass "report: spread over the 2 seeds for both pipelines and both SLAM groups" || fail "spread.json: $(head -c 300 "$work/s/report/spread.json")"
 grep -q "Spread over seeds" "$work/s/report/report.md" && pass "report.md has the spread section" || fail "no spread section"
 
+# Frozen pairs at a block start (pair 4) and inside one (pair 9): a shard that
+# starts at a block first prepares the pair before it, so frozen detection
+# sees what the single run sees.
+seq1="$work/s/data/tiny-s1"
+FIREBOT_FAULTS=frozen@4,frozen@9 "$firebot" bench --dataset "$seq1" --pipelines ORB,GFTT-BRIEF --quiet \
+  --out "$work/frozen-single.json" >/dev/null 2>&1
+for i in 0 1 2; do
+  FIREBOT_FAULTS=frozen@4,frozen@9 "$firebot" bench --dataset "$seq1" --pipelines ORB,GFTT-BRIEF --quiet \
+    --shard $i/3 --shard-block 4 --out "$work/frozen-$i.json" >/dev/null 2>&1
+done
+"$firebot" merge "$work"/frozen-{2,0,1}.json --out "$work/frozen-merged.json" >/dev/null 2>&1
+json_check "$work/frozen-merged.json" "d['datasets'][0]['frozen_skipped']==2 and d['datasets'][0]['pairs_used']==14" \
+  && same_metrics "$work/frozen-merged.json" "$work/frozen-single.json" \
+  && pass "frozen pairs at and inside a block: the merge skips the same 2 pairs as the single run" \
+  || fail "frozen pairs: $(head -c 300 "$work/frozen-merged.json")"
+
 # Merge refusals through the CLI.
 shards=("$work"/s/runs/thesis-ORB.nFeatures=400/shard-*-of-3.json)
 expect_error "merge: a missing shard is named" "shard(s) 2 of 3 missing" "$firebot" merge "${shards[0]}" "${shards[1]}" --out "$work/m.json"
