@@ -7,12 +7,12 @@
 // another run (nothing written).
 
 #include <cstdio>
-#include <fstream>
 #include <memory>
 
 #include "apps/commands.h"
 #include "bench/bench_merge.h"
 #include "core/error.h"
+#include "slam/point_cloud.h"  // write_file_atomically
 
 namespace firebot::cli {
 namespace {
@@ -32,14 +32,7 @@ int run(const MergeArgs& args) {
     return 0;
   }
   const Json merged = merge_bench_shards(shards);
-  // Written through a temporary file: a failed write leaves no half file.
-  const std::string temporary = args.out + ".partial";
-  {
-    std::ofstream out(temporary);
-    out << merged.dump(1) << '\n';
-    if (!out) throw DataError(temporary, "cannot write the merged run file");
-  }
-  if (std::rename(temporary.c_str(), args.out.c_str()) != 0) throw DataError(args.out, "cannot replace it");
+  slam::write_file_atomically(args.out, merged.dump(1) + "\n");  // a failed write leaves no half file
   std::size_t pairs = 0;
   for (const Json& d : merged["datasets"]) pairs += d["pairs_used"].get<std::size_t>();
   std::printf("merge: %zu shards, %zu datasets, %zu results, %zu pairs per pipeline -> %s\n", shards.size(),
