@@ -84,7 +84,7 @@ endif()
 # ---- layers ------------------------------------------------------------------
 # One library per layer, each linking only the layers below it (DESIGN.md):
 #
-#   core < datasets < features < bench, places < slam < calib < reports < apps
+#   core < datasets < features < bench, places < slam < calib < reports < view < apps
 #
 # The build enforces it: a layer's headers are reachable only through a folder
 # of links made for that layer (build/layers/<layer>/<folder> -> <folder>), and
@@ -228,13 +228,58 @@ add_library(firebot_reports STATIC ${FIREBOT_REPORTS_SOURCES})
 firebot_layer(firebot_reports reports reports)
 target_link_libraries(firebot_reports PUBLIC firebot_bench firebot_calib PRIVATE firebot_warnings)
 
+# view: the operator view (`firebot slam --serve`, `firebot view`): the web
+# server (cpp-httplib), the live broadcast of a running SLAM's feed, the run
+# folder's files, and the page (web/) compiled in as byte arrays, so the
+# robot serves it with no network and no data folder. three.js comes from
+# web/node_modules (`npm ci` in web/, scripts/setup.sh); without it the page
+# is built without its 3D map and `firebot view` says so.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)  # libcpp-httplib-dev
+file(GLOB FIREBOT_WEB_SOURCES CONFIGURE_DEPENDS web/src/*.js web/src/*.css)
+set(FIREBOT_WEB_ASSETS "/index.html=${PROJECT_SOURCE_DIR}/web/index.html")
+set(FIREBOT_WEB_DEPENDS ${PROJECT_SOURCE_DIR}/web/index.html ${FIREBOT_WEB_SOURCES})
+foreach(f ${FIREBOT_WEB_SOURCES})
+  get_filename_component(name ${f} NAME)
+  list(APPEND FIREBOT_WEB_ASSETS "/app/${name}=${f}")
+endforeach()
+set(FIREBOT_THREE ${PROJECT_SOURCE_DIR}/web/node_modules/three)
+set(FIREBOT_THREE_FILES build/three.module.js build/three.core.js examples/jsm/controls/OrbitControls.js)
+set(FIREBOT_HAVE_THREE ON)
+foreach(f ${FIREBOT_THREE_FILES})
+  if(NOT EXISTS ${FIREBOT_THREE}/${f})
+    set(FIREBOT_HAVE_THREE OFF)
+  endif()
+endforeach()
+if(FIREBOT_HAVE_THREE)
+  foreach(f ${FIREBOT_THREE_FILES})
+    get_filename_component(name ${f} NAME)
+    list(APPEND FIREBOT_WEB_ASSETS "/vendor/${name}=${FIREBOT_THREE}/${f}")
+    list(APPEND FIREBOT_WEB_DEPENDS ${FIREBOT_THREE}/${f})
+  endforeach()
+  message(STATUS "Operator view: three.js from ${FIREBOT_THREE}")
+else()
+  message(WARNING "Operator view: web/node_modules/three is missing (run `npm ci` in web/): the page is built without its 3D map")
+endif()
+set(FIREBOT_WEB_CPP ${CMAKE_BINARY_DIR}/generated/web_assets_data.cpp)
+add_custom_command(OUTPUT ${FIREBOT_WEB_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${FIREBOT_WEB_CPP} "-DASSETS=${FIREBOT_WEB_ASSETS}"
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
+  DEPENDS ${FIREBOT_WEB_DEPENDS} ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
+  COMMENT "Embedding the operator view's page"
+  VERBATIM)
+file(GLOB FIREBOT_VIEW_SOURCES CONFIGURE_DEPENDS view/*.cpp)
+add_library(firebot_view STATIC ${FIREBOT_VIEW_SOURCES} ${FIREBOT_WEB_CPP})
+set_source_files_properties(${FIREBOT_WEB_CPP} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+firebot_layer(firebot_view view view)
+target_link_libraries(firebot_view PUBLIC firebot_reports PRIVATE PkgConfig::HTTPLIB firebot_warnings)
+
 # apps: the subcommands (apps/cmd_<name>.cpp) and the jobs only the CLI runs,
 # as a library that tests can call; main.cpp alone is the executable.
 file(GLOB FIREBOT_APP_SOURCES CONFIGURE_DEPENDS apps/*.cpp)
 list(REMOVE_ITEM FIREBOT_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/apps/main.cpp)
 add_library(firebot_apps OBJECT ${FIREBOT_APP_SOURCES})
 firebot_layer(firebot_apps apps apps)
-target_link_libraries(firebot_apps PUBLIC firebot_reports CLI11::CLI11 PRIVATE firebot_warnings)
+target_link_libraries(firebot_apps PUBLIC firebot_view CLI11::CLI11 PRIVATE firebot_warnings)
 
 add_executable(firebot apps/main.cpp)
 target_link_libraries(firebot PRIVATE firebot_apps firebot_plugins firebot_warnings)

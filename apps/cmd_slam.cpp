@@ -16,11 +16,15 @@
 #include "apps/commands.h"
 #include "apps/slam_run_list.h"
 #include "apps/stop_signals.h"
+#include "apps/view_session.h"
 #include "core/data_paths.h"
 #include "core/error.h"
 #include "slam/evaluation.h"
 #include "slam/slam_baseline.h"
+#include "slam/live_feed.h"
 #include "slam/slam_system.h"
+#include "view/live_broadcast.h"
+#include "view/run_folder.h"
 
 namespace firebot::cli {
 namespace {
@@ -46,6 +50,27 @@ struct SlamArgs {
   std::string runs;                   // a run list (apps/slam_run_list.h) instead of --dataset
   std::string shard;                  // with --runs: "I/N"
   bool check = false;                 // with --runs: only say whether the shard's runs are complete
+  bool serve = false;                 // the operator view while it runs
+  ViewArgs view;
+  double linger = 0;                  // with --serve: keep serving this long after the run (< 0: until Ctrl-C)
+};
+
+// --serve: the feed the SLAM publishes into, the broadcast that turns it into
+// events, and the server; declared in this order, so the server stops first.
+struct LiveView {
+  slam::LiveFeed feed;
+  view::LiveBroadcast broadcast{feed};
+  view::RunFolder folder;
+  std::unique_ptr<view::ViewServer> server;
+
+  explicit LiveView(const SlamArgs& args) : folder(args.out, "", false) {
+    broadcast.start();
+    server = start_view_server(args.view, &broadcast, &folder, "slam");
+  }
+  ~LiveView() {
+    if (server) server->stop();
+    broadcast.stop();
+  }
 };
 
 slam::SlamConfig resolve_config(const SlamArgs& args) {
@@ -140,8 +165,9 @@ void print_summary(const Json& run, const Json& eval) {
                 metres({"rpe", "1s", "translation_m", "rmse"}).c_str(), metres({"rpe", "1m", "translation_m", "rmse"}).c_str());
 }
 
-int run(const SlamArgs& args) {
+int run_one(const SlamArgs& args, slam::LiveFeed* live) {
   slam::SlamRunOptions options;
+  options.live = live;
   options.dataset = args.dataset;
   options.out_dir = args.out;
   options.config = resolve_config(args);
@@ -209,6 +235,19 @@ int run(const SlamArgs& args) {
   const slam::SlamComparison comparison = slam::compare_slam(slam::read_slam_baseline(args.baseline), metrics);
   (comparison.regression ? std::cerr : std::cout) << slam::format_table(comparison);
   return comparison.regression ? 3 : 0;
+}
+
+int run(const SlamArgs& args) {
+  if (!args.serve) return run_one(args, nullptr);
+  LiveView live(args);
+  const int code = run_one(args, &live.feed);
+  if (code < 128 && args.linger != 0) {
+    std::cerr << "slam: run over; the operator view stays up "
+              << (args.linger < 0 ? std::string("until Ctrl-C") : "for " + std::to_string(args.linger) + " s") << "\n";
+    const int signal = serve_until_stopped(args.linger);
+    if (signal) return 128 + signal;
+  }
+  return code;
 }
 
 // --runs: the shard's runs one after another, each in its own folder; a
@@ -299,12 +338,20 @@ void add_slam_command(CLI::App& app, Action& action) {
   cmd->add_option("--baseline", args->baseline, "Stored SLAM baseline to compare with (exit 3 on a regression)");
   cmd->add_flag("--update-baseline", args->update_baseline, "Write this run's metrics over --baseline");
   cmd->add_flag("--quiet", args->quiet, "No progress and no summary");
+  cmd->add_flag("--serve", args->serve,
+                "Operator view in the browser while the SLAM runs: live thermal video, 3D map, trajectory "
+                "(see --bind, --token, --linger)");
+  add_view_options(*cmd, args->view);
+  cmd->add_option("--linger", args->linger,
+                  "With --serve: keep serving this many seconds after the run (-1: until Ctrl-C)")
+      ->capture_default_str();
   cmd->callback([&action, args] {
     if (args->runs.empty() == args->dataset.empty()) throw CLI::ValidationError("give --dataset DIR or --runs RUNS.json");
     if (args->runs.empty() && (!args->shard.empty() || args->check))
       throw CLI::ValidationError("--shard and --check go with --runs RUNS.json");
     if (!args->runs.empty() && (!args->baseline.empty() || !args->save_map.empty() || !args->load_map.empty()))
       throw CLI::ValidationError("--runs: --baseline, --save-map and --load-map apply to one run (--dataset)");
+    if (!args->runs.empty() && args->serve) throw CLI::ValidationError("--serve applies to one run (--dataset)");
     action = [args] { return args->runs.empty() ? run(*args) : run_list(*args); };
   });
 }

@@ -13,7 +13,11 @@ PACKAGES=(
   nlohmann-json3-dev libcli11-dev catch2 libbenchmark-dev
   python3-torch python3-onnx python3-numpy
   librosbag-storage-dev libsensor-msgs-dev libtf2-msgs-dev libsqlite3-dev
+  libcpp-httplib-dev
 )
+# The operator view's page takes three.js from npm (web/package-lock.json):
+# Node.js and npm from Debian where the machine has none.
+if ! command -v npm >/dev/null 2>&1; then PACKAGES+=(nodejs npm); fi
 
 missing=()
 for pkg in "${PACKAGES[@]}"; do
@@ -31,6 +35,13 @@ if ((${#missing[@]} > 0)); then
   $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
 else
   echo "setup: all ${#PACKAGES[@]} packages already installed"
+fi
+
+# three.js for the page, exactly the locked version; again only when the
+# lock file changed since the last install.
+if [[ ! -f web/node_modules/.package-lock.json || web/package-lock.json -nt web/node_modules/.package-lock.json ]]; then
+  echo "setup: npm ci in web/ (three.js for the operator view)"
+  (cd web && npm ci --no-audit --no-fund --loglevel=error)
 fi
 
 targets=()

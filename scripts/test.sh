@@ -36,6 +36,8 @@ else
 fi
 # Slurm and munge for the sweep tests' throw-away cluster (nothing is started here).
 bash tests/slurm/local_slurm.sh install
+# Debian's chromium for the operator view's browser tests (tests/web/).
+bash tests/web/install_browser.sh
 phase "set-up and Release build"
 echo "== tests (Release) =="
 ctest --test-dir build/release --output-on-failure -j"$jobs" "${release_tests[@]}"

@@ -156,6 +156,11 @@ Map* Atlas::map_of(Id keyframe) {
   return nullptr;
 }
 
+std::size_t Atlas::map_count() const {
+  std::lock_guard<std::mutex> lock(list_mutex_);
+  return maps_.size();
+}
+
 Map* Atlas::map(int id) {
   std::lock_guard<std::mutex> lock(list_mutex_);
   for (auto& m : maps_)

@@ -126,6 +126,7 @@ class Atlas {
   // Keeps every map so far and starts an empty one.
   Map& start_map();
   bool empty() const;
+  std::size_t map_count() const;
   Map* map(int id);
   // The map that holds this keyframe, or null.
   Map* map_of(Id keyframe);

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <future>
 #include <iostream>
+#include <optional>
 
 #include "core/error.h"
 #include "core/progress.h"
@@ -91,7 +92,11 @@ bool SlamSystem::mapping_idle() {
 
 void SlamSystem::map_keyframe(Map& map, Id keyframe) {
   mapper_.process(map, keyframe);
-  if (loop_closer_) loop_closer_->process(map, keyframe);
+  if (loop_closer_ && loop_closer_->process(map, keyframe)) {
+    // Read here, in the thread that writes the closer's stats.
+    loops_closed_ = loop_closer_->stats().loops;
+    maps_merged_ = loop_closer_->stats().merges;
+  }
 }
 
 void SlamSystem::hand_to_mapping(Map& map, Id keyframe) {
@@ -302,6 +307,26 @@ std::unique_ptr<ImuFusion> open_imu(const ImuParams& params, const AslDataset& d
 
 }  // namespace
 
+namespace {
+// The run's description for the live view, and the publisher that feeds it.
+LivePublisher start_live_feed(LiveFeed& feed, const SlamRunOptions& options, const LoadedDataset& loaded,
+                              const SlamSystem& system) {
+  LiveRunInfo info;
+  info.dataset = options.dataset.string();
+  info.pipeline = system.pipeline().name();
+  info.config = options.config.file.empty() ? "built-in defaults" : options.config.file;
+  info.width = loaded.rectification.size.width;
+  info.height = loaded.rectification.size.height;
+  feed.set_info(std::move(info));
+  LivePublisherOptions publisher;
+  if (options.config.thermal.hot_mask_enabled) publisher.hot_max_intensity = options.config.thermal.agc.max_intensity;
+  Eigen::Matrix3d R1;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) R1(r, c) = loaded.rectification.R1(r, c);
+  return LivePublisher(feed, publisher, R1);
+}
+}  // namespace
+
 SlamRunSummary run_slam(const SlamRunOptions& options) {
   const LoadedDataset loaded = open_dataset(options.dataset, options.config.rectification_alpha);
   const AslDataset& dataset = *loaded.dataset;
@@ -319,6 +344,9 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
   FramePreparation preparation(options.config.thermal, loaded.rectification);
   PrefetchingReader reader(dataset, indices);
   Progress progress("slam", indices.size(), options.progress);
+
+  std::optional<LivePublisher> live;
+  if (options.live) live.emplace(start_live_feed(*options.live, options, loaded, system));
 
   SlamRunSummary summary;
   const auto wall_start = std::chrono::steady_clock::now();
@@ -351,6 +379,7 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
       const FrameResult result = system.process(*pair, preparation);
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       writer.frame(result, ms);
+      if (live) live->after_frame(system, *pair, result, ms, ns_to_seconds(pair->t_ns - first_t));
       for (const std::string& line : system.take_imu_messages()) std::cerr << line << "\n";
       progress.advance();
     }
@@ -363,6 +392,7 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
       // the first error is the one reported
     }
     writer.write(system, false, 0, e.what());
+    if (options.live) options.live->finish(false);
     if (!options.save_map.empty()) {
       try {
         system.save_map(options.save_map);  // what was mapped so far is not lost
@@ -376,6 +406,7 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
   summary.completed = summary.signal == 0;
   summary.run = writer.write(system, summary.completed, summary.signal, "");
   if (!options.save_map.empty()) system.save_map(options.save_map);
+  if (options.live) options.live->finish(summary.completed);
   return summary;
 }
 

@@ -22,6 +22,7 @@
 #include "features/pipeline.h"
 #include "slam/frontend.h"
 #include "slam/imu_fusion.h"
+#include "slam/live_feed.h"
 #include "slam/local_mapping.h"
 #include "slam/loop_closing.h"
 #include "slam/map.h"
@@ -70,6 +71,13 @@ class SlamSystem {
   const StereoCamera& camera() const { return camera_; }
   const SlamConfig& config() const { return config_; }
   bool deterministic() const { return deterministic_; }
+  // Loops closed and maps merged so far; safe from any thread (the closer's
+  // own stats are written by the mapping thread).
+  int loops_closed() const { return loops_closed_; }
+  int maps_merged() const { return maps_merged_; }
+  // Where the last frame's tracked keypoints lie in the left image (empty
+  // when it was not tracked); the caller's thread, after process().
+  const std::vector<cv::Point2f>& tracked_keypoints() const { return tracker_.tracked_keypoints(); }
 
  private:
   void mapping_loop();
@@ -91,6 +99,7 @@ class SlamSystem {
   std::unique_ptr<places::Vocabulary> vocabulary_;
   std::unique_ptr<LoopCloser> loop_closer_;
   std::unique_ptr<ImuFusion> imu_;
+  std::atomic<int> loops_closed_{0}, maps_merged_{0};
 
   std::mutex queue_mutex_;
   std::condition_variable queue_cv_, idle_cv_;
@@ -113,6 +122,9 @@ struct SlamRunOptions {
   // [start, end) seconds from the first frame in which both images are
   // blanked (uniform), as if the lenses were covered.
   std::vector<std::pair<double, double>> blackouts;
+  // Not null: every frame and the growing map are published into it
+  // (slam/live_feed.h; `firebot slam --serve`), and finish() is called at the end.
+  LiveFeed* live = nullptr;
 };
 
 struct SlamRunSummary {

@@ -353,6 +353,7 @@ FrameResult Tracker::track(FrameFeatures&& frame, bool mapping_idle) {
   result.t_ns = frame.t_ns;
   result.keypoints = static_cast<int>(frame.size());
   result.stereo = frame.stereo_count();
+  tracked_uv_.clear();
   if (max_distance_ == 0 && !frame.descriptors.empty())
     max_distance_ = max_match_distance(config_.frontend, frame.descriptors, frame.norm);
   const double t_s = ns_to_seconds(frame.t_ns);
@@ -392,6 +393,7 @@ FrameResult Tracker::track(FrameFeatures&& frame, bool mapping_idle) {
   lost_since_s_.reset();
   for (const auto& m : matches)
     if (MapPoint* p = map.point(m.point)) ++p->found;
+  for (const auto& m : matches) tracked_uv_.push_back(frame.keypoints[static_cast<std::size_t>(m.keypoint)].pt);
   result.state = relocalised ? FrameState::Relocalised : FrameState::Tracking;
   result.has_pose = true;
   result.T_cw = T;
@@ -428,6 +430,7 @@ FrameResult Tracker::propagate_frozen(std::size_t index, TimestampNs t_ns) {
   result.index = index;
   result.t_ns = t_ns;
   result.state = FrameState::Frozen;
+  tracked_uv_.clear();
   result.map_id = atlas_.empty() ? -1 : atlas_.current().id();
   if (!have_last_) return result;
   last_T_ = predicted(t_ns);

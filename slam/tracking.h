@@ -66,6 +66,8 @@ class Tracker {
     bridge_s_ = bridge_s;
   }
   int maps_started() const { return static_cast<int>(atlas_.maps().size()); }
+  // The last frame's tracked keypoints (left image), empty when it was not tracked.
+  const std::vector<cv::Point2f>& tracked_keypoints() const { return tracked_uv_; }
 
  private:
   struct Match {
@@ -104,6 +106,7 @@ class Tracker {
   Pose velocity_ = Pose::Identity();  // T_last * T_before^-1
   bool have_velocity_ = false;
   std::vector<Id> last_points_;       // map points tracked in the last frame
+  std::vector<cv::Point2f> tracked_uv_;  // and where they were seen
   std::size_t last_index_ = 0;
   Id reference_kf_ = 0;
   Id last_kf_ = 0;

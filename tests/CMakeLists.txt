@@ -25,7 +25,7 @@ target_compile_options(firebot_catch_main PRIVATE ${FIREBOT_TEST_CODE_OPTIONS})
 # Tests sit on top of every library layer ("tests/..." headers are their own).
 add_library(firebot_test_support STATIC tests_support.cpp feature_fixtures.cpp)
 firebot_layer(firebot_test_support tests tests)
-target_link_libraries(firebot_test_support PUBLIC firebot_reports PRIVATE firebot_warnings)
+target_link_libraries(firebot_test_support PUBLIC firebot_view PRIVATE firebot_warnings)
 target_compile_options(firebot_test_support PRIVATE ${FIREBOT_TEST_CODE_OPTIONS})
 
 # One executable per tests/test_*.cpp: a module's tests build (and fail) on
@@ -114,6 +114,22 @@ add_test(NAME "slurm: 4-shard sweep merged equals a local run"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_sweep_test.sh $<TARGET_FILE:firebot>)
 set_tests_properties("slurm: local cluster runs arrays and dependencies" "slurm: 4-shard sweep merged equals a local run"
                      PROPERTIES LABELS long TIMEOUT 600 SKIP_RETURN_CODE 77 RESOURCE_LOCK slurm)
+
+# The operator view in headless Chromium (issue 20): the offline page, a
+# million-point map, the live page beside a running SLAM; alone (RUN_SERIAL),
+# as its load time and update rate are measured. Exit 77: chromium,
+# node or puppeteer-core missing (scripts/test.sh installs them).
+add_test(NAME "view: operator view in headless chromium"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web/view_browser_test.sh $<TARGET_FILE:firebot> ${PROJECT_SOURCE_DIR})
+set_tests_properties("view: operator view in headless chromium" PROPERTIES COST 20 LABELS long TIMEOUT 600 RUN_SERIAL TRUE
+                     SKIP_RETURN_CODE 77)
+
+# The page's parsers and point-cloud bookkeeping under node's test runner
+# (no browser); skipped without node or web/node_modules.
+add_test(NAME "view: page modules (node --test)"
+         COMMAND bash -c "command -v node >/dev/null && test -d web/node_modules/three || { echo 'SKIP: node or web/node_modules missing'; exit 77; }; node --test tests/web/unit_test.mjs"
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties("view: page modules (node --test)" PROPERTIES LABELS end_to_end TIMEOUT 120 SKIP_RETURN_CODE 77)
 
 # The bad-input catalogue (tests/bad_inputs/README.md): one row per thing a
 # user gets wrong, its exit code and message; under 60 s in Release.

@@ -96,6 +96,11 @@ check calib slam/imu_stream.h yes
 check calib reports/run_file.h no
 check slam calib/stereo_quality.h no
 check reports calib/stereo_quality.h yes
+check view slam/live_feed.h yes
+check view reports/run_file.h yes
+check view apps/commands.h no
+check slam view/view_server.h no
+check reports view/run_folder.h no
 
 echo "layers: $failures failure(s)"
 ((failures == 0))

@@ -604,6 +604,38 @@ def _(c):
     return ["slam", "--runs", c.p("runs.json"), "--out", c.p("slam")]
 
 
+# ---- operator view ----------------------------------------------------------------
+@case("view: a folder that is not a SLAM output", 1, "neither map.ply nor trajectory.tum")
+def _(c):
+    c.write(c.p("run", "notes.txt"), "not an output")
+    return ["view", c.p("run"), "--seconds", "0"]
+
+
+@case("view: --bind without a port number", 1, "--bind '127.0.0.1:http'")
+def _(c):
+    c.write(c.p("run", "trajectory.tum"), "1.0 0 0 0 0 0 0 1\n")
+    return ["view", c.p("run"), "--bind", "127.0.0.1:http", "--seconds", "0"]
+
+
+@case("view: an address this machine does not have", 1, "cannot bind to 203.0.113.7:8080")
+def _(c):
+    c.write(c.p("run", "trajectory.tum"), "1.0 0 0 0 0 0 0 1\n")
+    return ["view", c.p("run"), "--bind", "203.0.113.7:8080", "--token", "t", "--seconds", "0"]
+
+
+@case("view: a ground truth that is not a trajectory", 1, "gt.tum:1", out=None)
+def _(c):
+    c.write(c.p("run", "trajectory.tum"), "1.0 0 0 0 0 0 0 1\n")
+    c.write(c.p("gt.tum"), "1.0 0 0 zero 0 0 0 1\n")
+    return ["view", c.p("run"), "--groundtruth", c.p("gt.tum"), "--seconds", "0"]
+
+
+@case("slam --serve with a run list is a usage error", 64, "--serve applies to one run")
+def _(c):
+    c.write(c.p("runs.json"), '{"schema": "firebot.slam-runs/1", "runs": []}')
+    return ["slam", "--runs", c.p("runs.json"), "--serve", "--out", c.p("slam")]
+
+
 # ---- usage errors ---------------------------------------------------------------
 @case("make-tiny --pairs 0 is a usage error", 64, "--pairs")
 def _(c):
