@@ -83,8 +83,22 @@ LiveRunInfo LiveFeed::info() const {
 
 // ---- LivePublisher ---------------------------------------------------------------
 
-LivePublisher::LivePublisher(LiveFeed& feed, LivePublisherOptions options, const Eigen::Matrix3d& R1)
-    : feed_(feed), options_(options), R1_(R1) {}
+LivePublisher::LivePublisher(LiveFeed& feed, LivePublisherOptions options, const Eigen::Matrix3d& R1,
+                             SlamSystem& system)
+    : feed_(feed), options_(options), R1_(R1), system_(system) {
+  sampler_ = std::thread([this] { sample_loop(); });
+}
+
+LivePublisher::~LivePublisher() {
+  {
+    std::lock_guard<std::mutex> lock(stop_mutex_);
+    stop_ = true;
+  }
+  stop_cv_.notify_all();
+  sampler_.join();
+  // The run is over: the map as it ended (nothing else holds the mutex now).
+  if (current_map_ >= 0) sample_map(true);
+}
 
 namespace {
 double unix_ms_now() {
@@ -92,10 +106,10 @@ double unix_ms_now() {
 }
 }  // namespace
 
-void LivePublisher::after_frame(SlamSystem& system, const StereoFrame& pair, const FrameResult& result,
-                                double frame_ms, double t_s) {
+void LivePublisher::after_frame(const StereoFrame& pair, const FrameResult& result, double frame_ms, double t_s) {
   ++seq_;
   feed_.frame_done();
+  if (result.map_id >= 0) current_map_ = result.map_id;
   const auto now = std::chrono::steady_clock::now();
   const double since_frame = std::chrono::duration<double>(now - last_frame_).count();
   if (any_frame_ && options_.max_rate_hz > 0 && since_frame < 1.0 / options_.max_rate_hz) return;
@@ -117,56 +131,63 @@ void LivePublisher::after_frame(SlamSystem& system, const StereoFrame& pair, con
   frame.map_id = result.map_id;
   frame.tracked = result.tracked;
   frame.keypoints = result.keypoints;
-  frame.maps = static_cast<int>(system.atlas().map_count());
-  frame.loops = system.loops_closed();
-  frame.merges = system.maps_merged();
+  frame.keyframes = keyframes_;
+  frame.maps = static_cast<int>(system_.atlas().map_count());
+  frame.loops = system_.loops_closed();
+  frame.merges = system_.maps_merged();
   frame.frame_ms = frame_ms;
   frame.tracked_unix_ms = unix_ms_now();
   pair.left.img8.copyTo(frame.img8);
   if (options_.hot_max_intensity > 0 && !pair.left.raw16.empty() && pair.left.raw16.type() == CV_16UC1)
     cv::compare(pair.left.raw16, cv::Scalar(options_.hot_max_intensity), frame.hot, cv::CMP_GT);
-  frame.features = system.tracked_keypoints();
-
-  if (result.map_id >= 0) {
-    const auto since_full = std::chrono::duration<double>(now - last_full_).count();
-    bool full = !any_full_ || result.map_id != last_map_ || since_full >= options_.full_refresh_s ||
-                feed_.take_full_map_request();
-    if (Map* map = system.atlas().map(result.map_id)) {
-      std::lock_guard<std::mutex> lock(map->mutex());
-      frame.keyframes = static_cast<int>(map->keyframes().size());
-      full = full || map->corrections() != last_corrections_;
-    }
-    publish_map(system, result.map_id, full);
-  }
+  frame.features = system_.tracked_keypoints();
   feed_.publish_frame(std::move(frame));
 }
 
-void LivePublisher::publish_map(SlamSystem& system, int map_id, bool full) {
-  Map* map = system.atlas().map(map_id);
+void LivePublisher::sample_loop() {
+  const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(std::max(0.02, options_.map_period_s)));
+  std::unique_lock<std::mutex> lock(stop_mutex_);
+  while (!stop_cv_.wait_for(lock, period, [this] { return stop_; })) {
+    lock.unlock();
+    const auto now = std::chrono::steady_clock::now();
+    const int map_id = current_map_;
+    const bool full = !any_full_ || map_id != last_map_ ||
+                      std::chrono::duration<double>(now - last_full_).count() >= options_.full_refresh_s ||
+                      feed_.take_full_map_request();
+    if (map_id >= 0) sample_map(full);
+    lock.lock();
+  }
+}
+
+void LivePublisher::sample_map(bool full) {
+  const int map_id = current_map_;
+  Map* map = system_.atlas().map(map_id);
   if (!map) return;
+  std::unique_lock<std::mutex> lock(map->mutex(), std::try_to_lock);
+  if (!lock.owns_lock()) return;  // busy: next time
+  full = full || map->corrections() != last_corrections_;
   LiveMapBatch batch;
   batch.full = full;
   batch.map_id = map_id;
-  {
-    // Only copies under the lock: tracking and mapping wait on it.
-    std::lock_guard<std::mutex> lock(map->mutex());
-    const auto& points = map->points();
-    for (auto it = full ? points.begin() : points.upper_bound(last_point_); it != points.end(); ++it) {
-      const MapPoint& p = it->second;
-      if (p.bad) continue;
-      const Eigen::Vector3f w = to_output(p.position).cast<float>();
-      batch.points.push_back({p.id, w.x(), w.y(), w.z(), p.intensity});
-    }
-    const auto& keyframes = map->keyframes();
-    for (auto it = full ? keyframes.begin() : keyframes.upper_bound(last_keyframe_); it != keyframes.end(); ++it) {
-      if (it->second.bad) continue;
-      const Eigen::Vector3f c = to_output(it->second.T_wc().translation()).cast<float>();
-      batch.keyframes.push_back({it->first, c.x(), c.y(), c.z()});
-    }
-    if (!points.empty()) last_point_ = std::max(last_point_, points.rbegin()->first);
-    if (!keyframes.empty()) last_keyframe_ = std::max(last_keyframe_, keyframes.rbegin()->first);
-    last_corrections_ = map->corrections();
+  const auto& points = map->points();
+  for (auto it = full ? points.begin() : points.upper_bound(last_point_); it != points.end(); ++it) {
+    const MapPoint& p = it->second;
+    if (p.bad) continue;
+    const Eigen::Vector3f w = to_output(p.position).cast<float>();
+    batch.points.push_back({p.id, w.x(), w.y(), w.z(), p.intensity});
   }
+  const auto& keyframes = map->keyframes();
+  for (auto it = full ? keyframes.begin() : keyframes.upper_bound(last_keyframe_); it != keyframes.end(); ++it) {
+    if (it->second.bad) continue;
+    const Eigen::Vector3f c = to_output(it->second.T_wc().translation()).cast<float>();
+    batch.keyframes.push_back({it->first, c.x(), c.y(), c.z()});
+  }
+  if (!points.empty()) last_point_ = std::max(last_point_, points.rbegin()->first);
+  if (!keyframes.empty()) last_keyframe_ = std::max(last_keyframe_, keyframes.rbegin()->first);
+  last_corrections_ = map->corrections();
+  keyframes_ = static_cast<int>(keyframes.size());
+  lock.unlock();
   if (full) {
     any_full_ = true;
     last_full_ = std::chrono::steady_clock::now();

@@ -10,11 +10,13 @@
 // further behind they are dropped and the producer is asked for the whole
 // map next time instead (wants_full_map()).
 //
-// LivePublisher decides, after each frame, what to put into the feed: a
-// frame at most `max_rate_hz` (wall clock), the points and keyframes that are
-// new since the last batch, and every `full_refresh_s`, after a loop closure
-// or merge and on a new map, the whole current map (bundle adjustment moves
-// points; the consumer diffs the full map against what it has). Everything is
+// LivePublisher decides what to put into the feed: after each frame, in the
+// SLAM's thread, the frame at most `max_rate_hz` (wall clock); from a thread
+// of its own that reads the map only when its mutex is free, the points and
+// keyframes that are new since the last batch, and every `full_refresh_s`,
+// after a loop closure or merge and on a new map, the whole current map
+// (bundle adjustment moves points; the consumer diffs the full map against
+// what it has). Everything is
 // in the output world frame of map.ply and trajectory.tum (the first
 // physical left camera's).
 
@@ -25,6 +27,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -121,28 +124,48 @@ struct LivePublisherOptions {
   double max_rate_hz = 10;      // frames into the feed, at most (the view's pump rate)
   double full_refresh_s = 2.0;  // the whole map at least this often
   int hot_max_intensity = 0;    // > 0: raw values above it are hot (the AGC's I_max)
+  double map_period_s = 0.2;    // new points and keyframes this often
 };
 
 class LivePublisher {
  public:
   // R1: the rectification's rotation of the left camera (rectified <- physical).
-  LivePublisher(LiveFeed& feed, LivePublisherOptions options, const Eigen::Matrix3d& R1);
-  // After each frame, in the SLAM's thread.
-  void after_frame(SlamSystem& system, const StereoFrame& pair, const FrameResult& result, double frame_ms,
-                   double t_s);
+  // Starts the map sampler's thread; the destructor stops it (before the
+  // SlamSystem goes: declare the publisher after the system).
+  LivePublisher(LiveFeed& feed, LivePublisherOptions options, const Eigen::Matrix3d& R1, SlamSystem& system);
+  ~LivePublisher();
+  LivePublisher(const LivePublisher&) = delete;
+  LivePublisher& operator=(const LivePublisher&) = delete;
+
+  // After each frame, in the SLAM's thread: at most max_rate_hz a copy of
+  // the image and the pose, never a lock of the map.
+  void after_frame(const StereoFrame& pair, const FrameResult& result, double frame_ms, double t_s);
 
  private:
-  void publish_map(SlamSystem& system, int map_id, bool full);
+  // The map is read by a thread of its own every `map_period_s`, and only
+  // when its mutex is free (try_lock): tracking and mapping never wait for it.
+  void sample_loop();
+  void sample_map(bool full);
   Eigen::Vector3d to_output(const Eigen::Vector3d& p_rect) const { return R1_.transpose() * p_rect; }
 
   LiveFeed& feed_;
   LivePublisherOptions options_;
   Eigen::Matrix3d R1_;
+  SlamSystem& system_;
   std::uint64_t seq_ = 0;
-  std::chrono::steady_clock::time_point last_frame_{}, last_full_{};
-  bool any_frame_ = false, any_full_ = false;
+  std::chrono::steady_clock::time_point last_frame_{};
+  bool any_frame_ = false;
+  std::atomic<int> current_map_{-1}, keyframes_{0};
+
+  // The sampler's own state.
+  std::chrono::steady_clock::time_point last_full_{};
+  bool any_full_ = false;
   int last_map_ = -1, last_corrections_ = 0;
   Id last_point_ = 0, last_keyframe_ = 0;  // the newest sent (ids grow)
+  std::mutex stop_mutex_;
+  std::condition_variable stop_cv_;
+  bool stop_ = false;
+  std::thread sampler_;
 };
 
 }  // namespace firebot::slam

@@ -309,8 +309,8 @@ std::unique_ptr<ImuFusion> open_imu(const ImuParams& params, const AslDataset& d
 
 namespace {
 // The run's description for the live view, and the publisher that feeds it.
-LivePublisher start_live_feed(LiveFeed& feed, const SlamRunOptions& options, const LoadedDataset& loaded,
-                              const SlamSystem& system) {
+std::unique_ptr<LivePublisher> start_live_feed(LiveFeed& feed, const SlamRunOptions& options,
+                                               const LoadedDataset& loaded, SlamSystem& system) {
   LiveRunInfo info;
   info.dataset = options.dataset.string();
   info.pipeline = system.pipeline().name();
@@ -323,7 +323,7 @@ LivePublisher start_live_feed(LiveFeed& feed, const SlamRunOptions& options, con
   Eigen::Matrix3d R1;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) R1(r, c) = loaded.rectification.R1(r, c);
-  return LivePublisher(feed, publisher, R1);
+  return std::make_unique<LivePublisher>(feed, publisher, R1, system);
 }
 }  // namespace
 
@@ -345,8 +345,9 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
   PrefetchingReader reader(dataset, indices);
   Progress progress("slam", indices.size(), options.progress);
 
-  std::optional<LivePublisher> live;
-  if (options.live) live.emplace(start_live_feed(*options.live, options, loaded, system));
+  // After `system`, so its map sampler stops before the system goes.
+  std::unique_ptr<LivePublisher> live;
+  if (options.live) live = start_live_feed(*options.live, options, loaded, system);
 
   SlamRunSummary summary;
   const auto wall_start = std::chrono::steady_clock::now();
@@ -379,7 +380,7 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
       const FrameResult result = system.process(*pair, preparation);
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       writer.frame(result, ms);
-      if (live) live->after_frame(system, *pair, result, ms, ns_to_seconds(pair->t_ns - first_t));
+      if (live) live->after_frame(*pair, result, ms, ns_to_seconds(pair->t_ns - first_t));
       for (const std::string& line : system.take_imu_messages()) std::cerr << line << "\n";
       progress.advance();
     }

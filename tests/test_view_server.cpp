@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <chrono>
 #include <map>
 #include <set>
@@ -272,6 +273,12 @@ TEST_CASE("broadcast: info, reset, incremental upserts, moves and removals, new 
 TEST_CASE("broadcast: the frame event (JPEG, features, hot share, frames behind) and the end", "[view]") {
   slam::LiveFeed feed;
   view::LiveBroadcast broadcast(feed);
+  feed.publish_frame(small_frame(1));
+  broadcast.pump_once();
+  view::LiveBroadcast::Cursor early;
+  for (const Event& e : parse_events(broadcast.next_events(early, std::chrono::milliseconds(0))))
+    CHECK(e.name != "frame");  // nobody attached: the frame was not even encoded
+  broadcast.attach();  // the server does this for each open stream
   for (int i = 0; i < 5; ++i) feed.frame_done();
   feed.publish_frame(small_frame(3));  // the SLAM has finished 5 frames, this is the 3rd
   broadcast.pump_once();
@@ -553,4 +560,21 @@ TEST_CASE("web assets: the page and its modules are embedded", "[view]") {
   CHECK_FALSE(view::find_web_file("/app/missing.js"));
   CHECK(view::content_type_for("x.js") == "text/javascript; charset=utf-8");
   CHECK(view::content_type_for("map.ply") == "application/octet-stream");
+}
+
+TEST_CASE("frame JPEG: grey without hot pixels, hot pixels tinted red-orange", "[view]") {
+  cv::Mat img(64, 64, CV_8UC1, cv::Scalar(100));
+  cv::Mat hot = cv::Mat::zeros(64, 64, CV_8UC1);
+  const cv::Mat grey = cv::imdecode(view::frame_jpeg(img, hot, 90), cv::IMREAD_UNCHANGED);
+  CHECK(grey.channels() == 1);
+  hot(cv::Rect(0, 0, 32, 64)).setTo(255);
+  const cv::Mat colour = cv::imdecode(view::frame_jpeg(img, hot, 90), cv::IMREAD_UNCHANGED);
+  REQUIRE(colour.channels() == 3);
+  // Half grey 100, half (B, G, R) = (0, 90, 255): (50, 95, 178) in the hot half.
+  const cv::Vec3b in_hot = colour.at<cv::Vec3b>(32, 8), outside = colour.at<cv::Vec3b>(32, 56);
+  CHECK(std::abs(in_hot[0] - 50) <= 6);
+  CHECK(std::abs(in_hot[1] - 95) <= 6);
+  CHECK(std::abs(in_hot[2] - 178) <= 6);
+  CHECK(std::abs(outside[0] - 100) <= 4);
+  CHECK(std::abs(outside[2] - 100) <= 4);
 }

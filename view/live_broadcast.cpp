@@ -111,16 +111,21 @@ bool moved(const slam::LivePoint& p, float x, float y, float z, std::uint8_t i) 
 }  // namespace
 
 std::vector<unsigned char> frame_jpeg(const cv::Mat& img8, const cv::Mat& hot, int quality) {
+  std::vector<unsigned char> jpeg;
+  if (hot.empty() || hot.size() != img8.size() || cv::countNonZero(hot) == 0) {
+    // Nothing hot: a grey JPEG, a third of the colour one's encoding time.
+    cv::imencode(".jpg", img8, jpeg, {cv::IMWRITE_JPEG_QUALITY, quality});
+    return jpeg;
+  }
   cv::Mat bgr;
   cv::cvtColor(img8, bgr, cv::COLOR_GRAY2BGR);
-  if (!hot.empty() && hot.size() == img8.size()) {
+  {
     // Half the grey, half a flame colour: the structure stays visible.
     cv::Mat tint(img8.size(), CV_8UC3, cv::Scalar(0, 90, 255));
     cv::Mat blended;
     cv::addWeighted(bgr, 0.5, tint, 0.5, 0, blended);
     blended.copyTo(bgr, hot);
   }
-  std::vector<unsigned char> jpeg;
   cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, quality});
   return jpeg;
 }
@@ -280,7 +285,10 @@ void LiveBroadcast::append(std::vector<LogEntry>&& entries) {
 void LiveBroadcast::pump_once() {
   slam::LiveFeed::Taken taken = feed_.take();
   std::string body;
-  if (taken.frame) body = frame_body(*taken.frame, slam_fps(taken.frames_done));
+  const double fps = slam_fps(taken.frames_done);
+  // Nobody watching: no JPEG to encode (the next frame comes within a tick).
+  if (taken.frame && listeners_.load() == 0) taken.frame.reset();
+  if (taken.frame) body = frame_body(*taken.frame, fps);
   std::vector<LogEntry> entries;
   for (const slam::LiveMapBatch& batch : taken.batches) apply_batch(batch, entries);
   std::size_t pending_points = 0;

@@ -16,6 +16,7 @@
 // client state lives in the SLAM's thread, and the SLAM never waits for a
 // client (LiveFeed's rules).
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -58,6 +59,11 @@ class LiveBroadcast {
   // The events the client has not had yet; waits up to `timeout` for news,
   // then returns an SSE comment (a keep-alive that also finds dead clients).
   std::string next_events(Cursor& cursor, std::chrono::milliseconds timeout);
+
+  // The server counts its open streams here: with none, frames are not
+  // encoded at all (the map log is kept, for whoever connects).
+  void attach() { ++listeners_; }
+  void detach() { --listeners_; }
 
   // /api/info's live part.
   Json info() const;
@@ -106,6 +112,7 @@ class LiveBroadcast {
   std::uint64_t frame_seq_ = 0, frame_slam_seq_ = 0, slam_frames_ = 0;
   bool finished_ = false, completed_ = false, stopped_ = false;
   std::size_t shown_count_ = 0;
+  std::atomic<int> listeners_{0};
 
   std::thread pump_;
 };

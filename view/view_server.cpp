@@ -145,6 +145,7 @@ struct ViewServer::Impl {
     }
     res.set_header("Cache-Control", "no-cache");
     res.set_header("X-Accel-Buffering", "no");
+    live->attach();
     auto cursor = std::make_shared<LiveBroadcast::Cursor>();
     const auto wait = std::chrono::milliseconds(options.keep_alive_ms);
     res.set_chunked_content_provider(
@@ -159,7 +160,10 @@ struct ViewServer::Impl {
           // timeout; httplib then closes the connection.
           return sink.write(events.data(), events.size());
         },
-        [this](bool) { streams.fetch_sub(1); });
+        [this](bool) {
+          live->detach();
+          streams.fetch_sub(1);
+        });
   }
 
   void routes() {
