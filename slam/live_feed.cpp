@@ -1,5 +1,7 @@
 #include "slam/live_feed.h"
 
+#include <pthread.h>
+
 #include <algorithm>
 #include <utility>
 
@@ -86,7 +88,10 @@ LiveRunInfo LiveFeed::info() const {
 LivePublisher::LivePublisher(LiveFeed& feed, LivePublisherOptions options, const Eigen::Matrix3d& R1,
                              SlamSystem& system)
     : feed_(feed), options_(options), R1_(R1), system_(system) {
-  sampler_ = std::thread([this] { sample_loop(); });
+  sampler_ = std::thread([this] {
+    pthread_setname_np(pthread_self(), "live-map");  // top -H, perf, gdb: whose time it is
+    sample_loop();
+  });
 }
 
 LivePublisher::~LivePublisher() {

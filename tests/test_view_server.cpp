@@ -151,6 +151,17 @@ void write_run_folder(const std::filesystem::path& dir) {
   write_text(dir / "notes.txt", "a file that is not an output\n");
 }
 
+// The served ground truth, read back: it must lie on write_run_folder's
+// estimate, (0,0,0) then (1,0,0) with identity rotations.
+void check_truth_equals_estimate(const view::RunFolder& folder, const std::filesystem::path& dir) {
+  write_text(dir / "out.tum", *folder.read("groundtruth.tum"));
+  const auto poses = slam::read_trajectory(dir / "out.tum");
+  REQUIRE(poses.size() == 2);
+  CHECK(poses[0].position.norm() == Approx(0).margin(1e-6));
+  CHECK((poses[1].position - Eigen::Vector3d(1, 0, 0)).norm() == Approx(0).margin(1e-6));
+  CHECK(poses[1].orientation.angularDistance(Eigen::Quaterniond::Identity()) == Approx(0).margin(1e-6));
+}
+
 template <typename Predicate>
 bool eventually(Predicate done, double seconds) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
@@ -383,12 +394,7 @@ TEST_CASE("run folder: ground truth in the estimate's frame, by the first pose a
   {
     view::RunFolder folder(dir.path(), dir.path() / "gt.tum", true);
     CHECK(folder.groundtruth_alignment() == "first pose");
-    write_text(dir.path() / "out.tum", *folder.read("groundtruth.tum"));
-    const auto poses = slam::read_trajectory(dir.path() / "out.tum");
-    REQUIRE(poses.size() == 2);
-    CHECK(poses[0].position.norm() == Approx(0).margin(1e-6));
-    CHECK((poses[1].position - Eigen::Vector3d(1, 0, 0)).norm() == Approx(0).margin(1e-6));
-    CHECK(poses[1].orientation.angularDistance(Eigen::Quaterniond::Identity()) == Approx(0).margin(1e-6));
+    check_truth_equals_estimate(folder, dir.path());
   }
   // eval.json's similarity maps the estimate onto the truth: p_gt = s R p + t,
   // here s = 2, R = yaw 90 deg, t = (10, 20, 0): (1,0,0) -> 2 (0,1,0) + t = (10, 22, 0).
@@ -400,12 +406,7 @@ TEST_CASE("run folder: ground truth in the estimate's frame, by the first pose a
   view::RunFolder folder(dir.path(), "", true);
   CHECK(folder.groundtruth_alignment() == "eval.json");
   CHECK(folder.groundtruth_source() == dir.path() / "gt2.tum");
-  write_text(dir.path() / "out.tum", *folder.read("groundtruth.tum"));
-  const auto poses = slam::read_trajectory(dir.path() / "out.tum");
-  REQUIRE(poses.size() == 2);
-  CHECK(poses[0].position.norm() == Approx(0).margin(1e-6));
-  CHECK((poses[1].position - Eigen::Vector3d(1, 0, 0)).norm() == Approx(0).margin(1e-6));
-  CHECK(poses[1].orientation.angularDistance(Eigen::Quaterniond::Identity()) == Approx(0).margin(1e-6));
+  check_truth_equals_estimate(folder, dir.path());
 }
 
 TEST_CASE("server: page, info, files, and no path leaves the allow-list", "[view]") {

@@ -1,5 +1,7 @@
 #include "view/live_broadcast.h"
 
+#include <pthread.h>
+
 #include <charconv>
 #include <cmath>
 #include <unordered_set>
@@ -110,23 +112,32 @@ bool moved(const slam::LivePoint& p, float x, float y, float z, std::uint8_t i) 
 
 }  // namespace
 
-std::vector<unsigned char> frame_jpeg(const cv::Mat& img8, const cv::Mat& hot, int quality) {
-  std::vector<unsigned char> jpeg;
+void frame_jpeg(const cv::Mat& img8, const cv::Mat& hot, int quality, cv::Mat& scratch,
+                std::vector<unsigned char>& jpeg) {
   if (hot.empty() || hot.size() != img8.size() || cv::countNonZero(hot) == 0) {
-    // Nothing hot: a grey JPEG, a third of the colour one's encoding time.
+    // Nothing hot: a grey JPEG.
     cv::imencode(".jpg", img8, jpeg, {cv::IMWRITE_JPEG_QUALITY, quality});
-    return jpeg;
+    return;
   }
-  cv::Mat bgr;
-  cv::cvtColor(img8, bgr, cv::COLOR_GRAY2BGR);
-  {
-    // Half the grey, half a flame colour: the structure stays visible.
-    cv::Mat tint(img8.size(), CV_8UC3, cv::Scalar(0, 90, 255));
-    cv::Mat blended;
-    cv::addWeighted(bgr, 0.5, tint, 0.5, 0, blended);
-    blended.copyTo(bgr, hot);
+  // Half the grey, half a flame colour (B, G, R) = (0, 90, 255), only where
+  // hot: the structure stays visible. In a buffer kept between frames, as
+  // fresh megabyte buffers cost a page fault per page on every frame.
+  cv::cvtColor(img8, scratch, cv::COLOR_GRAY2BGR);
+  for (int r = 0; r < img8.rows; ++r) {
+    const std::uint8_t* h = hot.ptr<std::uint8_t>(r);
+    const std::uint8_t* g = img8.ptr<std::uint8_t>(r);
+    cv::Vec3b* out = scratch.ptr<cv::Vec3b>(r);
+    for (int c = 0; c < img8.cols; ++c)
+      if (h[c]) out[c] = cv::Vec3b(static_cast<std::uint8_t>(g[c] / 2), static_cast<std::uint8_t>(g[c] / 2 + 45),
+                                   static_cast<std::uint8_t>(g[c] / 2 + 127));
   }
-  cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, quality});
+  cv::imencode(".jpg", scratch, jpeg, {cv::IMWRITE_JPEG_QUALITY, quality});
+}
+
+std::vector<unsigned char> frame_jpeg(const cv::Mat& img8, const cv::Mat& hot, int quality) {
+  cv::Mat scratch;
+  std::vector<unsigned char> jpeg;
+  frame_jpeg(img8, hot, quality, scratch, jpeg);
   return jpeg;
 }
 
@@ -137,7 +148,11 @@ LiveBroadcast::LiveBroadcast(slam::LiveFeed& feed, BroadcastOptions options) : f
 LiveBroadcast::~LiveBroadcast() { stop(); }
 
 void LiveBroadcast::start() {
-  if (!pump_.joinable()) pump_ = std::thread([this] { pump_loop(); });
+  if (!pump_.joinable())
+    pump_ = std::thread([this] {
+      pthread_setname_np(pthread_self(), "view-pump");  // top -H, perf, gdb: whose time it is
+      pump_loop();
+    });
 }
 
 void LiveBroadcast::stop() {
@@ -179,7 +194,7 @@ double LiveBroadcast::slam_fps(std::uint64_t frames_published) {
   return static_cast<double>(frames_published - rate_window_.front().second) / span;
 }
 
-std::string LiveBroadcast::frame_body(const slam::LiveFrame& f, double fps) const {
+std::string LiveBroadcast::frame_body(const slam::LiveFrame& f, double fps) {
   Json j = {{"seq", f.seq},
             {"index", f.index},
             {"t", f.t_s},
@@ -213,8 +228,8 @@ std::string LiveBroadcast::frame_body(const slam::LiveFrame& f, double fps) cons
   }
   s += "],\"jpeg\":\"";
   if (!f.img8.empty()) {
-    const std::vector<unsigned char> jpeg = frame_jpeg(f.img8, f.hot, options_.jpeg_quality);
-    s += base64_encode(jpeg.data(), jpeg.size());
+    frame_jpeg(f.img8, f.hot, options_.jpeg_quality, colour_, jpeg_);
+    s += base64_encode(jpeg_.data(), jpeg_.size());
   }
   s += '"';
   return s;

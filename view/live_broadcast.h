@@ -86,7 +86,7 @@ class LiveBroadcast {
     std::uint8_t intensity;
   };
   void pump_loop();
-  std::string frame_body(const slam::LiveFrame& frame, double fps) const;
+  std::string frame_body(const slam::LiveFrame& frame, double fps);
   void apply_batch(const slam::LiveMapBatch& batch, std::vector<LogEntry>& out);
   std::vector<LogEntry> snapshot_entries();
   void append(std::vector<LogEntry>&& entries);
@@ -101,6 +101,8 @@ class LiveBroadcast {
   int map_id_ = -1;
   std::uint64_t next_seq_ = 1;
   std::deque<std::pair<std::chrono::steady_clock::time_point, std::uint64_t>> rate_window_;
+  cv::Mat colour_;                   // the tinted image, kept between frames
+  std::vector<unsigned char> jpeg_;  // likewise the JPEG
 
   // Shared with the clients.
   mutable std::mutex mutex_;
@@ -119,7 +121,9 @@ class LiveBroadcast {
 
 // Helpers, public for their tests.
 std::string base64_encode(const unsigned char* data, std::size_t size);
-// The AGC'd image as a JPEG, hot pixels tinted red-orange.
+// The AGC'd image as a JPEG, hot pixels tinted red-orange (grey when
+// nothing is hot); `scratch` and `jpeg` may be kept from call to call.
+void frame_jpeg(const cv::Mat& img8, const cv::Mat& hot, int quality, cv::Mat& scratch, std::vector<unsigned char>& jpeg);
 std::vector<unsigned char> frame_jpeg(const cv::Mat& img8, const cv::Mat& hot, int quality);
 
 }  // namespace firebot::view

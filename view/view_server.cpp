@@ -1,6 +1,7 @@
 #include "view/view_server.h"
 
 #include <httplib.h>
+#include <pthread.h>
 
 #include <algorithm>
 #include <random>
@@ -151,6 +152,7 @@ struct ViewServer::Impl {
     res.set_chunked_content_provider(
         "text/event-stream",
         [this, cursor, wait](std::size_t, httplib::DataSink& sink) {
+          pthread_setname_np(pthread_self(), "view-stream");  // whose time it is, in top -H and perf
           if (live->stopped()) {
             sink.done();
             return true;
@@ -211,6 +213,10 @@ ViewServer::ViewServer(ViewServerOptions options, LiveBroadcast* live, RunFolder
   impl_->server.set_read_timeout(5, 0);
   impl_->server.set_payload_max_length(64 * 1024);  // GET only: nothing large ever comes in
   impl_->server.set_tcp_nodelay(true);  // small events go out at once, not after Nagle's delay
+  // The accept loop wakes every idle interval (10 ms by default: 100
+  // wake-ups a second on a robot's 2 cores, beside the SLAM); once a second
+  // is enough, stop() wakes it anyway.
+  impl_->server.set_idle_interval(1, 0);
   impl_->routes();
 }
 

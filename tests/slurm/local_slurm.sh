@@ -16,36 +16,9 @@ PACKAGES=(slurm-wlm munge)
 log() { echo "local_slurm: $*" >&2; }
 die() { log "error: $*"; exit 1; }
 
-do_install() {
-  local missing=() pkg
-  for pkg in "${PACKAGES[@]}"; do
-    if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
-      missing+=("$pkg")
-    fi
-  done
-  if ((${#missing[@]} == 0)); then
-    log "${PACKAGES[*]} already installed"
-    return 0
-  fi
-  local sudo=()
-  if [[ $(id -u) -ne 0 ]]; then sudo=(sudo); fi
-  # Without systemd, the postinst scripts fall back to the sysv init scripts
-  # via invoke-rc.d: munge's would start a system munged (/run/munge) that
-  # outlives the install. A policy-rc.d that exits 101 ("action forbidden")
-  # makes invoke-rc.d skip every start; Docker images usually ship one, so
-  # only a temporary one is added, and removed again, where none exists.
-  local policy=/usr/sbin/policy-rc.d
-  if [[ ! -e $policy ]]; then
-    printf '#!/bin/sh\n# temporary, from local_slurm.sh install\nexit 101\n' | "${sudo[@]}" tee "$policy" >/dev/null
-    "${sudo[@]}" chmod 0755 "$policy"
-    # shellcheck disable=SC2064  # expand now: the trap must remove this exact file
-    trap "${sudo[*]} rm -f $policy" EXIT
-  fi
-  log "installing ${missing[*]}"
-  export DEBIAN_FRONTEND=noninteractive
-  "${sudo[@]}" apt-get update -q >&2
-  "${sudo[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}" >&2
-}
+# shellcheck source=../apt_install.sh
+source "$(dirname "$0")/../apt_install.sh"
+do_install() { APT_INSTALL_TAG=local_slurm apt_install_quietly "${PACKAGES[@]}"; }
 
 # Is TCP port $1 free on localhost? (Nothing accepts a connection there.)
 port_free() { ! timeout 1 bash -c "exec 3<>/dev/tcp/127.0.0.1/$1" 2>/dev/null; }
