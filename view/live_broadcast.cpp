@@ -308,6 +308,8 @@ void LiveBroadcast::pump_once() {
   for (const slam::LiveMapBatch& batch : taken.batches) apply_batch(batch, entries);
   std::size_t pending_points = 0;
   for (const LogEntry& e : entries) pending_points += e.points;
+  const bool news = taken.frame || !entries.empty() || taken.finished != finished_seen_;
+  finished_seen_ = taken.finished;
   bool compact = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -334,7 +336,8 @@ void LiveBroadcast::pump_once() {
     completed_ = taken.completed;
     shown_count_ = shown_.size();
   }
-  cv_.notify_all();
+  // Every stream's thread wakes on this: only when there is something to send.
+  if (news) cv_.notify_all();
 }
 
 std::string LiveBroadcast::next_events(Cursor& cursor, std::chrono::milliseconds timeout) {

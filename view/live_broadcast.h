@@ -100,6 +100,7 @@ class LiveBroadcast {
   std::vector<slam::LiveKeyframe> keyframes_;
   int map_id_ = -1;
   std::uint64_t next_seq_ = 1;
+  bool finished_seen_ = false;
   std::deque<std::pair<std::chrono::steady_clock::time_point, std::uint64_t>> rate_window_;
   cv::Mat colour_;                   // the tinted image, kept between frames
   std::vector<unsigned char> jpeg_;  // likewise the JPEG
