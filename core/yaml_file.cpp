@@ -46,11 +46,16 @@ void require_file(const fs::path& path) {
 
 std::string read_whole_file(const fs::path& path) {
   require_file(path);
-  std::ifstream in(path, std::ios::binary);
+  // One read of the file's size: a 24 MB map.ply through a stream copy into
+  // a stringbuf took most of a second to assemble (the operator view).
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw DataError(path, "cannot be opened for reading");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
+  const std::streamoff size = in.tellg();
+  if (size < 0) throw DataError(path, "cannot be read (no size)");
+  std::string bytes(static_cast<std::size_t>(size), '\0');
+  in.seekg(0);
+  if (!in.read(bytes.data(), size)) throw DataError(path, "read error");
+  return bytes;
 }
 
 YamlFile open_yaml_file(const fs::path& path, const std::function<std::string(std::string)>& prepare) {

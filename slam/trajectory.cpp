@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <string_view>
 
@@ -197,9 +198,8 @@ std::string format_double(double v) {
 
 }  // namespace
 
-void write_tum(const fs::path& file, const std::vector<StampedPose>& poses) {
-  std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  if (!out) throw DataError(file, "cannot open the trajectory for writing");
+std::string tum_text(const std::vector<StampedPose>& poses) {
+  std::ostringstream out;
   out << "# timestamp[s] tx ty tz qx qy qz qw\n";
   for (const StampedPose& p : poses) {
     const Eigen::Quaterniond& q = p.orientation;
@@ -208,6 +208,13 @@ void write_tum(const fs::path& file, const std::vector<StampedPose>& poses) {
     out << ' ' << format_double(q.x()) << ' ' << format_double(q.y()) << ' ' << format_double(q.z()) << ' '
         << format_double(q.w()) << '\n';
   }
+  return out.str();
+}
+
+void write_tum(const fs::path& file, const std::vector<StampedPose>& poses) {
+  std::ofstream out(file, std::ios::binary | std::ios::trunc);
+  if (!out) throw DataError(file, "cannot open the trajectory for writing");
+  out << tum_text(poses);
   out.close();
   if (!out) throw DataError(file, "write error");
 }

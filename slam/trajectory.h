@@ -26,6 +26,8 @@ struct StampedPose {
 // seconds with 9 decimals (exact in ns), the rest with 17 significant digits
 // (exact doubles). DataError if the file cannot be written.
 void write_tum(const std::filesystem::path& file, const std::vector<StampedPose>& poses);
+// The text write_tum() writes.
+std::string tum_text(const std::vector<StampedPose>& poses);
 
 // Reads a TUM or ASL trajectory, told apart by the first data line (a comma:
 // ASL). A TUM time column whose first value exceeds 1e12 is taken as

@@ -162,6 +162,14 @@ void check_truth_equals_estimate(const view::RunFolder& folder, const std::files
   CHECK(poses[1].orientation.angularDistance(Eigen::Quaterniond::Identity()) == Approx(0).margin(1e-6));
 }
 
+// A server on loopback, any free port.
+view::ViewServerOptions loopback_any_port(const std::string& token = "") {
+  view::ViewServerOptions options;
+  options.port = 0;
+  options.token = token;
+  return options;
+}
+
 template <typename Predicate>
 bool eventually(Predicate done, double seconds) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
@@ -413,9 +421,7 @@ TEST_CASE("server: page, info, files, and no path leaves the allow-list", "[view
   TempDir dir;
   write_run_folder(dir.path());
   view::RunFolder folder(dir.path(), "", true);
-  view::ViewServerOptions options;
-  options.port = 0;
-  view::ViewServer server(options, nullptr, &folder);
+  view::ViewServer server(loopback_any_port(), nullptr, &folder);
   server.start();
   const int port = server.port();
   REQUIRE(port > 0);
@@ -456,10 +462,7 @@ TEST_CASE("server: a token is required when set, by query, cookie or bearer", "[
   TempDir dir;
   write_run_folder(dir.path());
   view::RunFolder folder(dir.path(), "", true);
-  view::ViewServerOptions options;
-  options.port = 0;
-  options.token = "s3cret-token";
-  view::ViewServer server(options, nullptr, &folder);
+  view::ViewServer server(loopback_any_port("s3cret-token"), nullptr, &folder);
   server.start();
   const int port = server.port();
   CHECK(http_get(port, "/").status == 401);
@@ -494,8 +497,7 @@ TEST_CASE("server: a client that stops reading is dropped, the producer never wa
   slam::LiveFeed feed;
   view::LiveBroadcast broadcast(feed);
   broadcast.start();
-  view::ViewServerOptions options;
-  options.port = 0;
+  view::ViewServerOptions options = loopback_any_port();
   options.write_timeout_s = 1;
   options.keep_alive_ms = 100;
   view::ViewServer server(options, &broadcast, nullptr);

@@ -114,7 +114,7 @@ bool moved(const slam::LivePoint& p, float x, float y, float z, std::uint8_t i) 
 
 void frame_jpeg(const cv::Mat& img8, const cv::Mat& hot, int quality, cv::Mat& scratch,
                 std::vector<unsigned char>& jpeg) {
-  if (hot.empty() || hot.size() != img8.size() || cv::countNonZero(hot) == 0) {
+  if (hot.empty() || hot.size() != img8.size()) {
     // Nothing hot: a grey JPEG.
     cv::imencode(".jpg", img8, jpeg, {cv::IMWRITE_JPEG_QUALITY, quality});
     return;
@@ -137,7 +137,7 @@ void frame_jpeg(const cv::Mat& img8, const cv::Mat& hot, int quality, cv::Mat& s
 std::vector<unsigned char> frame_jpeg(const cv::Mat& img8, const cv::Mat& hot, int quality) {
   cv::Mat scratch;
   std::vector<unsigned char> jpeg;
-  frame_jpeg(img8, hot, quality, scratch, jpeg);
+  frame_jpeg(img8, hot.empty() || cv::countNonZero(hot) == 0 ? cv::Mat() : hot, quality, scratch, jpeg);
   return jpeg;
 }
 
@@ -214,9 +214,8 @@ std::string LiveBroadcast::frame_body(const slam::LiveFrame& f, double fps) {
             {"tracked_ms", f.tracked_unix_ms},
             {"width", f.img8.cols},
             {"height", f.img8.rows}};
-  double hot_fraction = 0;
-  if (!f.hot.empty()) hot_fraction = static_cast<double>(cv::countNonZero(f.hot)) / static_cast<double>(f.hot.total());
-  j["hot_fraction"] = hot_fraction;
+  const int hot_pixels = f.hot.empty() ? 0 : cv::countNonZero(f.hot);
+  j["hot_fraction"] = hot_pixels ? static_cast<double>(hot_pixels) / static_cast<double>(f.hot.total()) : 0.0;
   std::string s = j.dump();
   s.pop_back();  // the closing brace: sent_ms and behind are added per send
   s += ",\"features\":[";
@@ -228,7 +227,7 @@ std::string LiveBroadcast::frame_body(const slam::LiveFrame& f, double fps) {
   }
   s += "],\"jpeg\":\"";
   if (!f.img8.empty()) {
-    frame_jpeg(f.img8, f.hot, options_.jpeg_quality, colour_, jpeg_);
+    frame_jpeg(f.img8, hot_pixels ? f.hot : cv::Mat(), options_.jpeg_quality, colour_, jpeg_);
     s += base64_encode(jpeg_.data(), jpeg_.size());
   }
   s += '"';

@@ -122,8 +122,9 @@ class LiveBroadcast {
 
 // Helpers, public for their tests.
 std::string base64_encode(const unsigned char* data, std::size_t size);
-// The AGC'd image as a JPEG, hot pixels tinted red-orange (grey when
-// nothing is hot); `scratch` and `jpeg` may be kept from call to call.
+// The AGC'd image as a JPEG, hot pixels tinted red-orange, grey when `hot`
+// is empty; `scratch` and `jpeg` may be kept from call to call. The second
+// form also gives grey for a mask with nothing hot.
 void frame_jpeg(const cv::Mat& img8, const cv::Mat& hot, int quality, cv::Mat& scratch, std::vector<unsigned char>& jpeg);
 std::vector<unsigned char> frame_jpeg(const cv::Mat& img8, const cv::Mat& hot, int quality);
 

@@ -2,10 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <fstream>
 
 #include "core/error.h"
+#include "core/yaml_file.h"
 #include "slam/trajectory.h"
 
 namespace fs = std::filesystem;
@@ -28,29 +27,12 @@ bool plain_file(const fs::path& p) {
   return fs::symlink_status(p, ec).type() == fs::file_type::regular;
 }
 
-// The whole file in one read of its size: a million-point map.ply is 24 MB,
-// which a stream copy through a stringbuf took most of a second to assemble.
 std::optional<std::string> slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary | std::ios::ate);
-  if (!in) return std::nullopt;
-  const std::streamoff size = in.tellg();
-  if (size < 0) return std::nullopt;
-  std::string bytes(static_cast<std::size_t>(size), '\0');
-  in.seekg(0);
-  if (!in.read(bytes.data(), size)) return std::nullopt;
-  return bytes;
-}
-
-std::string tum_text(const std::vector<slam::StampedPose>& poses) {
-  std::string out = "# ground truth in the estimate's world frame: timestamp[s] tx ty tz qx qy qz qw\n";
-  char line[256];
-  for (const slam::StampedPose& p : poses) {
-    const Eigen::Quaterniond& q = p.orientation;
-    std::snprintf(line, sizeof line, "%.9f %.6f %.6f %.6f %.9f %.9f %.9f %.9f\n", ns_to_seconds(p.t_ns),
-                  p.position.x(), p.position.y(), p.position.z(), q.x(), q.y(), q.z(), q.w());
-    out += line;
+  try {
+    return read_whole_file(p);
+  } catch (const Error&) {
+    return std::nullopt;
   }
-  return out;
 }
 
 // The pose of `poses` nearest in time to t.
@@ -84,10 +66,11 @@ std::optional<Json> RunFolder::read_json(const std::string& name) const {
 
 void RunFolder::load_groundtruth(fs::path given) {
   const bool explicit_file = !given.empty();
+  std::optional<Json> eval = read_json("eval.json");
   if (!explicit_file) {
     // eval.json names the ground truth it was computed against; else the
     // dataset's own file, if the run's dataset is still where it was.
-    if (auto eval = read_json("eval.json"); eval && (*eval)["groundtruth_file"].is_string())
+    if (eval && (*eval)["groundtruth_file"].is_string())
       given = (*eval)["groundtruth_file"].get<std::string>();
     else if (auto run = read_json("slam.json"); run && (*run)["dataset"]["path"].is_string())
       given = fs::path((*run)["dataset"]["path"].get<std::string>()) / kGroundtruthName;
@@ -114,7 +97,7 @@ void RunFolder::load_groundtruth(fs::path given) {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   double s = 1.0;
   bool aligned = false;
-  if (auto eval = read_json("eval.json")) {
+  if (eval) {
     const Json& a = (*eval)["alignment"];
     try {
       if (a.is_object() && a["rotation"].is_array() && a["rotation"].size() == 3) {
@@ -150,7 +133,7 @@ void RunFolder::load_groundtruth(fs::path given) {
       mapped.push_back({g.t_ns, M * g.position, (Mq * g.orientation).normalized()});
     alignment_ = "first pose";
   }
-  groundtruth_tum_ = tum_text(mapped);
+  groundtruth_tum_ = "# ground truth in the estimate's world frame\n" + slam::tum_text(mapped);
   groundtruth_source_ = given;
 }
 
