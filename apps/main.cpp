@@ -11,6 +11,7 @@
 
 #include "apps/commands.h"
 #include "apps/usage.h"
+#include "core/allocator.h"
 #include "core/error.h"
 #include "core/fault_injection.h"
 #include "core/run_environment.h"
@@ -48,6 +49,7 @@ void warn_about_injected_faults() {
 
 int main(int argc, char** argv) {
   using namespace firebot::cli;
+  firebot::keep_freed_memory_for_reuse();  // before any image is allocated (core/allocator.h)
   CLI::App app{"firebot: thermal stereo(-inertial) feature benchmark and SLAM toolkit"};
   app.name("firebot");
   app.set_version_flag("--version", version_text, "Print the version and the build (commit, compiler, libraries, SIMD)");

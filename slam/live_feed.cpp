@@ -89,6 +89,9 @@ LivePublisher::LivePublisher(LiveFeed& feed, LivePublisherOptions options, const
                              SlamSystem& system)
     : feed_(feed), options_(options), R1_(R1), system_(system) {
   sampler_ = std::thread([this] {
+    // Normal priority, unlike the view's threads: it holds the map mutex
+    // while it copies, and a copy preempted at idle priority would keep
+    // tracking and mapping waiting for the lock.
     pthread_setname_np(pthread_self(), "live-map");  // top -H, perf, gdb: whose time it is
     sample_loop();
   });

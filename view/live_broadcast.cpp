@@ -1,13 +1,13 @@
 #include "view/live_broadcast.h"
 
-#include <pthread.h>
-
 #include <charconv>
 #include <cmath>
 #include <unordered_set>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "core/background_thread.h"
 
 namespace firebot::view {
 
@@ -150,7 +150,7 @@ LiveBroadcast::~LiveBroadcast() { stop(); }
 void LiveBroadcast::start() {
   if (!pump_.joinable())
     pump_ = std::thread([this] {
-      pthread_setname_np(pthread_self(), "view-pump");  // top -H, perf, gdb: whose time it is
+      become_background_thread("view-pump");  // never takes a core the SLAM wants
       pump_loop();
     });
 }

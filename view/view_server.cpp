@@ -7,6 +7,7 @@
 #include <random>
 #include <regex>
 
+#include "core/background_thread.h"
 #include "core/error.h"
 #include "core/run_environment.h"
 #include "view/live_broadcast.h"
@@ -233,7 +234,12 @@ void ViewServer::start() {
       throw ConfigError("view: cannot bind to " + where + " (in use, or not an address of this machine)");
     d.port = d.options.port;
   }
-  d.thread = std::thread([&d] { d.server.listen_after_bind(); });
+  d.thread = std::thread([&d] {
+    // The server's thread pool is made by listen: its threads inherit the
+    // idle priority, so no request ever takes a core the SLAM wants.
+    become_background_thread("view-accept");
+    d.server.listen_after_bind();
+  });
 }
 
 void ViewServer::stop() {
