@@ -18,7 +18,7 @@ std::string this_thread_name() {
 }
 }  // namespace
 
-TEST_CASE("a background thread runs at idle priority under its (shortened) name; its children inherit both policy") {
+TEST_CASE("a background thread runs at idle priority under its (shortened) name and threads it makes inherit the policy") {
   bool applied = false, idle = false, child_idle = false, parent_normal = true;
   std::string name;
   parent_normal = !is_background_thread();
