@@ -43,8 +43,10 @@ FrameRecord measure(const Pipeline& pipeline, const PreparedPair& pair, const Be
   FrameRecord r;
   r.index = pair.frames.index;
   r.t_ns = pair.frames.t_ns;
-  r.keypoints = f.left.size();
-  r.keypoints_right = f.right.size();
+  r.keypoints = f.detected_left;
+  r.keypoints_right = f.detected_right;
+  r.described = f.left.size();
+  r.described_right = f.right.size();
   r.matches = f.matches.size();
   r.seconds = seconds;
   std::vector<cv::Point2f> left, right;

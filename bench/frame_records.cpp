@@ -36,6 +36,7 @@ T field(const Json& j, const char* key, const std::string& where) {
 Json frame_json(const FrameRecord& r) {
   Json j = {{"index", r.index},           {"t_ns", r.t_ns},
             {"keypoints", r.keypoints},   {"keypoints_right", r.keypoints_right},
+            {"described", r.described},   {"described_right", r.described_right},
             {"matches", r.matches},       {"inliers", r.inliers},
             {"time_ms", r.seconds * 1e3}, {"entropy", r.entropy ? Json(*r.entropy) : Json()}};
   if (r.has_ground_truth) {
@@ -50,13 +51,14 @@ Json frame_json(const FrameRecord& r) {
 // The means of DESIGN.md's table over the frames of one dataset x pipeline.
 Json summarise(const PipelineNames& pipeline, const std::string& dataset, const std::vector<FrameRecord>& records,
                bool per_frame) {
-  std::vector<double> kps, kps_r, rate, matches, rec, inliers, ent, ent_counts, ms;
+  std::vector<double> kps, kps_r, described, rate, matches, rec, inliers, ent, ent_counts, ms;
   std::vector<double> precision, inlier_precision, wrong;
   std::size_t no_matches = 0, below_ransac = 0, no_inliers = 0, gt_frames = 0;
   double seconds = 0.0;
   for (const FrameRecord& r : records) {
     kps.push_back(static_cast<double>(r.keypoints));
     kps_r.push_back(static_cast<double>(r.keypoints_right));
+    described.push_back(static_cast<double>(r.described));
     rate.push_back(match_rate(r.matches, r.keypoints));
     matches.push_back(static_cast<double>(r.matches));
     rec.push_back(recall(r.inliers, r.matches));
@@ -85,6 +87,7 @@ Json summarise(const PipelineNames& pipeline, const std::string& dataset, const 
   Json metrics = {
       {"keypoints", to_json(mean_std(kps))},
       {"keypoints_right", to_json(mean_std(kps_r))},
+      {"described", to_json(mean_std(described))},
       {"match_rate", to_json(rate_s)},
       {"matches", to_json(mean_std(matches))},
       {"recall", to_json(recall_s)},
@@ -124,6 +127,10 @@ FrameRecord frame_record_from_json(const Json& j, const std::string& where) {
   r.t_ns = field<TimestampNs>(j, "t_ns", where);
   r.keypoints = field<std::size_t>(j, "keypoints", where);
   r.keypoints_right = field<std::size_t>(j, "keypoints_right", where);
+  // Run files from before the detected counts were kept: "keypoints" then
+  // counted the described ones, which is all that can be known.
+  r.described = j.contains("described") ? field<std::size_t>(j, "described", where) : r.keypoints;
+  r.described_right = j.contains("described_right") ? field<std::size_t>(j, "described_right", where) : r.keypoints_right;
   r.matches = field<std::size_t>(j, "matches", where);
   r.inliers = field<std::size_t>(j, "inliers", where);
   r.seconds = field<double>(j, "time_ms", where) / 1e3;  // timings are kept, not reproduced

@@ -18,7 +18,10 @@ namespace firebot {
 struct FrameRecord {
   std::size_t index = 0;  // the pair's index in the sequence
   TimestampNs t_ns = 0;
+  // Detected keypoints (eq. 39's N_kl, the thesis's "keypoints" column),
+  // and how many of them the descriptor described (fewer when it drops some).
   std::size_t keypoints = 0, keypoints_right = 0, matches = 0, inliers = 0;
+  std::size_t described = 0, described_right = 0;
   double seconds = 0.0;           // the timed part (detection, description, matching)
   std::optional<double> entropy;  // of the inliers' left positions
   bool has_ground_truth = false;

@@ -61,6 +61,8 @@ PairFeatures Pipeline::run(const Frame& left, const Frame& right) const {
     FeatureSet l = features(left);
     out.matches = matcher_->track(l, right, out.right);
     out.left = std::move(l.keypoints);
+    out.detected_left = out.left.size();
+    out.detected_right = out.right.size();
     return out;
   }
   // Both detections, then both descriptions (each with its own image's
@@ -71,6 +73,8 @@ PairFeatures Pipeline::run(const Frame& left, const Frame& right) const {
   DetectionScratch left_scratch, right_scratch;
   FeatureSet l{&left, extractor_->detect(left, {}, left_scratch), {}, descriptor_->norm()};
   FeatureSet r{&right, extractor_->detect(right, {}, right_scratch), {}, descriptor_->norm()};
+  out.detected_left = l.keypoints.size();
+  out.detected_right = r.keypoints.size();
   l.descriptors = descriptor_->compute(left, l.keypoints, nullptr, left_scratch);
   r.descriptors = descriptor_->compute(right, r.keypoints, nullptr, right_scratch);
   out.matches = matcher_->match(l, r);

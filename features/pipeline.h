@@ -20,11 +20,16 @@
 namespace firebot {
 
 // What one stereo pair gives: keypoints of both images (for a tracker the
-// right ones are the tracked positions) and the matches.
+// right ones are the tracked positions) and the matches. `left` and `right`
+// hold what the descriptor described; a descriptor drops keypoints it cannot
+// describe (FREAK and BRISK many of ORB's large ones near the border), so
+// the counts of the detector come separately: they are eq. 39's N_kl, the
+// same for every descriptor on one detector, as in the thesis's tables.
 struct PairFeatures {
   std::vector<cv::KeyPoint> left;
   std::vector<cv::KeyPoint> right;
   std::vector<cv::DMatch> matches;
+  std::size_t detected_left = 0, detected_right = 0;
 };
 
 class Pipeline {

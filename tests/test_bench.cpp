@@ -353,6 +353,40 @@ TEST_CASE("runner end to end on a small simulated sequence", "[bench]") {
   }
 }
 
+TEST_CASE("eq. 39 divides by the detected keypoints: a descriptor that drops some (FREAK on ORB's large ones) lowers the match rate, not the keypoints", "[bench]") {
+  // The thesis's tables give every descriptor on one detector the same
+  // keypoint count (table 12: 1682 for each ORB row), so N_kl counts detections.
+  const Json config = {{"schema", "firebot.pipelines/1"},
+                       {"pipelines", {pipeline_json("ORB-BRIEF", "orb", "brief", "bruteforce"),
+                                      pipeline_json("ORB-FREAK", "orb", "freak", "bruteforce")}}};
+  const auto pipelines = load_pipelines(config, "drop");
+  BenchOptions options;
+  options.datasets = {tiny_sequence()};
+  options.config_text = config.dump();
+  options.per_frame = true;
+  options.progress = 0;
+  Json run;
+  run_benchmark(options, pipelines, run);
+  REQUIRE(run["results"].size() == 2);
+  const Json& brief = run["results"][0];
+  const Json& freak = run["results"][1];
+  // One detector, one count, whatever describes it.
+  CHECK(brief["metrics"]["keypoints"]["mean"].get<double>() == freak["metrics"]["keypoints"]["mean"].get<double>());
+  std::size_t dropped = 0;
+  double rate_sum = 0.0;
+  for (const Json& f : freak["per_frame"]) {
+    const auto detected = f["keypoints"].get<std::size_t>(), described = f["described"].get<std::size_t>();
+    CHECK(described <= detected);
+    CHECK(f["described_right"].get<std::size_t>() <= f["keypoints_right"].get<std::size_t>());
+    CHECK(f["matches"].get<std::size_t>() <= described);
+    dropped += detected - described;
+    rate_sum += static_cast<double>(f["matches"].get<std::size_t>()) / static_cast<double>(detected);
+  }
+  CHECK(dropped > 0);  // FREAK's pattern does not fit around the large keypoints near the border
+  CHECK(freak["metrics"]["described"]["mean"].get<double>() < freak["metrics"]["keypoints"]["mean"].get<double>());
+  CHECK(freak["metrics"]["match_rate"]["mean"].get<double>() == Approx(rate_sum / freak["per_frame"].size()));
+}
+
 TEST_CASE("a baseline whose results are not dataset x pipeline objects is a ConfigError") {
   // Found by tests/fuzz/fuzz_baseline: get<std::string>() on a missing name
   // was a json type_error (exit 2), and const operator[] on a missing key
