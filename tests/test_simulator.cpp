@@ -688,3 +688,87 @@ TEST_CASE("simulator packets: four-ray room shading equals the per-pixel referen
     }
   }
 }
+
+namespace {
+// RMS row difference [px] between the two rectified images of points on a
+// plane 3 m ahead across the whole field of view, rendered through the true
+// lenses and rectified with `written` (eq. 19 of the thesis, on a dense
+// grid instead of a board's circles).
+double rectified_row_rms(const StereoCalibration& truth, const StereoCalibration& written) {
+  const Rectification rect = build_rectification(written, 0.0);
+  std::vector<cv::Point3d> points;
+  for (double y = -0.6; y <= 0.6; y += 0.05)
+    for (double x = -0.75; x <= 0.75; x += 0.05) points.emplace_back(3.0 * x, 3.0 * y, 3.0);
+  auto project = [](const CameraModel& c, const std::vector<cv::Point3d>& X, const cv::Matx33d& R, const cv::Vec3d& T) {
+    std::vector<cv::Point2d> uv;
+    cv::Vec3d rvec;
+    cv::Rodrigues(R, rvec);
+    cv::projectPoints(X, rvec, T, c.K, c.distortion, uv);
+    return uv;
+  };
+  const std::vector<cv::Point2d> left = project(truth.left, points, cv::Matx33d::eye(), cv::Vec3d(0, 0, 0));
+  const std::vector<cv::Point2d> right = project(truth.right, points, truth.R, truth.T);
+  auto rectify = [](const CameraModel& c, const std::vector<cv::Point2d>& uv, const cv::Matx33d& R, const cv::Matx34d& P) {
+    std::vector<cv::Point2d> out;
+    cv::undistortPoints(uv, out, c.K, c.distortion, R, P, cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-12));
+    return out;
+  };
+  const std::vector<cv::Point2d> rl = rectify(written.left, left, rect.R1, rect.P1);
+  const std::vector<cv::Point2d> rr = rectify(written.right, right, rect.R2, rect.P2);
+  double sum = 0.0;
+  int n = 0;
+  const cv::Rect image(0, 0, truth.left.resolution.width, truth.left.resolution.height);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (!image.contains(cv::Point(left[i])) || !image.contains(cv::Point(right[i]))) continue;
+    sum += (rl[i].y - rr[i].y) * (rl[i].y - rr[i].y);
+    ++n;
+  }
+  REQUIRE(n > 300);
+  return std::sqrt(sum / n);
+}
+}  // namespace
+
+TEST_CASE("simulator calibration error: only sensor.yaml carries it, the truth is kept, and rectified rows then differ", "[simulator]") {
+  testing::TempDir exact_dir("sim-calib-exact"), error_dir("sim-calib-error");
+  const SimOptions exact = tiny(2, 11);
+  SimOptions with_error = exact;
+  with_error.calibration_error_left = {-0.008, 0.0, 0.0, 0.0, 0.0};
+  with_error.calibration_error_right = {0.024, -0.008, 0.0, 0.0, 0.0};
+  const Simulator sim(exact);
+  sim.write(exact_dir.path());
+  Simulator(with_error).write(error_dir.path());
+
+  // The images, the IMU and the ground truth are the same bytes: only what
+  // the rig's calibration says differs.
+  const auto a = tree(exact_dir.path()), b = tree(error_dir.path());
+  for (const auto& [name, bytes] : a) {
+    INFO(name);
+    REQUIRE(b.count(name) == 1);
+    const bool may_differ = name == "mav0/cam0/sensor.yaml" || name == "mav0/cam1/sensor.yaml" || name == "scene.json";
+    if (!may_differ) CHECK(b.at(name) == bytes);
+  }
+  CHECK(a.count("truth/cam1_sensor.yaml") == 0);
+  const CameraModel written_right = read_euroc_camera(error_dir.path() / "mav0/cam1/sensor.yaml");
+  const CameraModel true_right = read_euroc_camera(error_dir.path() / "truth/cam1_sensor.yaml");
+  CHECK(written_right.distortion[0] == Approx(sim.calibration().right.distortion[0] + 0.024));
+  CHECK(written_right.distortion[1] == Approx(sim.calibration().right.distortion[1] - 0.008));
+  CHECK(true_right.distortion[0] == Approx(sim.calibration().right.distortion[0]));
+  CHECK(read_euroc_camera(error_dir.path() / "mav0/cam0/sensor.yaml").distortion[0] ==
+        Approx(sim.calibration().left.distortion[0] - 0.008));
+
+  // Eq. 19 over the whole field of view: exact calibration, rows agree; with
+  // the error, they differ by about a pixel (measured 1.26 px; the thesis:
+  // 1.09 px on its boards, which sit mostly near the centre).
+  const double exact_rms = rectified_row_rms(sim.calibration(), sim.calibration());
+  const double error_rms = rectified_row_rms(sim.calibration(), written_calibration(sim.calibration(), with_error));
+  INFO("row difference RMS: exact " << exact_rms << " px, with the error " << error_rms << " px");
+  CHECK(exact_rms < 0.01);
+  CHECK(error_rms > 0.9);
+  CHECK(error_rms < 2.0);
+
+  // A written lens that folds over inside the image is no calibration anyone could have.
+  CHECK_THROWS_WITH(resolve_options("tiny", Json{{"calibration_error_right", {-0.5, 0, 0, 0, 0}}}),
+                    Catch::Contains("calibration_error_right") && Catch::Contains("folds"));
+  CHECK_THROWS_WITH(resolve_options("tiny", Json{{"calibration_error_left", {0.1, 0}}}),
+                    Catch::Contains("calibration_error_left") && Catch::Contains("5 numbers"));
+}

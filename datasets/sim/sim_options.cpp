@@ -1,5 +1,6 @@
 #include "datasets/sim/sim_options.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -30,6 +31,7 @@ struct Bounds {
 };
 
 // Ranges and help of every option; the defaults come from the preset.
+// (written_distortion and has_calibration_error are below, in the public part.)
 const std::map<std::string, Bounds>& option_bounds() {
   static const std::map<std::string, Bounds> bounds = {
       {"preset", {{}, {}, "preset the options started from (informational)"}},
@@ -46,6 +48,8 @@ const std::map<std::string, Bounds>& option_bounds() {
       {"cy_right", {{}, {}, "right principal point y [px]"}},
       {"distortion_left", {{}, {}, "left k1 k2 p1 p2 k3"}},
       {"distortion_right", {{}, {}, "right k1 k2 p1 p2 k3"}},
+      {"calibration_error_left", {{}, {}, "added to the left k1 k2 p1 p2 k3 written to sensor.yaml (not rendered)"}},
+      {"calibration_error_right", {{}, {}, "added to the right k1 k2 p1 p2 k3 written to sensor.yaml (not rendered)"}},
       {"baseline_m", {0.005, 2.0, "stereo baseline [m] (the direction of eq. 50)"}},
       {"fps", {1.0, 200.0, "camera rate [Hz]"}},
       {"timestamp_jitter_ms", {0.0, 10.0, "uniform jitter of the capture instants [ms]"}},
@@ -154,6 +158,10 @@ void check_consistency(const SimOptions& o) {
   if (!(fov > 5.0 && fov < 170.0)) throw ConfigError("simulate: impossible field of view " + std::to_string(fov) + " deg");
   check_distortion(o.distortion_left, corner_radius(o, o.cx_left, o.cy_left), "distortion_left");
   check_distortion(o.distortion_right, corner_radius(o, o.cx_right, o.cy_right), "distortion_right");
+  check_distortion(written_distortion(o.distortion_left, o.calibration_error_left),
+                   corner_radius(o, o.cx_left, o.cy_left), "distortion_left + calibration_error_left");
+  check_distortion(written_distortion(o.distortion_right, o.calibration_error_right),
+                   corner_radius(o, o.cx_right, o.cy_right), "distortion_right + calibration_error_right");
 }
 
 }  // namespace
@@ -244,6 +252,8 @@ Json to_json(const SimOptions& o) {
               {"cy_right", o.cy_right},
               {"distortion_left", o.distortion_left},
               {"distortion_right", o.distortion_right},
+              {"calibration_error_left", o.calibration_error_left},
+              {"calibration_error_right", o.calibration_error_right},
               {"baseline_m", o.baseline_m},
               {"fps", o.fps},
               {"timestamp_jitter_ms", o.timestamp_jitter_ms},
@@ -326,6 +336,8 @@ SimOptions resolve_options(const std::string& preset, const Json& overrides) {
   o.cy_right = j["cy_right"].get<double>();
   o.distortion_left = distortion_from_json(j["distortion_left"], "distortion_left");
   o.distortion_right = distortion_from_json(j["distortion_right"], "distortion_right");
+  o.calibration_error_left = distortion_from_json(j["calibration_error_left"], "calibration_error_left");
+  o.calibration_error_right = distortion_from_json(j["calibration_error_right"], "calibration_error_right");
   o.baseline_m = j["baseline_m"].get<double>();
   o.fps = j["fps"].get<double>();
   o.timestamp_jitter_ms = j["timestamp_jitter_ms"].get<double>();
@@ -376,6 +388,19 @@ SimOptions resolve_options(const std::string& preset, const Json& overrides) {
   o.threads = j["threads"].get<int>();
   check_consistency(o);
   return o;
+}
+
+std::array<double, 5> written_distortion(const std::array<double, 5>& rendered, const std::array<double, 5>& error) {
+  std::array<double, 5> d{};
+  for (std::size_t i = 0; i < 5; ++i) d[i] = rendered[i] + error[i];
+  return d;
+}
+
+bool has_calibration_error(const SimOptions& o) {
+  const auto nonzero = [](const std::array<double, 5>& e) {
+    return std::any_of(e.begin(), e.end(), [](double v) { return v != 0.0; });
+  };
+  return nonzero(o.calibration_error_left) || nonzero(o.calibration_error_right);
 }
 
 }  // namespace firebot::sim

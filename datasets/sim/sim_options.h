@@ -33,6 +33,15 @@ struct SimOptions {
   double cx_right = 315.0, cy_right = 253.0;
   std::array<double, 5> distortion_left{-0.26, 0.075, 0.0004, -0.0003, -0.009};
   std::array<double, 5> distortion_right{-0.255, 0.072, -0.0002, 0.0003, -0.008};
+  // A calibration as a real rig has it: the sensor.yaml files get these
+  // added to the distortion the images were rendered with (k1 k2 p1 p2 k3),
+  // so images rectified with them keep a residual distortion that grows
+  // towards the edges, as the thesis's rectified pairs did (sec. 5.2.1:
+  // 1.09 px RMS row difference on the boards, more at the top). The true
+  // calibration then goes to truth/cam0_sensor.yaml and truth/cam1_sensor.yaml.
+  // Off (zeros) by default: the bench's ground-truth precision and the
+  // SLAM's baselines assume the exact calibration.
+  std::array<double, 5> calibration_error_left{}, calibration_error_right{};
   double baseline_m = 0.08122;
   double fps = 20.0;
   double timestamp_jitter_ms = 1.0;
@@ -158,6 +167,10 @@ SimOptions preset_options(const std::string& preset);
 SimOptions resolve_options(const std::string& preset, const Json& overrides);
 // All options as JSON (recorded in scene.json; accepted back as overrides).
 Json to_json(const SimOptions& options);
+
+// The coefficients a sensor.yaml gets: the rendered ones plus the error.
+std::array<double, 5> written_distortion(const std::array<double, 5>& rendered, const std::array<double, 5>& error);
+bool has_calibration_error(const SimOptions& options);
 
 std::string to_string(HeatLevel heat);
 std::string to_string(Drive drive);

@@ -97,6 +97,17 @@ StereoCalibration simulated_calibration(const SimOptions& o) {
   return s;
 }
 
+StereoCalibration written_calibration(const StereoCalibration& rendered, const SimOptions& o) {
+  StereoCalibration written = rendered;
+  const auto add = [](CameraModel& c, const std::array<double, 5>& error) {
+    for (std::size_t i = 0; i < 5; ++i) c.distortion[i] += error[i];
+  };
+  add(written.left, o.calibration_error_left);
+  add(written.right, o.calibration_error_right);
+  validate(written, "simulated stereo pair as written (calibration_error_*)");
+  return written;
+}
+
 Simulator::Simulator(SimOptions options)
     : options_(std::move(options)),
       scene_(options_),
@@ -711,7 +722,13 @@ Json Simulator::scene_json() const {
 
 void Simulator::write(const fs::path& root, const std::function<void(int, int)>& progress) const {
   AslWriter writer(root);
-  writer.write_calibration(calibration_);
+  writer.write_calibration(written_calibration(calibration_, options_));
+  if (has_calibration_error(options_)) {
+    // The error is what a user's calibration would have; the truth stays at hand.
+    fs::create_directories(root / "truth");
+    write_euroc_camera(root / "truth" / "cam0_sensor.yaml", calibration_.left, "true left camera (rendered)");
+    write_euroc_camera(root / "truth" / "cam1_sensor.yaml", calibration_.right, "true right camera (rendered)");
+  }
   writer.write_imu_model(imu_model());
   for (const ImuSample& s : imu_samples(true)) writer.add_imu(s);
   std::vector<PoseStamped> poses;

@@ -58,6 +58,9 @@ struct ImuTruth {
 // The stereo pair the simulator renders with (eqs. 47-50 scaled to the
 // options' cameras); the calibration-board recordings use it too.
 StereoCalibration simulated_calibration(const SimOptions& options);
+// What the sensor.yaml files say: the rendered calibration with the options'
+// calibration_error_* added to the distortion (equal to it by default).
+StereoCalibration written_calibration(const StereoCalibration& rendered, const SimOptions& options);
 
 class Simulator {
  public:
