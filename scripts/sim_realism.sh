@@ -14,6 +14,8 @@
 #   FRAMES=300 STRIDE=5 scripts/sim_realism.sh   (defaults: the first 15 s)
 #   FRAMES=0 STRIDE=20 scripts/sim_realism.sh    (the whole drives, as the thesis's tables)
 #   FRAMES=60 STRIDE=10 scripts/sim_realism.sh   (a check that it runs: seconds)
+#   SIM_CONFIG=my.json scripts/sim_realism.sh    (`firebot simulate --config` for every
+#                                                 preset; its sequences are cached apart)
 # The first seconds are the entry, looking down the garage; the whole drives
 # also look at walls, objects and fires from close by, so only they compare
 # with the thesis's averages over whole runs.
@@ -28,13 +30,21 @@ stride=${STRIDE:-5}
 thesis=reports/thesis_tables.json
 mkdir -p data/realism out
 sequences=()
+sim_config=()
+tag=""
+if [[ -n ${SIM_CONFIG:-} ]]; then
+  sim_config=(--config "$SIM_CONFIG")
+  tag=-$(basename "$SIM_CONFIG" .json)
+fi
 for heat in cold warm hot; do
-  seq=data/realism/garage-$heat-$frames
-  if [[ ! -d $seq/mav0 ]]; then "$firebot" simulate --preset garage-$heat --frames "$frames" --out "$seq" --quiet; fi
+  seq=data/realism/garage-$heat-$frames$tag
+  if [[ ! -d $seq/mav0 ]]; then
+    "$firebot" simulate --preset garage-$heat --frames "$frames" "${sim_config[@]}" --out "$seq" --quiet
+  fi
   sequences+=(--dataset "$seq")
 done
-"$firebot" keypoints --quiet --stride "$stride" --json out/sim_realism_keypoints.json "${sequences[@]}" \
-  | tee out/sim_realism.txt
+"$firebot" keypoints --quiet --stride "$stride" --json out/sim_realism${tag}_keypoints.json "${sequences[@]}" \
+  | tee out/sim_realism${tag}.txt
 echo
 echo "ours vs thesis (tables 10/11/12 = TSC 1/2/3 = cold/warm/hot), mean keypoints per left frame:"
 awk 'BEGIN {
@@ -46,7 +56,7 @@ awk 'BEGIN {
      match($1, /(cold|warm|hot)/) && (($2, substr($1, RSTART, RLENGTH)) in t) {
        heat = substr($1, RSTART, RLENGTH); thesis = t[$2, heat]
        printf "  %-5s %-4s %7.0f  thesis %5d  %+4.0f %%\n", $2, heat, $4, thesis, 100 * ($4 / thesis - 1)
-     }' out/sim_realism.txt
+     }' out/sim_realism${tag}.txt
 echo
 
 # The CNN rows need their ONNX models and take seconds per pair: the
@@ -55,10 +65,10 @@ pipelines=$(python3 -c 'import json, sys
 rows = [r["pipeline"] for t in json.load(open(sys.argv[1]))["tables"] for r in t["rows"] if not r["cnn"]]
 print(",".join(dict.fromkeys(rows)))' "$thesis")
 # The table goes to a file; progress stays on the terminal.
-"$firebot" bench --stride "$stride" --pipelines "$pipelines" --out out/sim_realism_bench.json "${sequences[@]}" \
-  >out/sim_realism_bench.txt
-"$firebot" image-stats --quiet --stride "$stride" --json out/sim_realism_image_stats.json "${sequences[@]}"
-"$firebot" realism out/sim_realism_bench.json --thesis "$thesis" --image-stats out/sim_realism_image_stats.json \
-  --markdown out/sim_realism.md --json out/sim_realism.json
+"$firebot" bench --stride "$stride" --pipelines "$pipelines" --out out/sim_realism${tag}_bench.json "${sequences[@]}" \
+  >out/sim_realism${tag}_bench.txt
+"$firebot" image-stats --quiet --stride "$stride" --json out/sim_realism${tag}_image_stats.json "${sequences[@]}"
+"$firebot" realism out/sim_realism${tag}_bench.json --thesis "$thesis" --image-stats out/sim_realism${tag}_image_stats.json \
+  --markdown out/sim_realism${tag}.md --json out/sim_realism${tag}.json
 echo
-echo "wrote out/sim_realism.md, out/sim_realism.json (run file out/sim_realism_bench.json)"
+echo "wrote out/sim_realism${tag}.md, out/sim_realism${tag}.json (run file out/sim_realism${tag}_bench.json)"
