@@ -66,7 +66,11 @@ void KeypointGrid::within(double u, double v, double radius, std::vector<int>& o
 // ---- frontend ----------------------------------------------------------------------
 
 StereoFrontend::StereoFrontend(const Pipeline& pipeline, const StereoCamera& camera, const FrontendParams& params)
-    : pipeline_(pipeline), camera_(camera), params_(params), levels_(1.0, std::max(1.2, pipeline.extractor().scale_factor())) {
+    : pipeline_(pipeline),
+      camera_(camera),
+      params_(params),
+      levels_(1.0, std::max(1.2, pipeline.extractor().scale_factor())),
+      row_stats_(camera.size.height) {
   if (!pipeline.descriptor()) throw ConfigError("SLAM frontend: pipeline \"" + pipeline.name() + "\" has no descriptor");
 }
 
@@ -167,7 +171,7 @@ double StereoFrontend::refine_subpixel(const cv::Mat& left, const cv::Mat& right
 }
 
 void StereoFrontend::match_stereo(FrameFeatures& left, const FrameFeatures& right, const Frame& left_frame,
-                                  const Frame& right_frame) const {
+                                  const Frame& right_frame) {
   const int rows = camera_.size.height;
   if (left.keypoints.empty() || right.keypoints.empty() || rows <= 0) return;
   std::vector<int> right_levels(right.keypoints.size());
@@ -186,7 +190,7 @@ void StereoFrontend::match_stereo(FrameFeatures& left, const FrameFeatures& righ
   const double max_disparity = camera_.fx;  // depth >= one baseline
   const bool refine = params_.subpixel_window > 0 && !left_frame.img8.empty() && !right_frame.img8.empty();
   std::vector<double> residuals;
-  std::vector<int> matched;
+  std::vector<int> matched, matched_right;
   for (std::size_t i = 0; i < left.keypoints.size(); ++i) {
     const auto& kp = left.keypoints[i];
     const int y = static_cast<int>(std::lround(kp.pt.y));
@@ -221,6 +225,7 @@ void StereoFrontend::match_stereo(FrameFeatures& left, const FrameFeatures& righ
     left.depth[i] = static_cast<float>(camera_.depth_from_disparity(disparity));
     residuals.push_back(best);
     matched.push_back(static_cast<int>(i));
+    matched_right.push_back(best_j);
   }
   // Descriptor distances far above the typical one are likely wrong partners
   // (repeated structure along a row): ORB-SLAM's median rule.
@@ -233,6 +238,12 @@ void StereoFrontend::match_stereo(FrameFeatures& left, const FrameFeatures& righ
         left.right_u[static_cast<std::size_t>(matched[k])] = -1.f;
         left.depth[static_cast<std::size_t>(matched[k])] = -1.f;
       }
+  }
+  for (std::size_t k = 0; k < matched.size(); ++k) {
+    const auto i = static_cast<std::size_t>(matched[k]);
+    if (left.right_u[i] < 0) continue;
+    const double y = left.keypoints[i].pt.y;
+    row_stats_.add(y, right.keypoints[static_cast<std::size_t>(matched_right[k])].pt.y - y);
   }
 }
 

@@ -17,6 +17,7 @@
 #include "slam/scale_levels.h"
 #include "slam/slam_config.h"
 #include "slam/stereo_camera.h"
+#include "slam/stereo_rows.h"
 
 namespace firebot::slam {
 
@@ -68,9 +69,12 @@ class StereoFrontend {
 
   // The stereo search on given features of both images (exposed for tests):
   // fills right_u and depth of `left` from `right` (whose levels are
-  // recomputed with this frontend's, so both sides use the same).
+  // recomputed with this frontend's, so both sides use the same), and adds
+  // each match's row difference to row_stats().
   void match_stereo(FrameFeatures& left, const FrameFeatures& right, const Frame& left_frame,
-                    const Frame& right_frame) const;
+                    const Frame& right_frame);
+  // The row differences of every stereo match so far (the calibration's fit).
+  const StereoRowStats& row_stats() const { return row_stats_; }
 
  private:
   FrameFeatures describe(const Frame& frame, int budget, std::size_t index);
@@ -82,6 +86,7 @@ class StereoFrontend {
   FrontendParams params_;
   ScaleLevels levels_;
   bool levels_set_ = false;
+  StereoRowStats row_stats_;
 };
 
 }  // namespace firebot::slam

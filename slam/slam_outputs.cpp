@@ -313,6 +313,7 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
                 {"offset", floor.offset}}},
               {"config", options_.config.effective},
               {"totals", totals},
+              {"stereo_rows", system.stereo_rows().to_json()},
               {"loop_closing", loop_closing_json(system)},
               {"imu", imu_json(system, R1_)},
               {"maps", maps},

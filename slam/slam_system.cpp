@@ -406,6 +406,9 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
   progress.finish();
   summary.completed = summary.signal == 0;
   summary.run = writer.write(system, summary.completed, summary.signal, "");
+  // A calibration that does not fit the cameras is silent otherwise: the run
+  // tracks, only its depths and scale are off (slam/stereo_rows.h).
+  if (const auto warning = system.stereo_rows().warning()) std::cerr << "warning: " << *warning << "\n";
   if (!options.save_map.empty()) system.save_map(options.save_map);
   if (options.live) options.live->finish(summary.completed);
   return summary;

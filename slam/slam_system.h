@@ -78,6 +78,9 @@ class SlamSystem {
   // Where the last frame's tracked keypoints lie in the left image (empty
   // when it was not tracked); the caller's thread, after process().
   const std::vector<cv::Point2f>& tracked_keypoints() const { return tracker_.tracked_keypoints(); }
+  // The row differences of the stereo matches so far (the calibration's
+  // fit, slam/stereo_rows.h); the caller's thread, after process().
+  const StereoRowStats& stereo_rows() const { return frontend_->row_stats(); }
 
  private:
   void mapping_loop();

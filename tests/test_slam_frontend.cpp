@@ -80,6 +80,44 @@ TEST_CASE("stereo: a rectified pair with known disparity gives depth = bf / d", 
   }
 }
 
+TEST_CASE("stereo rows: every stereo match is counted, an exact calibration leaves no offset, a wrong one a top/bottom offset and a warning", "[slam][frontend][sim]") {
+  sim::SimOptions options = sim::resolve_options("garage-hot", {{"frames", 3}});
+  options.calibration_error_left = {-0.008, 0.0, 0.0, 0.0, 0.0};  // configs/sim/calibration-error.json
+  options.calibration_error_right = {0.024, -0.008, 0.0, 0.0, 0.0};
+  const sim::Simulator simulator(options);
+  const SlamConfig config = slam_config_from_json(Json::object(), "default");
+  const Pipeline pipeline(config.pipeline, "default");
+  auto rows_with = [&](const StereoCalibration& calibration, int& stereo_matches) {
+    const Rectification rect = build_rectification(calibration, 0.0);
+    FramePreparation preparation(ThermalParams{}, rect);
+    StereoFrontend frontend(pipeline, StereoCamera::from_rectification(rect), config.frontend);
+    stereo_matches = 0;
+    for (int frame = 0; frame < 3; ++frame) {
+      StereoFrame pair;
+      pair.left.raw16 = simulator.render(0, frame);
+      pair.right.raw16 = simulator.render(1, frame);
+      pair.left.source_bit_depth = pair.right.source_bit_depth = 16;
+      preparation.prepare(pair);
+      stereo_matches += frontend.process(pair).stereo_count();
+    }
+    return frontend.row_stats();
+  };
+  int exact_matches = 0, wrong_matches = 0;
+  const StereoRowStats exact = rows_with(simulator.calibration(), exact_matches);
+  const StereoRowStats wrong = rows_with(sim::written_calibration(simulator.calibration(), options), wrong_matches);
+  INFO("exact: " << exact.to_json().dump() << "\nwrong: " << wrong.to_json().dump());
+  CHECK(exact.count() == static_cast<std::size_t>(exact_matches));
+  CHECK(wrong.count() == static_cast<std::size_t>(wrong_matches));
+  REQUIRE(exact_matches > 300);
+  CHECK(exact.worst_third_offset_px() < 0.2);
+  CHECK_FALSE(exact.warning().has_value());
+  // The right lens's k1 error bends its rows: the top third lies lower, the bottom one higher.
+  CHECK(wrong.third_median_px(0) > 0.5);
+  CHECK(wrong.third_median_px(2) < -0.2);
+  REQUIRE(wrong.warning().has_value());
+  CHECK_THAT(*wrong.warning(), Catch::Contains("calib stereo"));
+}
+
 TEST_CASE("stereo: depths on the simulated garage agree with the renderer's", "[slam][frontend][sim]") {
   sim::SimOptions options = sim::resolve_options("garage-hot", {{"frames", 1}});
   const sim::Simulator simulator(options);
