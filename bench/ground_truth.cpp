@@ -18,6 +18,9 @@ StereoGroundTruth::StereoGroundTruth(const std::filesystem::path& dataset_root, 
                                      const Rectification& rectification)
     : depth_dir_(dataset_root / "mav0" / "depth0" / "data"), calibration_(calibration), rectification_(rectification) {
   std::error_code ec;
+  const auto truth_left = dataset_root / "truth" / "cam0_sensor.yaml", truth_right = dataset_root / "truth" / "cam1_sensor.yaml";
+  if (std::filesystem::exists(truth_left, ec) && std::filesystem::exists(truth_right, ec))
+    truth_ = stereo_from_euroc(read_euroc_camera(truth_left), read_euroc_camera(truth_right));
   if (std::filesystem::is_directory(depth_dir_, ec))
     for (const auto& entry : std::filesystem::directory_iterator(depth_dir_, ec))
       if (entry.path().extension() == ".png") {
@@ -66,12 +69,29 @@ std::optional<cv::Point2f> StereoGroundTruth::right_position(const cv::Mat& dept
     }
   const double z = depth_m.at<float>(v, u);
   if (!(lo > 0.0f) || (hi - lo) > kMaxRelativeDepthStep * z) return std::nullopt;
+  if (truth_) return right_position_through_truth(image[0], z);
   // The 3D point in the left frame, in the rectified left frame, then P2.
   const cv::Vec3d X_rect = rectification_.R1 * (unit_z * z);
   const cv::Matx34d& P2 = rectification_.P2;
   const cv::Vec3d q = P2 * cv::Vec4d(X_rect[0], X_rect[1], X_rect[2], 1.0);
   if (q[2] <= 0) return std::nullopt;
   return cv::Point2f(static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2]));
+}
+
+std::optional<cv::Point2f> StereoGroundTruth::right_position_through_truth(const cv::Point2d& left_raw,
+                                                                           double z) const {
+  // The raw left pixel's true ray at the rendered depth, in the true right
+  // camera, its raw pixel there, and that pixel as the (wrongly calibrated)
+  // rectification of the right image placed it.
+  const std::vector<cv::Point2d> ray = undistort_points(truth_->left, {left_raw});
+  if (!std::isfinite(ray[0].x) || !std::isfinite(ray[0].y)) return std::nullopt;
+  const cv::Vec3d X = truth_->R * cv::Vec3d(ray[0].x * z, ray[0].y * z, z) + truth_->T;
+  const std::vector<cv::Point2d> right_raw = project_points(truth_->right, {cv::Point3d(X[0], X[1], X[2])});
+  if (!std::isfinite(right_raw[0].x) || !std::isfinite(right_raw[0].y)) return std::nullopt;
+  const std::vector<cv::Point2d> rectified =
+      undistort_points(calibration_.right, right_raw, rectification_.R2, rectification_.P2);
+  if (!std::isfinite(rectified[0].x) || !std::isfinite(rectified[0].y)) return std::nullopt;
+  return cv::Point2f(static_cast<float>(rectified[0].x), static_cast<float>(rectified[0].y));
 }
 
 }  // namespace firebot

@@ -5,6 +5,12 @@
 // every N-th pair. A left keypoint of the rectified pair is taken back to the
 // original left image, given its depth, moved into the right camera and
 // projected into the rectified right image.
+//
+// When the dataset also has truth/cam0_sensor.yaml and truth/cam1_sensor.yaml
+// (the simulator's calibration_error_*: sensor.yaml is then not the lens the
+// images were rendered with), the pixel's ray, the move into the right camera
+// and its projection use the truth, while the way back from the rectified
+// images uses the calibration they were rectified with.
 
 #include <filesystem>
 #include <optional>
@@ -31,10 +37,13 @@ class StereoGroundTruth {
   std::optional<cv::Point2f> right_position(const cv::Mat& depth_m, const cv::Point2f& left_rectified) const;
 
  private:
+  std::optional<cv::Point2f> right_position_through_truth(const cv::Point2d& left_raw, double z) const;
+
   std::filesystem::path depth_dir_;
   bool available_ = false;
   StereoCalibration calibration_;
   Rectification rectification_;
+  std::optional<StereoCalibration> truth_;  // the rendered lenses, when they differ from the files
 };
 
 }  // namespace firebot

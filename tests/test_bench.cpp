@@ -387,6 +387,42 @@ TEST_CASE("eq. 39 divides by the detected keypoints: a descriptor that drops som
   CHECK(freak["metrics"]["match_rate"]["mean"].get<double>() == Approx(rate_sum / freak["per_frame"].size()));
 }
 
+TEST_CASE("ground truth through truth/: with a wrong sensor.yaml, the true precision uses the rendered lenses", "[bench]") {
+  // The simulator's calibration_error_*: images rectified with a wrong
+  // calibration, the rendered one in truth/. Judged through the truth, the
+  // matches are about as correct as on the exact sequence; judged through
+  // the wrong files, far fewer seem so.
+  testing::TempDir dir("firebot-bench-truth");
+  auto sequence = [&](const std::string& name, bool with_error) {
+    Json overrides = {{"frames", 8}, {"depth_every", 1}, {"seed", 5}};
+    if (with_error) {
+      overrides["calibration_error_left"] = {-0.016, 0.0, 0.0, 0.0, 0.0};
+      overrides["calibration_error_right"] = {0.048, -0.016, 0.0, 0.0, 0.0};
+    }
+    sim::Simulator(sim::resolve_options("tiny", overrides)).write(dir.path() / name, {});
+    return dir.path() / name;
+  };
+  const auto exact = sequence("exact", false), wrong = sequence("wrong", true);
+  const Json config = {{"schema", "firebot.pipelines/1"}, {"pipelines", {pipeline_json("GFTT-BRIEF", "gftt", "brief", "bruteforce")}}};
+  const auto pipelines = load_pipelines(config, "truth");
+  auto precision = [&](const std::filesystem::path& dataset) {
+    BenchOptions options;
+    options.datasets = {dataset};
+    options.config_text = config.dump();
+    options.progress = 0;
+    Json run;
+    run_benchmark(options, pipelines, run);
+    return run["results"][0]["metrics"]["true_precision"]["mean"].get<double>();
+  };
+  const double on_exact = precision(exact), through_truth = precision(wrong);
+  std::filesystem::rename(wrong / "truth", wrong / "truth-hidden");
+  const double through_files = precision(wrong);
+  INFO("true precision: exact " << on_exact << ", wrong files judged through truth/ " << through_truth
+                                << ", through the files " << through_files);
+  CHECK(std::abs(through_truth - on_exact) < 0.1);
+  CHECK(through_files < through_truth - 0.1);
+}
+
 TEST_CASE("a baseline whose results are not dataset x pipeline objects is a ConfigError") {
   // Found by tests/fuzz/fuzz_baseline: get<std::string>() on a missing name
   // was a json type_error (exit 2), and const operator[] on a missing key
