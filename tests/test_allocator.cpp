@@ -9,6 +9,11 @@
 
 #include "core/allocator.h"
 
+#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#define FIREBOT_HEAP_IS_GLIBC 1
+#endif
+
+#ifdef FIREBOT_HEAP_IS_GLIBC
 namespace {
 long minor_page_faults() {
   rusage usage{};
@@ -36,10 +41,11 @@ void allocate_like_frames(int frames) {
   }
 }
 }  // namespace
+#endif
 
 TEST_CASE("freed image buffers are reused, not faulted in again page by page, once the heap keeps them") {
   const bool applied = firebot::keep_freed_memory_for_reuse();
-#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#ifdef FIREBOT_HEAP_IS_GLIBC
   if (std::getenv("GLIBC_TUNABLES") == nullptr) REQUIRE(applied);
   if (!applied) return;
   const int frames = 60;
