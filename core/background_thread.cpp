@@ -8,9 +8,13 @@
 
 namespace firebot {
 
-bool become_background_thread(const char* name) {
+void name_this_thread(const char* name) {
   const std::string short_name = std::string(name).substr(0, 15);  // the kernel's limit (16 with the NUL)
   pthread_setname_np(pthread_self(), short_name.c_str());
+}
+
+bool become_background_thread(const char* name) {
+  name_this_thread(name);
 #ifdef SCHED_IDLE
   sched_param param{};
   param.sched_priority = 0;  // the only priority SCHED_IDLE takes

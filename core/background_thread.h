@@ -11,6 +11,10 @@
 
 namespace firebot {
 
+// Names the calling thread for top -H, perf and gdb (whose time it is); the
+// kernel keeps at most 15 characters.
+void name_this_thread(const char* name);
+
 // Names the calling thread (shown by top -H, perf, gdb; at most 15
 // characters are kept) and moves it to the idle scheduling class. Returns
 // false where the policy could not be applied (not Linux, or refused); the

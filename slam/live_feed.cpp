@@ -1,12 +1,11 @@
 #include "slam/live_feed.h"
 
-#include <pthread.h>
-
 #include <algorithm>
 #include <utility>
 
 #include <opencv2/core.hpp>
 
+#include "core/background_thread.h"
 #include "slam/slam_system.h"
 
 namespace firebot::slam {
@@ -92,7 +91,7 @@ LivePublisher::LivePublisher(LiveFeed& feed, LivePublisherOptions options, const
     // Normal priority, unlike the view's threads: it holds the map mutex
     // while it copies, and a copy preempted at idle priority would keep
     // tracking and mapping waiting for the lock.
-    pthread_setname_np(pthread_self(), "live-map");  // top -H, perf, gdb: whose time it is
+    name_this_thread("live-map");
     sample_loop();
   });
 }

@@ -699,22 +699,15 @@ double rectified_row_rms(const StereoCalibration& truth, const StereoCalibration
   std::vector<cv::Point3d> points;
   for (double y = -0.6; y <= 0.6; y += 0.05)
     for (double x = -0.75; x <= 0.75; x += 0.05) points.emplace_back(3.0 * x, 3.0 * y, 3.0);
-  auto project = [](const CameraModel& c, const std::vector<cv::Point3d>& X, const cv::Matx33d& R, const cv::Vec3d& T) {
-    std::vector<cv::Point2d> uv;
-    cv::Vec3d rvec;
-    cv::Rodrigues(R, rvec);
-    cv::projectPoints(X, rvec, T, c.K, c.distortion, uv);
-    return uv;
-  };
-  const std::vector<cv::Point2d> left = project(truth.left, points, cv::Matx33d::eye(), cv::Vec3d(0, 0, 0));
-  const std::vector<cv::Point2d> right = project(truth.right, points, truth.R, truth.T);
-  auto rectify = [](const CameraModel& c, const std::vector<cv::Point2d>& uv, const cv::Matx33d& R, const cv::Matx34d& P) {
-    std::vector<cv::Point2d> out;
-    cv::undistortPoints(uv, out, c.K, c.distortion, R, P, cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-12));
-    return out;
-  };
-  const std::vector<cv::Point2d> rl = rectify(written.left, left, rect.R1, rect.P1);
-  const std::vector<cv::Point2d> rr = rectify(written.right, right, rect.R2, rect.P2);
+  std::vector<cv::Point3d> in_right;
+  for (const cv::Point3d& X : points) {
+    const cv::Vec3d Xr = truth.R * cv::Vec3d(X.x, X.y, X.z) + truth.T;
+    in_right.emplace_back(Xr[0], Xr[1], Xr[2]);
+  }
+  const std::vector<cv::Point2d> left = project_points(truth.left, points);
+  const std::vector<cv::Point2d> right = project_points(truth.right, in_right);
+  const std::vector<cv::Point2d> rl = undistort_points(written.left, left, rect.R1, rect.P1);
+  const std::vector<cv::Point2d> rr = undistort_points(written.right, right, rect.R2, rect.P2);
   double sum = 0.0;
   int n = 0;
   const cv::Rect image(0, 0, truth.left.resolution.width, truth.left.resolution.height);

@@ -1,7 +1,6 @@
 #include "view/view_server.h"
 
 #include <httplib.h>
-#include <pthread.h>
 
 #include <algorithm>
 #include <random>
@@ -147,13 +146,14 @@ struct ViewServer::Impl {
     }
     res.set_header("Cache-Control", "no-cache");
     res.set_header("X-Accel-Buffering", "no");
+    // The content provider runs on this request's thread: named once per stream.
+    name_this_thread("view-stream");
     live->attach();
     auto cursor = std::make_shared<LiveBroadcast::Cursor>();
     const auto wait = std::chrono::milliseconds(options.keep_alive_ms);
     res.set_chunked_content_provider(
         "text/event-stream",
         [this, cursor, wait](std::size_t, httplib::DataSink& sink) {
-          pthread_setname_np(pthread_self(), "view-stream");  // whose time it is, in top -H and perf
           if (live->stopped()) {
             sink.done();
             return true;
