@@ -242,8 +242,10 @@ void StereoFrontend::match_stereo(FrameFeatures& left, const FrameFeatures& righ
   for (std::size_t k = 0; k < matched.size(); ++k) {
     const auto i = static_cast<std::size_t>(matched[k]);
     if (left.right_u[i] < 0) continue;
-    const double y = left.keypoints[i].pt.y;
-    row_stats_.add(y, right.keypoints[static_cast<std::size_t>(matched_right[k])].pt.y - y);
+    const cv::Point2f& l = left.keypoints[i].pt;
+    const cv::Point2f& r = right.keypoints[static_cast<std::size_t>(matched_right[k])].pt;
+    row_stats_.add(l.y, r.y - l.y);
+    if (samples_) samples_->push_back({l.x, l.y, r.x, r.y});
   }
 }
 

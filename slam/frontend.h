@@ -18,6 +18,7 @@
 #include "slam/slam_config.h"
 #include "slam/stereo_camera.h"
 #include "slam/stereo_rows.h"
+#include "slam/stereo_self_calibration.h"
 
 namespace firebot::slam {
 
@@ -75,6 +76,9 @@ class StereoFrontend {
                     const Frame& right_frame);
   // The row differences of every stereo match so far (the calibration's fit).
   const StereoRowStats& row_stats() const { return row_stats_; }
+  // Every later stereo match's keypoint positions are appended to `samples`
+  // (the self-calibration's input, slam/stereo_self_calibration.h); null: none.
+  void record_matches(std::vector<StereoMatchSample>* samples) { samples_ = samples; }
 
  private:
   FrameFeatures describe(const Frame& frame, int budget, std::size_t index);
@@ -87,6 +91,7 @@ class StereoFrontend {
   ScaleLevels levels_;
   bool levels_set_ = false;
   StereoRowStats row_stats_;
+  std::vector<StereoMatchSample>* samples_ = nullptr;
 };
 
 }  // namespace firebot::slam

@@ -150,10 +150,24 @@ const ParamSchema& map_filter_schema() {
   return s;
 }
 
+const ParamSchema& self_calibration_schema() {
+  static const ParamSchema s = {
+      {"stereo", true, "fit the right camera's lens and rotation to the stereo matches' rows before the run, and use "
+                       "the correction when it explains them (slam/stereo_self_calibration.h)"},
+      {"frames", 20, "pairs whose stereo matches are fitted", 3, 1000},
+      {"span_frames", 200, "spread over the run's first this many pairs", 1, 100000},
+      {"min_matches", 500, "fewer stereo matches: nothing is fitted", 10, 10000000},
+      {"min_offset_px", 0.2, "median |row difference| below this: the calibration fits, nothing is fitted", 0, 10},
+      {"max_after_ratio", 0.7, "the correction is used only if it leaves at most this share of the median |row difference|", 0.01, 1},
+  };
+  return s;
+}
+
 const std::set<std::string>& top_level_keys() {
   static const std::set<std::string> keys = {"schema", "pipeline", "pipeline_config", "pipeline_name", "thermal",
                                              "rectification_alpha", "seed", "frontend", "tracking", "keyframes",
-                                             "mapping", "atlas", "loop_closing", "imu", "map_filter", "comment"};
+                                             "mapping", "atlas", "loop_closing", "imu", "map_filter", "self_calibration",
+                                             "comment"};
   return keys;
 }
 
@@ -285,12 +299,15 @@ SlamConfig slam_config_from_json(const Json& json_in, const std::string& file) {
   const Json mf = section(json, "map_filter", map_filter_schema(), file);
   c.map_filter = {mf["min_height_above_floor_m"], mf["neighbour_radius_m"], mf["min_neighbours"],
                   mf["camera_height_m"], mf["floor_from_trajectory"], mf["floor_height_m"]};
+  const Json sc = section(json, "self_calibration", self_calibration_schema(), file);
+  c.self_calibration = {sc["stereo"], sc["frames"], sc["span_frames"], sc["min_matches"], sc["min_offset_px"],
+                        sc["max_after_ratio"]};
 
   c.effective = {{"schema", "firebot.slam/1"}, {"file", file},          {"pipeline", c.pipeline},
                  {"pipeline_source", c.pipeline_source},                {"thermal", to_json(c.thermal)},
                  {"rectification_alpha", c.rectification_alpha},        {"seed", c.seed},
                  {"frontend", fe}, {"tracking", tr}, {"keyframes", kf}, {"mapping", mp}, {"atlas", at},
-                 {"loop_closing", lc}, {"imu", im}, {"map_filter", mf}};
+                 {"loop_closing", lc}, {"imu", im}, {"map_filter", mf}, {"self_calibration", sc}};
   return c;
 }
 

@@ -12,13 +12,15 @@
 //     "thermal": { ...configs/thermal.json... },
 //     "rectification_alpha": 0.0,
 //     "frontend": {...}, "tracking": {...}, "keyframes": {...},
-//     "mapping": {...}, "atlas": {...}, "loop_closing": {...}, "imu": {...}, "map_filter": {...} }
+//     "mapping": {...}, "atlas": {...}, "loop_closing": {...}, "imu": {...}, "map_filter": {...},
+//     "self_calibration": {...} }
 
 #include <filesystem>
 #include <string>
 
 #include "core/params.h"
 #include "core/thermal.h"
+#include "slam/stereo_self_calibration.h"
 
 namespace firebot::slam {
 
@@ -133,6 +135,7 @@ struct SlamConfig {
   LoopClosingParams loop_closing;
   ImuParams imu;
   MapFilterConfig map_filter;
+  StereoSelfCalibrationParams self_calibration;
   std::uint64_t seed = 1;
   Json effective;          // every section with defaults filled in
 };

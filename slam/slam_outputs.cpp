@@ -292,6 +292,7 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
                  {"max_ms_per_frame", ms.empty() ? 0.0 : *std::max_element(ms.begin(), ms.end())},
                  {"loop_closing_ms", system.loop_closer() ? system.loop_closer()->stats().total_ms : 0.0},
                  {"global_ba_ms", system.loop_closer() ? system.loop_closer()->stats().global_ba_ms : 0.0},
+                 {"self_calibration_ms", self_calibration_ms_},
                  {"peak_rss_bytes", peak_rss_bytes()},
                  {"bytes_per_keyframe", keyframe_count ? keyframe_bytes / keyframe_count : 0},
                  {"bytes_per_map_point", cloud.empty() ? 0 : point_bytes / cloud.size()}};
@@ -314,6 +315,7 @@ Json OutputWriter::write(SlamSystem& system, bool completed, int signal, const s
               {"config", options_.config.effective},
               {"totals", totals},
               {"stereo_rows", system.stereo_rows().to_json()},
+              {"self_calibration", self_calibration_},
               {"loop_closing", loop_closing_json(system)},
               {"imu", imu_json(system, R1_)},
               {"maps", maps},

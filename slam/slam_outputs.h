@@ -36,6 +36,11 @@ class OutputWriter {
                const StereoCamera& camera);
   void frame(const FrameResult& result, double ms);
   void dropped(std::size_t index, TimestampNs t_ns);
+  // The self-calibration before the run (slam/stereo_self_calibration.h).
+  void self_calibration(Json result, double elapsed_ms) {
+    self_calibration_ = std::move(result);
+    self_calibration_ms_ = elapsed_ms;
+  }
   // Writes every output; returns the slam.json content.
   Json write(SlamSystem& system, bool completed, int signal, const std::string& error);
 
@@ -58,6 +63,8 @@ class OutputWriter {
   Pose T_BS_ = Pose::Identity();
   StereoCamera camera_;
   std::vector<Record> records_;
+  Json self_calibration_;
+  double self_calibration_ms_ = 0;
 };
 
 }  // namespace firebot::slam

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <future>
 #include <iostream>
 #include <optional>
@@ -305,6 +306,52 @@ std::unique_ptr<ImuFusion> open_imu(const ImuParams& params, const AslDataset& d
   return fusion;
 }
 
+// The self-calibration's pre-pass (slam/stereo_self_calibration.h): the
+// stereo matches of pairs spread over the run's first ones, found with the
+// written calibration and a wider row band (an error of a pixel or two at the
+// image's top and bottom would otherwise lose the very matches that show it).
+StereoSelfCalibration self_calibrate(const AslDataset& dataset, const std::vector<std::size_t>& indices,
+                                     const SlamConfig& config, const Pipeline& pipeline, const Rectification& rect) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const StereoSelfCalibrationParams& params = config.self_calibration;
+  const std::size_t span = std::min(indices.size(), static_cast<std::size_t>(params.span_frames));
+  const std::size_t count = std::min(span, static_cast<std::size_t>(params.frames));
+  FrontendParams frontend_params = config.frontend;
+  frontend_params.stereo_row_tolerance_px = std::max(frontend_params.stereo_row_tolerance_px, 4.0);
+  StereoFrontend frontend(pipeline, StereoCamera::from_rectification(rect), frontend_params);
+  std::vector<StereoMatchSample> samples;
+  frontend.record_matches(&samples);
+  FramePreparation preparation(config.thermal, rect);
+  std::size_t frames = 0;
+  for (std::size_t k = 0; k < count; ++k) {
+    // A pair that cannot be read or described is left out here: the run
+    // itself meets it and reports it, with its outputs written.
+    try {
+      StereoFrame pair = preparation.load(dataset, indices[k * span / count]);
+      if (pair.left.frozen || pair.right.frozen) continue;
+      frontend.process(pair);
+      ++frames;
+    } catch (const std::exception&) {
+      continue;
+    }
+  }
+  StereoSelfCalibration result = fit_right_camera_correction(samples, *dataset.calibration(), rect, params);
+  result.frames = frames;
+  result.elapsed_ms = ms_between(t0, std::chrono::steady_clock::now());
+  return result;
+}
+
+std::string describe(const StereoSelfCalibration& s) {
+  const RightCameraCorrection& c = s.correction;
+  char text[400];
+  std::snprintf(text, sizeof text,
+                "the stereo calibration does not fit these cameras: %s. Corrected the right camera for this run "
+                "(distortion k1 %+.4f, k2 %+.4f, pitch %+.3f deg, roll %+.3f deg; slam.json \"self_calibration\"). "
+                "Recalibrate (firebot calib stereo) for a calibration that fits.",
+                s.reason.c_str(), c.delta_k1, c.delta_k2, c.pitch_rad * 57.29577951308232, c.roll_rad * 57.29577951308232);
+  return text;
+}
+
 }  // namespace
 
 namespace {
@@ -328,7 +375,7 @@ std::unique_ptr<LivePublisher> start_live_feed(LiveFeed& feed, const SlamRunOpti
 }  // namespace
 
 SlamRunSummary run_slam(const SlamRunOptions& options) {
-  const LoadedDataset loaded = open_dataset(options.dataset, options.config.rectification_alpha);
+  LoadedDataset loaded = open_dataset(options.dataset, options.config.rectification_alpha);
   const AslDataset& dataset = *loaded.dataset;
   const StereoCamera camera = StereoCamera::from_rectification(loaded.rectification);
   FrameSelection selection;
@@ -339,6 +386,19 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
 
   OutputWriter writer(options, dataset, loaded.rectification, camera);
   SlamSystem system(options.config, camera, options.deterministic);
+  if (options.config.self_calibration.enabled && !indices.empty()) {
+    const StereoSelfCalibration calibration =
+        self_calibrate(dataset, indices, options.config, system.pipeline(), loaded.rectification);
+    if (calibration.applied) {
+      // P1 and P2 stay, so `camera` (and the system's) is the same.
+      loaded.rectification =
+          corrected_rectification(*dataset.calibration(), loaded.rectification, calibration.correction);
+      std::cerr << "note: " << describe(calibration) << "\n";
+    }
+    writer.self_calibration(calibration.to_json(true), calibration.elapsed_ms);
+  } else {
+    writer.self_calibration(StereoSelfCalibration{}.to_json(false), 0.0);
+  }
   if (options.config.imu.enabled) system.enable_imu(open_imu(options.config.imu, dataset, loaded.rectification));
   if (!options.load_map.empty()) system.load_map(options.load_map);
   FramePreparation preparation(options.config.thermal, loaded.rectification);

@@ -5,8 +5,10 @@
 // calibration that does not fit (a lens model with too few coefficients, a
 // rig knocked since it was calibrated) shows as a row offset that grows
 // towards the top or bottom of the image, the thesis's eq. 19 (sec. 5.2.1:
-// 1.09 px RMS on its boards). The SLAM cannot correct that, and its depths
-// are then biased (README, "Simulator: decisions"), so a run reports it.
+// 1.09 px RMS on its boards). Its depths are then biased (README,
+// "Simulator: decisions"), so a run reports it; slam/stereo_self_calibration.h
+// corrects what it can before the run, and these statistics then measure
+// what is left.
 
 #include <array>
 #include <cstddef>
