@@ -31,6 +31,15 @@ StereoCalibration true_rig() {
   return rig;
 }
 
+// The rig with its right camera turned by `angle` about its own x axis.
+StereoCalibration right_camera_pitched(const StereoCalibration& rig, double angle) {
+  const cv::Matx33d pitch(1, 0, 0, 0, std::cos(angle), -std::sin(angle), 0, std::sin(angle), std::cos(angle));
+  StereoCalibration turned = rig;
+  turned.R = pitch * rig.R;
+  turned.T = pitch * rig.T;
+  return turned;
+}
+
 struct Matches {
   std::vector<StereoMatchSample> samples;
   std::vector<double> rectified_depth;  // the point's z in the rectified left camera [m]
@@ -180,10 +189,7 @@ TEST_CASE("self-calibration: a right camera pitched by 0.2 deg shows as fy * tan
   StereoCalibration written = truth;
   // The true right camera is turned about its x axis; the written one is not.
   const double angle = 0.2 * 3.14159265358979323846 / 180.0;
-  const cv::Matx33d pitch(1, 0, 0, 0, std::cos(angle), -std::sin(angle), 0, std::sin(angle), std::cos(angle));
-  StereoCalibration turned = truth;
-  turned.R = pitch * truth.R;
-  turned.T = pitch * truth.T;
+  const StereoCalibration turned = right_camera_pitched(truth, angle);
   const Rectification rect = build_rectification(written, 0.0);
   const Matches m = matches_through(turned, written, rect);
   // Near the image centre the rows are fy * tan(0.2 deg) apart, fy the
@@ -209,10 +215,7 @@ TEST_CASE("self-calibration: a right camera knocked by 3 deg is not corrected bu
           "[slam][self_calibration]") {
   const StereoCalibration truth = true_rig();
   const double angle = 3.0 * 3.14159265358979323846 / 180.0;
-  const cv::Matx33d pitch(1, 0, 0, 0, std::cos(angle), -std::sin(angle), 0, std::sin(angle), std::cos(angle));
-  StereoCalibration turned = truth;
-  turned.R = pitch * truth.R;
-  turned.T = pitch * truth.T;
+  const StereoCalibration turned = right_camera_pitched(truth, angle);
   const Rectification rect = build_rectification(truth, 0.0);
   const Matches m = matches_through(turned, truth, rect);
   REQUIRE(m.samples.size() > 500);
