@@ -721,6 +721,43 @@ double rectified_row_rms(const StereoCalibration& truth, const StereoCalibration
 }
 }  // namespace
 
+TEST_CASE("simulator unsynchronised cameras: the right image is taken (u_left - u_right) * period after the left", "[simulator]") {
+  const SimOptions synced = tiny(40, 5);
+  SimOptions latest = synced;
+  latest.stereo_pairing_period_ms = 50.0;
+  const Simulator a(synced), b(latest);
+  double smallest = 1.0, largest = -1.0, sum = 0.0;
+  int f = 0;  // the pair of the longest delay
+  for (int k = 0; k < 40; ++k) {
+    const int f_k = k;
+    CHECK(a.capture_time_s(1, f_k) == a.frame_time_s(f_k));
+    CHECK(b.capture_time_s(0, f_k) == b.frame_time_s(f_k));
+    const double delay = b.capture_time_s(1, f_k) - b.frame_time_s(f_k);
+    if (std::abs(delay) > std::abs(b.capture_time_s(1, f) - b.frame_time_s(f))) f = f_k;
+    smallest = std::min(smallest, delay);
+    largest = std::max(largest, delay);
+    sum += delay;
+  }
+  // The difference of two uniform ages in [0, 50 ms): within +-50 ms, both signs, centred.
+  CHECK(smallest > -0.05);
+  CHECK(largest < 0.05);
+  CHECK(smallest < -0.01);
+  CHECK(largest > 0.01);
+  CHECK(std::abs(sum / 40) < 0.015);
+  // The left images are the same bytes; a right one shows the scene from
+  // where the camera was at its own instant.
+  CHECK(cv::norm(a.render(0, f), b.render(0, f), cv::NORM_INF) == 0);
+  cv::Matx33d R;
+  cv::Vec3d C_synced, C_late;
+  a.camera_pose(1, a.capture_time_s(1, f), R, C_synced);
+  b.camera_pose(1, b.capture_time_s(1, f), R, C_late);
+  INFO("right camera moved " << cv::norm(C_late - C_synced) << " m");
+  REQUIRE(cv::norm(C_late - C_synced) > 1e-5);
+  CHECK(cv::norm(a.render(1, f), b.render(1, f), cv::NORM_INF) > 0);
+  Simulator again(latest);
+  CHECK(cv::norm(b.render(1, f), again.render(1, f), cv::NORM_INF) == 0);
+}
+
 TEST_CASE("simulator calibration error: only sensor.yaml carries it, the truth is kept, and rectified rows then differ", "[simulator]") {
   testing::TempDir exact_dir("sim-calib-exact"), error_dir("sim-calib-error");
   const SimOptions exact = tiny(2, 11);

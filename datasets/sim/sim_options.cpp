@@ -53,6 +53,10 @@ const std::map<std::string, Bounds>& option_bounds() {
       {"baseline_m", {0.005, 2.0, "stereo baseline [m] (the direction of eq. 50)"}},
       {"fps", {1.0, 200.0, "camera rate [Hz]"}},
       {"timestamp_jitter_ms", {0.0, 10.0, "uniform jitter of the capture instants [ms]"}},
+      {"stereo_pairing_period_ms", {0.0, 200.0, "unsynchronised cameras: each runs free at this frame period and a pair "
+                                                "takes the latest image of each (the thesis's rig, sec. 4.1), so the right "
+                                                "image is captured (u_left - u_right) * period after the left, u uniform in "
+                                                "[0, 1) per camera and pair; 0 = synchronised [ms]"}},
       {"imu_rate_hz", {1.0, 2000.0, "IMU rate [Hz]"}},
       {"gyro_noise_density", {0.0, 1.0, "rad/s/sqrt(Hz)"}},
       {"gyro_random_walk", {0.0, 1.0, "rad/s^2/sqrt(Hz)"}},
@@ -257,6 +261,7 @@ Json to_json(const SimOptions& o) {
               {"baseline_m", o.baseline_m},
               {"fps", o.fps},
               {"timestamp_jitter_ms", o.timestamp_jitter_ms},
+              {"stereo_pairing_period_ms", o.stereo_pairing_period_ms},
               {"imu_rate_hz", o.imu_rate_hz},
               {"gyro_noise_density", o.gyro_noise_density},
               {"gyro_random_walk", o.gyro_random_walk},
@@ -341,6 +346,7 @@ SimOptions resolve_options(const std::string& preset, const Json& overrides) {
   o.baseline_m = j["baseline_m"].get<double>();
   o.fps = j["fps"].get<double>();
   o.timestamp_jitter_ms = j["timestamp_jitter_ms"].get<double>();
+  o.stereo_pairing_period_ms = j["stereo_pairing_period_ms"].get<double>();
   o.imu_rate_hz = j["imu_rate_hz"].get<double>();
   o.gyro_noise_density = j["gyro_noise_density"].get<double>();
   o.gyro_random_walk = j["gyro_random_walk"].get<double>();

@@ -45,6 +45,7 @@ struct SimOptions {
   double baseline_m = 0.08122;
   double fps = 20.0;
   double timestamp_jitter_ms = 1.0;
+  double stereo_pairing_period_ms = 0.0;  // 0: synchronised cameras; else latest-image pairing (sim_options.cpp)
 
   // IMU (table 2, eqs. 52-53, sec. 5.2.3).
   double imu_rate_hz = 100.0;

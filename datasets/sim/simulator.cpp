@@ -237,6 +237,15 @@ double Simulator::frame_time_s(int frame) const {
   return 0.05 + frame / options_.fps + jitter;  // 50 ms in, so jitter never goes below zero
 }
 
+double Simulator::capture_time_s(int camera, int frame) const {
+  const double t = frame_time_s(frame);
+  if (camera == 0 || options_.stereo_pairing_period_ms <= 0.0) return t;
+  const auto key = static_cast<std::uint64_t>(frame);
+  const double u_left = unit_from_hash(hash_key(options_.seed, 0x5a1, key));
+  const double u_right = unit_from_hash(hash_key(options_.seed, 0x5a2, key));
+  return t + (u_left - u_right) * options_.stereo_pairing_period_ms * 1e-3;
+}
+
 TimestampNs Simulator::frame_stamp_ns(int frame) const {
   return kStartNs + static_cast<TimestampNs>(std::llround(frame_time_s(frame) * 1e9));
 }
@@ -289,7 +298,7 @@ cv::Vec2d Simulator::undistort(int camera, double u, double v) const {
 Hit Simulator::hit(int camera, int frame, double u, double v) const {
   cv::Matx33d R;
   cv::Vec3d C;
-  camera_pose(camera, frame_time_s(frame), R, C);
+  camera_pose(camera, capture_time_s(camera, frame), R, C);
   const cv::Vec2d r = undistort(camera, u, v);
   return scene_.cast(C, R * cv::Vec3d(r[0], r[1], 1.0));
 }
@@ -359,7 +368,7 @@ void Simulator::tile_candidates(int camera, const std::vector<Scene::Projection>
 Simulator::FrameView Simulator::frame_view(int camera, int frame) const {
   FrameView v;
   v.camera = camera;
-  v.t_s = frame_time_s(frame);
+  v.t_s = capture_time_s(camera, frame);
   camera_pose(camera, v.t_s, v.R, v.C);
   v.R_f = cv::Matx33f(v.R);
   v.C_f = cv::Vec3f(v.C);

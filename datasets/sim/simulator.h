@@ -74,6 +74,9 @@ class Simulator {
   int frame_count() const { return frames_; }
 
   double frame_time_s(int frame) const;  // seconds since the drive's start
+  // When `camera` took its image of pair `frame`: frame_time_s for the left
+  // camera, later or earlier for the right one with stereo_pairing_period_ms.
+  double capture_time_s(int camera, int frame) const;
   TimestampNs frame_stamp_ns(int frame) const;
   static constexpr TimestampNs kStartNs = 1'000'000'000;
 
