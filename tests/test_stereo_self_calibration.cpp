@@ -183,6 +183,25 @@ TEST_CASE("self-calibration: the lens errors of configs/sim/calibration-error.js
   CHECK(after < 0.3 * before);
 }
 
+TEST_CASE("self-calibration: an equidistant (fisheye) lens is corrected through its k1 k2 the same way",
+          "[slam][self_calibration]") {
+  StereoCalibration truth = true_rig();
+  for (CameraModel* c : {&truth.left, &truth.right}) {
+    c->distortion_model = "equidistant";
+    c->distortion = {-0.02, 0.01, 0.0, 0.0};
+  }
+  StereoCalibration written = truth;
+  written.right.distortion[0] += 0.03;
+  const Rectification rect = build_rectification(written, 0.0);
+  const Matches m = matches_through(truth, written, rect);
+  REQUIRE(m.samples.size() > 800);
+  const StereoSelfCalibration s = fit_right_camera_correction(m.samples, written, rect, {});
+  INFO(s.to_json(true).dump());
+  REQUIRE(s.applied);
+  CHECK(s.median_abs_after_px < 0.1 * s.median_abs_before_px);
+  CHECK(s.correction.delta_k1 == Approx(-0.03).margin(0.006));
+}
+
 TEST_CASE("self-calibration: a right camera pitched by 0.2 deg shows as fy * tan(0.2 deg) of rows, and is undone",
           "[slam][self_calibration]") {
   const StereoCalibration truth = true_rig();
