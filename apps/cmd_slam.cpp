@@ -36,6 +36,7 @@ struct SlamArgs {
   std::string pipeline_config;
   std::string pipeline;
   bool imu = false;
+  bool no_self_calibration = false;
   bool deterministic = false;
   bool realtime = false;
   bool no_eval = false;
@@ -173,6 +174,8 @@ int run_one(const SlamArgs& args, slam::LiveFeed* live) {
   options.config = resolve_config(args);
   if (args.imu) options.config.imu.enabled = true;
   options.config.effective["imu"]["enabled"] = options.config.imu.enabled;
+  if (args.no_self_calibration) options.config.self_calibration.enabled = false;
+  options.config.effective["self_calibration"]["stereo"] = options.config.self_calibration.enabled;
   options.deterministic = args.deterministic;
   options.realtime = args.realtime;
   options.first = args.first;
@@ -317,6 +320,9 @@ void add_slam_command(CLI::App& app, Action& action) {
   cmd->add_option("--pipeline-config", args->pipeline_config, "A benchmark config (e.g. configs/thesis.json) ...");
   cmd->add_option("--pipeline", args->pipeline, "... and the name of its row to use as the SLAM's features");
   cmd->add_flag("--imu", args->imu, "Thermal-inertial mode: the IMU (mav0/imu0) initialises, predicts, bridges short blackouts and is watched by a health guard (same as \"imu\": {\"enabled\": true} in the config)");
+  cmd->add_flag("--no-self-calibration", args->no_self_calibration,
+                "Use the stereo calibration as written, even when the stereo matches' rows show it does not fit (same as "
+                "\"self_calibration\": {\"stereo\": false} in the config)");
   cmd->add_flag("--deterministic", args->deterministic,
                 "One thread, fixed order, seeded RANSAC: the same input gives the same bytes");
   cmd->add_flag("--realtime", args->realtime, "Play at the recording's timestamps, drop frames when behind");
