@@ -93,10 +93,7 @@ TEST_CASE("stereo rows: every stereo match is counted, an exact calibration leav
     StereoFrontend frontend(pipeline, StereoCamera::from_rectification(rect), config.frontend);
     stereo_matches = 0;
     for (int frame = 0; frame < 3; ++frame) {
-      StereoFrame pair;
-      pair.left.raw16 = simulator.render(0, frame);
-      pair.right.raw16 = simulator.render(1, frame);
-      pair.left.source_bit_depth = pair.right.source_bit_depth = 16;
+      StereoFrame pair = simulator.render_pair(frame);
       preparation.prepare(pair);
       stereo_matches += frontend.process(pair).stereo_count();
     }
@@ -124,10 +121,7 @@ TEST_CASE("stereo: depths on the simulated garage agree with the renderer's", "[
   const StereoCalibration& calibration = simulator.calibration();
   const Rectification rect = build_rectification(calibration, 0.0);
   FramePreparation preparation(ThermalParams{}, rect);
-  StereoFrame pair;
-  pair.left.raw16 = simulator.render(0, 0);
-  pair.right.raw16 = simulator.render(1, 0);
-  pair.left.source_bit_depth = pair.right.source_bit_depth = 16;
+  StereoFrame pair = simulator.render_pair(0);
   preparation.prepare(pair);
   const cv::Mat depth = simulator.render_depth(0, 0);  // raw left camera geometry
 

@@ -263,10 +263,7 @@ TEST_CASE("self-calibration: on the simulated garage with a calibration error, t
     StereoFrontend frontend(pipeline, StereoCamera::from_rectification(rect), config.frontend);
     frontend.record_matches(samples);
     for (int frame = 0; frame < 4; ++frame) {
-      StereoFrame pair;
-      pair.left.raw16 = simulator.render(0, frame);
-      pair.right.raw16 = simulator.render(1, frame);
-      pair.left.source_bit_depth = pair.right.source_bit_depth = 16;
+      StereoFrame pair = simulator.render_pair(frame);
       preparation.prepare(pair);
       frontend.process(pair);
     }

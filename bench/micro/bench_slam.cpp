@@ -117,15 +117,7 @@ struct SlamSequence {
     firebot::FramePreparation preparation(config.thermal, rectification);
     for (int k = 0; k < kSequenceFrames && start + k < simulator.frame_count(); ++k) {
       const int index = start + k;
-      firebot::StereoFrame pair;
-      pair.t_ns = simulator.frame_stamp_ns(index);
-      pair.index = static_cast<std::size_t>(index);
-      for (int c = 0; c < 2; ++c) {
-        firebot::Frame& frame = c == 0 ? pair.left : pair.right;
-        frame.t_ns = pair.t_ns;
-        frame.raw16 = simulator.render(c, index);
-        frame.source_bit_depth = 16;
-      }
+      firebot::StereoFrame pair = simulator.render_pair(index);
       const bool is_fresh = preparation.prepare(pair);
       if (k == 0) first_pair = pair;
       features.push_back(is_fresh ? frontend->process(pair) : slam::FrameFeatures{});

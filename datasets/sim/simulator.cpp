@@ -574,6 +574,19 @@ cv::Mat Simulator::render(int camera, int frame, Shading shading) const {
   return out;
 }
 
+StereoFrame Simulator::render_pair(int frame) const {
+  StereoFrame pair;
+  pair.t_ns = frame_stamp_ns(frame);
+  pair.index = static_cast<std::size_t>(frame);
+  for (int c = 0; c < 2; ++c) {
+    Frame& f = c == 0 ? pair.left : pair.right;
+    f.t_ns = pair.t_ns;
+    f.raw16 = render(c, frame);
+    f.source_bit_depth = 16;
+  }
+  return pair;
+}
+
 cv::Mat Simulator::render_depth(int camera, int frame) const {
   const SimOptions& o = options_;
   cv::Mat depth(o.height, o.width, CV_32FC1, cv::Scalar(0));

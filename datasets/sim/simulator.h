@@ -95,6 +95,9 @@ class Simulator {
   enum class Shading { Packets, Packets4, PerPixel };
   // Raw 16-bit image with all sensor effects except the FFC freeze.
   cv::Mat render(int camera, int frame, Shading shading = Shading::Packets) const;
+  // Both cameras' raw images of a pair as a dataset would load them
+  // (16-bit source, stamp and index set; not yet prepared).
+  StereoFrame render_pair(int frame) const;
   // Depth [m] (CV_32F) of every pixel; 0 where nothing is hit.
   cv::Mat render_depth(int camera, int frame) const;
   bool frozen(int camera, int frame) const;
