@@ -306,41 +306,6 @@ std::unique_ptr<ImuFusion> open_imu(const ImuParams& params, const AslDataset& d
   return fusion;
 }
 
-// The self-calibration's pre-pass (slam/stereo_self_calibration.h): the
-// stereo matches of pairs spread over the run's first ones, found with the
-// written calibration and a wider row band (an error of a pixel or two at the
-// image's top and bottom would otherwise lose the very matches that show it).
-StereoSelfCalibration self_calibrate(const AslDataset& dataset, const std::vector<std::size_t>& indices,
-                                     const SlamConfig& config, const Pipeline& pipeline, const Rectification& rect) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const StereoSelfCalibrationParams& params = config.self_calibration;
-  const std::size_t span = std::min(indices.size(), static_cast<std::size_t>(params.span_frames));
-  const std::size_t count = std::min(span, static_cast<std::size_t>(params.frames));
-  FrontendParams frontend_params = config.frontend;
-  frontend_params.stereo_row_tolerance_px = std::max(frontend_params.stereo_row_tolerance_px, 4.0);
-  StereoFrontend frontend(pipeline, StereoCamera::from_rectification(rect), frontend_params);
-  std::vector<StereoMatchSample> samples;
-  frontend.record_matches(&samples);
-  FramePreparation preparation(config.thermal, rect);
-  std::size_t frames = 0;
-  for (std::size_t k = 0; k < count; ++k) {
-    // A pair that cannot be read or described is left out here: the run
-    // itself meets it and reports it, with its outputs written.
-    try {
-      StereoFrame pair = preparation.load(dataset, indices[k * span / count]);
-      if (pair.left.frozen || pair.right.frozen) continue;
-      frontend.process(pair);
-      ++frames;
-    } catch (const std::exception&) {
-      continue;
-    }
-  }
-  StereoSelfCalibration result = fit_right_camera_correction(samples, *dataset.calibration(), rect, params);
-  result.frames = frames;
-  result.elapsed_ms = ms_between(t0, std::chrono::steady_clock::now());
-  return result;
-}
-
 std::string describe(const StereoSelfCalibration& s) {
   const RightCameraCorrection& c = s.correction;
   char text[400];

@@ -2,12 +2,18 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <chrono>
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
 
 #include "core/camera_models.h"
+#include "datasets/asl_dataset.h"
+#include "features/frame_preparation.h"
+#include "features/pipeline.h"
+#include "slam/frontend.h"
+#include "slam/slam_config.h"
 #include "slam/stereo_camera.h"
 
 namespace firebot::slam {
@@ -250,6 +256,56 @@ StereoSelfCalibration fit_right_camera_correction(const std::vector<StereoMatchS
   result.reason = format("the rows were apart (median |difference| %.2f px, %.2f px after the correction)",
                          result.median_abs_before_px, result.median_abs_after_px);
   return result;
+}
+
+// A wider row band than tracking's: an error of a pixel or two at the
+// image's top and bottom would otherwise lose the very matches that show it.
+StereoSelfCalibration self_calibrate(const AslDataset& dataset, const std::vector<std::size_t>& indices,
+                                     const SlamConfig& config, const Pipeline& pipeline, const Rectification& rect) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const StereoSelfCalibrationParams& params = config.self_calibration;
+  const std::size_t span = std::min(indices.size(), static_cast<std::size_t>(params.span_frames));
+  const std::size_t count = std::min(span, static_cast<std::size_t>(params.frames));
+  FrontendParams frontend_params = config.frontend;
+  frontend_params.stereo_row_tolerance_px = std::max(frontend_params.stereo_row_tolerance_px, 4.0);
+  StereoFrontend frontend(pipeline, StereoCamera::from_rectification(rect), frontend_params);
+  std::vector<StereoMatchSample> samples;
+  frontend.record_matches(&samples);
+  FramePreparation preparation(config.thermal, rect);
+  std::size_t frames = 0;
+  for (std::size_t k = 0; k < count; ++k) {
+    // A pair that cannot be read or described is left out here: the run
+    // itself meets it and reports it, with its outputs written.
+    try {
+      StereoFrame pair = preparation.load(dataset, indices[k * span / count]);
+      if (pair.left.frozen || pair.right.frozen) continue;
+      frontend.process(pair);
+      ++frames;
+    } catch (const std::exception&) {
+      continue;
+    }
+  }
+  StereoSelfCalibration result = fit_right_camera_correction(samples, *dataset.calibration(), rect, params);
+  result.frames = frames;
+  result.elapsed_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+CameraModel corrected_right_camera(const CameraModel& right, const RightCameraCorrection& correction) {
+  CameraModel camera = corrected_lens(right, correction);
+  // The corrected camera's rays v' are the written camera's v = dR v'
+  // (corrected_rotation), so its orientation in the body is R_BS * dR.
+  const Eigen::Matrix3d dR = exp_so3(Eigen::Vector3d(correction.pitch_rad, 0.0, correction.roll_rad));
+  cv::Matx33d R;
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k) {
+      double sum = 0.0;
+      for (int m = 0; m < 3; ++m) sum += right.T_BS(r, m) * dR(m, k);
+      R(r, k) = sum;
+    }
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k) camera.T_BS(r, k) = R(r, k);
+  return camera;
 }
 
 Rectification corrected_rectification(const StereoCalibration& calibration, const Rectification& rect,

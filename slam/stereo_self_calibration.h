@@ -35,7 +35,14 @@
 #include "core/calibration.h"
 #include "core/params.h"  // Json
 
+namespace firebot {
+class AslDataset;
+class Pipeline;
+}  // namespace firebot
+
 namespace firebot::slam {
+
+struct SlamConfig;
 
 // One stereo match of a rectified pair: the keypoints' positions [px].
 struct StereoMatchSample {
@@ -81,6 +88,19 @@ std::vector<double> corrected_right_rows(const std::vector<StereoMatchSample>& s
 StereoSelfCalibration fit_right_camera_correction(const std::vector<StereoMatchSample>& samples,
                                                   const StereoCalibration& calibration, const Rectification& rect,
                                                   const StereoSelfCalibrationParams& params);
+
+// The stereo matches of config.self_calibration.frames pairs spread over the
+// first span_frames of `indices` (pairs of `dataset`), found by `pipeline`
+// with the frontend's settings and a 4 px row band through `rect`, then
+// fitted. A pair that cannot be read or described is left out (whoever
+// processes the sequence meets it and reports it).
+StereoSelfCalibration self_calibrate(const AslDataset& dataset, const std::vector<std::size_t>& indices,
+                                     const SlamConfig& config, const Pipeline& pipeline, const Rectification& rect);
+
+// The right camera of a corrected calibration file: the lens's coefficients
+// moved and T_BS's rotation turned, so that a rectification built from it
+// (any tool's) meets the left camera's rows.
+CameraModel corrected_right_camera(const CameraModel& right, const RightCameraCorrection& correction);
 
 // The rectification with the right camera's maps rebuilt for the corrected
 // lens and rotation; R1, P1, P2, Q and the left maps unchanged.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# End-to-end tests of `firebot calib stereo|imu|cam-imu` on short simulated
+# End-to-end tests of `firebot calib stereo|imu|cam-imu|rows` on short simulated
 # calibration recordings (calib-board, calib-imu-static, calib-six-position,
 # calib-rotation): outputs against the simulator's truth, and what each
 # command refuses. Its own script (and CTest entry, with its own timeout)
@@ -73,6 +73,19 @@ python3 -c "import json,sys; d=json.load(open(sys.argv[1])); d['vibration_deg']=
 expect_ok "simulate calib-rotation about the vertical only" "$firebot" simulate --preset calib-rotation --frames 120 --config "$work/rot.json" --out "$work/yaw" --quiet
 expect_error "calib cam-imu: rotation about one axis is refused" "rotation about one axis only" "$firebot" calib cam-imu --dataset "$work/yaw" --out "$work/x" --quiet
 expect_error "calib cam-imu: a bad --translation" "expected x,y,z" "$firebot" calib cam-imu --dataset "$work/rot" --translation 1,2 --out "$work/x" --quiet
+
+# firebot calib rows: a garage drive whose sensor.yaml carries the error of
+# configs/sim/calibration-error.json; the corrected files then fit.
+echo '{"calibration_error_left": [-0.008, 0, 0, 0, 0], "calibration_error_right": [0.024, -0.008, 0, 0, 0]}' >"$work/rows_error.json"
+expect_ok "simulate garage-hot with a calibration error" "$firebot" simulate --preset garage-hot --frames 30 --config "$work/rows_error.json" --out "$work/rows" --quiet
+expect_ok "calib rows on it" "$firebot" calib rows --dataset "$work/rows" --out "$work/rows_cal" --frames 10 --quiet
+json_check "$work/rows_cal/rows.json" "d['applied'] and -0.045 < d['right_camera']['delta_k1'] < -0.02 and d['median_abs_row_difference_px']['after'] < 0.5 * d['median_abs_row_difference_px']['before']" \
+  && pass "calib rows: the lenses' k1 difference found, the rows brought together" || fail "calib rows: $(head -c 600 "$work/rows_cal/rows.json")"
+cp -rs "$work/rows" "$work/rows_fixed" && for c in cam0 cam1; do rm "$work/rows_fixed/mav0/$c/sensor.yaml" && cp "$work/rows_cal/$c/sensor.yaml" "$work/rows_fixed/mav0/$c/"; done
+expect_ok "calib rows on the corrected files" "$firebot" calib rows --dataset "$work/rows_fixed" --out "$work/rows_again" --frames 10 --quiet
+json_check "$work/rows_again/rows.json" "not d['applied'] and d['median_abs_row_difference_px']['before'] < 0.3" \
+  && pass "calib rows: the corrected sensor.yaml files fit" || fail "calib rows again: $(head -c 600 "$work/rows_again/rows.json")"
+expect_error "calib rows: a recording without a calibration" "no stereo calibration" "$firebot" calib rows --dataset "$work/board" --out "$work/x" --quiet
 
 echo "$passes passed, $failures failed"
 [[ $failures -eq 0 ]]

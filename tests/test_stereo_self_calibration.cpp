@@ -28,6 +28,7 @@ StereoCalibration true_rig() {
     c->distortion = {-0.26, 0.075, 0.0, 0.0, 0.0};
   }
   rig.T = cv::Vec3d(-0.1, 0.0, 0.0);
+  rig.right.T_BS(0, 3) = 0.1;  // body = left camera, so R and T follow from the T_BS too
   return rig;
 }
 
@@ -172,6 +173,17 @@ TEST_CASE("self-calibration: the lens errors of configs/sim/calibration-error.js
   CHECK(std::abs(s.correction.roll_rad) < 1e-3);
   CHECK(s.largest_shift_px > 1.0);
 
+  // The corrected calibration file: a rectification built from it (as any
+  // tool would) meets the rows without the correction's maps.
+  StereoCalibration fixed = written;
+  fixed.right = corrected_right_camera(written.right, s.correction);
+  const Rectification fixed_rect = build_rectification(fixed, 0.0);
+  const Matches through_fixed = matches_through(truth, fixed, fixed_rect);
+  const StereoSelfCalibration again = fit_right_camera_correction(through_fixed.samples, fixed, fixed_rect, {});
+  INFO("again: " << again.to_json(true).dump());
+  CHECK_FALSE(again.applied);
+  CHECK(again.median_abs_before_px < 0.1);
+
   // The correction's columns: depths from the disparities lose their bias.
   std::vector<double> written_u;
   for (const auto& sample : m.samples) written_u.push_back(sample.right_u);
@@ -228,6 +240,15 @@ TEST_CASE("self-calibration: a right camera pitched by 0.2 deg shows as fy * tan
   REQUIRE(s.applied);
   CHECK(std::abs(s.correction.pitch_rad) == Approx(angle).margin(0.05 * angle));
   CHECK(s.median_abs_after_px < 0.05);
+  // Written back into T_BS, the rotation too leaves a calibration that fits.
+  StereoCalibration fixed = written;
+  fixed.right = corrected_right_camera(written.right, s.correction);
+  fixed = stereo_from_euroc(fixed.left, fixed.right);
+  const Rectification fixed_rect = build_rectification(fixed, 0.0);
+  const StereoSelfCalibration again =
+      fit_right_camera_correction(matches_through(turned, fixed, fixed_rect).samples, fixed, fixed_rect, {});
+  INFO("again: " << again.to_json(true).dump());
+  CHECK(again.median_abs_before_px < 0.05);
 }
 
 TEST_CASE("self-calibration: a right camera knocked by 3 deg is not corrected but left to a new calibration",
