@@ -97,9 +97,12 @@ double largest_shift_px(const StereoCalibration& calibration, const Rectificatio
   return largest;
 }
 
-double median_abs(std::vector<double> values) {
+// Of the finite values (a sample the corrected lens cannot map is NaN).
+double median_abs(const std::vector<double>& all) {
+  std::vector<double> values;
+  for (double v : all)
+    if (std::isfinite(v)) values.push_back(std::abs(v));
   if (values.empty()) return 0.0;
-  for (double& v : values) v = std::abs(v);
   const auto mid = values.begin() + static_cast<long>(values.size() / 2);
   std::nth_element(values.begin(), mid, values.end());
   return *mid;
@@ -146,22 +149,31 @@ Fit gauss_newton(const std::vector<cv::Point2d>& raw, const std::vector<double>&
       for (std::size_t i = 0; i < m; ++i)
         J(static_cast<Eigen::Index>(i), k) = (rk[i] - r0[i]) / steps[static_cast<std::size_t>(k)];
     }
+    // Samples the lens model cannot map (far off axis) are left out.
+    std::vector<char> usable(m, 0);
+    std::size_t used = 0;
     Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
     Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
     for (std::size_t i = 0; i < m; ++i) {
       if (!std::isfinite(r0[i]) || !J.row(static_cast<Eigen::Index>(i)).allFinite()) continue;
+      usable[i] = 1;
+      ++used;
       const double w = std::abs(r0[i]) <= kHuberPx ? 1.0 : kHuberPx / std::abs(r0[i]);
       const auto Ji = J.row(static_cast<Eigen::Index>(i));
       H.noalias() += w * Ji.transpose() * Ji;
       g.noalias() += w * Ji.transpose() * r0[i];
     }
+    if (used < static_cast<std::size_t>(4 * n)) return fit;
     H.diagonal() *= 1.0 + 1e-9;
     const Eigen::VectorXd delta = H.ldlt().solve(-g);
     if (!delta.allFinite()) return fit;
     x += delta;
     // Converged when the step moves the rows by a thousandth of a pixel
     // (RMS). Huber's reweighting converges linearly: ~20 steps from 4 px.
-    const double moved = std::sqrt((J * delta).squaredNorm() / static_cast<double>(m));
+    double moved_sq = 0.0;
+    for (std::size_t i = 0; i < m; ++i)
+      if (usable[i]) moved_sq += std::pow(J.row(static_cast<Eigen::Index>(i)).dot(delta), 2);
+    const double moved = std::sqrt(moved_sq / static_cast<double>(used));
     if (moved < 1e-3) {
       fit.converged = true;
       break;
