@@ -69,11 +69,8 @@ int run(const CalibRowsArgs& args) {
   if (!args.quiet) {
     std::printf("calib rows: %zu pairs, %zu stereo matches, median |row difference| %.2f px -> %.2f px\n",
                 result.frames, result.matches, result.median_abs_before_px, result.median_abs_after_px);
-    const slam::RightCameraCorrection& c = result.correction;
     std::printf("calib rows: %s: %s\n", result.applied ? "corrected" : "not corrected", result.reason.c_str());
-    if (result.applied)
-      std::printf("calib rows: right camera k1 %+.4f, k2 %+.4f, pitch %+.3f deg, roll %+.3f deg\n", c.delta_k1,
-                  c.delta_k2, c.pitch_rad * 57.29577951308232, c.roll_rad * 57.29577951308232);
+    if (result.applied) std::printf("calib rows: right camera %s\n", result.correction.text().c_str());
     std::printf("calib rows: wrote %s/cam0|cam1/sensor.yaml, rows.json\n", args.out.c_str());
   }
   return 0;

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <future>
 #include <iostream>
 #include <optional>
@@ -307,14 +306,9 @@ std::unique_ptr<ImuFusion> open_imu(const ImuParams& params, const AslDataset& d
 }
 
 std::string describe(const StereoSelfCalibration& s) {
-  const RightCameraCorrection& c = s.correction;
-  char text[400];
-  std::snprintf(text, sizeof text,
-                "the stereo calibration does not fit these cameras: %s. Corrected the right camera for this run "
-                "(distortion k1 %+.4f, k2 %+.4f, pitch %+.3f deg, roll %+.3f deg; slam.json \"self_calibration\"). "
-                "Recalibrate (firebot calib stereo) for a calibration that fits.",
-                s.reason.c_str(), c.delta_k1, c.delta_k2, c.pitch_rad * 57.29577951308232, c.roll_rad * 57.29577951308232);
-  return text;
+  return "the stereo calibration does not fit these cameras: " + s.reason +
+         ". Corrected the right camera for this run (distortion " + s.correction.text() +
+         "; slam.json \"self_calibration\"). Recalibrate (firebot calib stereo) for a calibration that fits.";
 }
 
 }  // namespace

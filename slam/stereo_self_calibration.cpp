@@ -42,12 +42,18 @@ CameraModel corrected_lens(const CameraModel& camera, const RightCameraCorrectio
   return lens;
 }
 
-cv::Matx33d corrected_rotation(const Rectification& rect, const RightCameraCorrection& c) {
+// The correction's rotation dR: a ray v' of the corrected camera is the
+// written camera's v = dR v'.
+cv::Matx33d correction_rotation(const RightCameraCorrection& c) {
   const Eigen::Matrix3d dR = exp_so3(Eigen::Vector3d(c.pitch_rad, 0.0, c.roll_rad));
   cv::Matx33d d;
   for (int r = 0; r < 3; ++r)
     for (int k = 0; k < 3; ++k) d(r, k) = dR(r, k);
-  return rect.R2 * d;
+  return d;
+}
+
+cv::Matx33d corrected_rotation(const Rectification& rect, const RightCameraCorrection& c) {
+  return rect.R2 * correction_rotation(c);
 }
 
 // The raw right-camera pixels the rectification took each sample's right
@@ -193,12 +199,6 @@ std::string format(const char* pattern, double a, double b) {
 
 }  // namespace
 
-std::vector<double> corrected_right_rows(const std::vector<StereoMatchSample>& samples,
-                                         const StereoCalibration& calibration, const Rectification& rect,
-                                         const RightCameraCorrection& correction) {
-  return rows_from_raw(raw_right_pixels(samples, calibration, rect), calibration, rect, correction);
-}
-
 StereoSelfCalibration fit_right_camera_correction(const std::vector<StereoMatchSample>& samples_in,
                                                   const StereoCalibration& calibration, const Rectification& rect,
                                                   const StereoSelfCalibrationParams& params) {
@@ -305,16 +305,8 @@ StereoSelfCalibration self_calibrate(const AslDataset& dataset, const std::vecto
 
 CameraModel corrected_right_camera(const CameraModel& right, const RightCameraCorrection& correction) {
   CameraModel camera = corrected_lens(right, correction);
-  // The corrected camera's rays v' are the written camera's v = dR v'
-  // (corrected_rotation), so its orientation in the body is R_BS * dR.
-  const Eigen::Matrix3d dR = exp_so3(Eigen::Vector3d(correction.pitch_rad, 0.0, correction.roll_rad));
-  cv::Matx33d R;
-  for (int r = 0; r < 3; ++r)
-    for (int k = 0; k < 3; ++k) {
-      double sum = 0.0;
-      for (int m = 0; m < 3; ++m) sum += right.T_BS(r, m) * dR(m, k);
-      R(r, k) = sum;
-    }
+  // Rays v = dR v' (correction_rotation): the orientation in the body is R_BS * dR.
+  const cv::Matx33d R = right.T_BS.get_minor<3, 3>(0, 0) * correction_rotation(correction);
   for (int r = 0; r < 3; ++r)
     for (int k = 0; k < 3; ++k) camera.T_BS(r, k) = R(r, k);
   return camera;
@@ -327,6 +319,13 @@ Rectification corrected_rectification(const StereoCalibration& calibration, cons
   init_undistort_rectify_map(corrected_lens(calibration.right, correction), out.R2, out.P2, out.size, CV_16SC2,
                              out.map1_right, out.map2_right);
   cv::convertMaps(out.map1_right, out.map2_right, out.mask_x_right, out.mask_y_right, CV_32FC1);
+  return out;
+}
+
+std::string RightCameraCorrection::text() const {
+  char out[160];
+  std::snprintf(out, sizeof out, "k1 %+.4f, k2 %+.4f, pitch %+.3f deg, roll %+.3f deg", delta_k1, delta_k2,
+                pitch_rad * kRadToDeg, roll_rad * kRadToDeg);
   return out;
 }
 

@@ -52,6 +52,8 @@ struct StereoMatchSample {
 struct RightCameraCorrection {
   double delta_k1 = 0, delta_k2 = 0;   // added to the right lens's first two coefficients
   double pitch_rad = 0, roll_rad = 0;  // the right camera's rays rotated about its x / z axis
+  // "k1 +0.0000, k2 +0.0000, pitch +0.000 deg, roll +0.000 deg", for the console.
+  std::string text() const;
 };
 
 struct StereoSelfCalibrationParams {
@@ -76,11 +78,6 @@ struct StereoSelfCalibration {
   //  "largest_shift_px", "right_camera": {"delta_k1", "delta_k2", "pitch_deg", "roll_deg"}}
   Json to_json(bool enabled) const;
 };
-
-// The right camera's rectified row of each sample after the correction.
-std::vector<double> corrected_right_rows(const std::vector<StereoMatchSample>& samples,
-                                         const StereoCalibration& calibration, const Rectification& rect,
-                                         const RightCameraCorrection& correction);
 
 // The fit and the decision (`frames` is reported only). Never throws on
 // odd samples: too few, or a fit that does not converge, leaves it unapplied

@@ -101,11 +101,9 @@ std::vector<double> right_columns_after(const Matches& m, const StereoCalibratio
                                                   (s.right_v - rect.P2(1, 2)) / rect.P2(1, 1), 1.0);
     rays.emplace_back(ray[0], ray[1], ray[2]);
   }
-  CameraModel lens = written.right;
-  lens.distortion[0] += c.delta_k1;
-  lens.distortion[1] += c.delta_k2;
-  const std::vector<cv::Point2d> rectified =
-      undistort_points(lens, project_points(written.right, rays), corrected.R2, corrected.P2);
+  const std::vector<cv::Point2d> rectified = undistort_points(corrected_right_camera(written.right, c),
+                                                              project_points(written.right, rays), corrected.R2,
+                                                              corrected.P2);
   std::vector<double> u;
   for (const auto& p : rectified) u.push_back(p.x);
   return u;
