@@ -122,7 +122,7 @@ set_tests_properties("slurm: local cluster runs arrays and dependencies" "slurm:
 add_test(NAME "view: operator view in headless chromium"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web/view_browser_test.sh $<TARGET_FILE:firebot> ${PROJECT_SOURCE_DIR})
 set_tests_properties("view: operator view in headless chromium" PROPERTIES COST 20 LABELS long TIMEOUT 600 RUN_SERIAL TRUE
-                     SKIP_RETURN_CODE 77 ENVIRONMENT VIEW_MAX_LOAD_MS=10000)
+                     SKIP_RETURN_CODE 77 ENVIRONMENT "VIEW_MAX_LOAD_MS=10000;VIEW_MAX_LATENCY_MS=1000")
 
 # The page's parsers and point-cloud bookkeeping under node's test runner
 # (no browser); skipped without node or web/node_modules.
