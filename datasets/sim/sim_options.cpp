@@ -220,6 +220,14 @@ SimOptions preset_options(const std::string& preset) {
               : o.heat == HeatLevel::Warm ? Drive::ClockwiseReverseExit
                                           : Drive::ReverseExit;
     o.frames = 0;
+    // A rig's calibration never fits exactly: the written lenses differ
+    // from the rendered ones by what a board calibration leaves (the thesis
+    // measured 1.09 px RMS on its boards, sec. 4.1.3), which rectifies to
+    // row offsets of 0.8 px median and up to 2 px at the image's top and
+    // bottom. The benchmark's rates and the SLAM must be read with it;
+    // configs/sim/exact-calibration.json writes the rendered lenses.
+    o.calibration_error_left = {-0.008, 0.0, 0.0, 0.0, 0.0};
+    o.calibration_error_right = {0.024, -0.008, 0.0, 0.0, 0.0};
   } else if (preset == "calib-rotation") {
     // The recording `firebot calib cam-imu` needs (thesis sec. 4.1.5): the
     // rig held at one place in the warm garage, facing the central car, a
