@@ -1,7 +1,8 @@
 // `firebot simulate`: writes a simulated thermal stereo-inertial garage
-// sequence (ASL layout, exact calibration and ground truth, scene.json).
+// sequence (ASL layout, calibration as written by the rig, ground truth, scene.json).
 
 #include <chrono>
+#include <filesystem>
 #include <iostream>
 
 #include "apps/commands.h"
@@ -22,7 +23,52 @@ struct SimulateArgs {
   long long seed = -1;   // -1: the preset's (or the config's)
   int frames = -1;       // -1: the preset's (or the config's)
   bool quiet = false;
+  bool reuse = false;
 };
+
+namespace fs = std::filesystem;
+
+// The option names whose values differ between two scene.json "options"
+// objects (a key present in only one counts as different).
+std::string differing_options(const Json& old_options, const Json& new_options) {
+  std::string names;
+  auto add = [&names](const std::string& key) { names += (names.empty() ? "" : ", ") + key; };
+  for (const auto& [key, value] : new_options.items())
+    if (!old_options.contains(key) || old_options[key] != value) add(key);
+  for (const auto& [key, value] : old_options.items())
+    if (!new_options.contains(key)) add(key);
+  return names;
+}
+
+// --reuse: true when `out` already holds this simulation (a complete one:
+// scene.json is written last, with the same options). A folder that holds
+// another simulation is cleared first, so no file of the old one (a longer
+// drive's images, truth/ of a calibration error) survives; a folder that
+// firebot simulate did not write is never cleared.
+bool reuse_or_clear(const fs::path& out, const Json& new_options, bool quiet) {
+  const fs::path scene_file = out / "scene.json";
+  if (!fs::exists(scene_file)) return false;
+  Json old;
+  try {
+    old = read_json_file(scene_file.string());
+  } catch (const std::exception&) {
+    old = Json();
+  }
+  if (!old.is_object() || old.value("generator", std::string()) != "firebot simulate") {
+    if (!quiet) std::cout << "simulate: " << scene_file.string() << " was not written by firebot simulate; writing over it\n";
+    return false;
+  }
+  const Json old_options = old.value("options", Json::object());
+  if (old_options == new_options) {
+    if (!quiet) std::cout << "simulate: " << out.string() << " already holds this simulation; kept (--reuse)\n";
+    return true;
+  }
+  if (!quiet)
+    std::cout << "simulate: " << out.string() << " holds another simulation (options differ: "
+              << differing_options(old_options, new_options) << "); writing it again\n";
+  for (const char* name : {"mav0", "truth", "scene.json", "groundtruth.tum", "truth.json"}) fs::remove_all(out / name);
+  return false;
+}
 
 // Runs `write(progress)` with done/total, rate and ETA on a terminal
 // (silent in logs and with --quiet); returns the seconds it took.
@@ -87,6 +133,7 @@ int run(const SimulateArgs& args) {
   if (sim::is_imu_calibration_preset(args.preset)) return run_imu_calibration(args, overrides);
   const sim::SimOptions options = sim::resolve_options(args.preset, overrides);
   const sim::Simulator simulator(options);
+  if (args.reuse && reuse_or_clear(args.out, simulator.scene_json()["options"], args.quiet)) return 0;
   const double seconds = write_with_progress(
       "simulate", static_cast<std::size_t>(simulator.frame_count()), args.quiet, [&](const auto& advance) {
         simulator.write(args.out, [&](int done, int) { advance(static_cast<std::size_t>(done)); });
@@ -110,6 +157,9 @@ void add_simulate_command(CLI::App& app, Action& action) {
   cmd->add_option("--seed", args->seed, "Seed of every random choice")->check(CLI::NonNegativeNumber);
   cmd->add_option("--frames", args->frames, "Number of stereo pairs (0 = the whole drive)")->check(CLI::NonNegativeNumber);
   cmd->add_flag("--quiet", args->quiet, "No progress and no summary line");
+  cmd->add_flag("--reuse", args->reuse,
+                "Keep --out when it already holds this simulation (scene.json's options equal); otherwise clear "
+                "the old simulation there and write it again (garage presets)");
   cmd->callback([&action, args] { action = [args] { return run(*args); }; });
 }
 

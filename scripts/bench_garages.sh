@@ -17,9 +17,7 @@ echo '{"depth_every": 5}' >data/garages/sim-depth5.json
 runs=()
 for heat in cold warm hot; do
   seq=data/garages/garage-$heat-$frames
-  if [[ ! -d $seq/mav0 ]]; then
-    "$firebot" simulate --preset garage-$heat --frames "$frames" --config data/garages/sim-depth5.json --out "$seq" --quiet
-  fi
+  "$firebot" simulate --preset garage-$heat --frames "$frames" --config data/garages/sim-depth5.json --out "$seq" --quiet --reuse
   "$firebot" bench --dataset "$seq" --stride "$stride" --jobs "$jobs" --out "$out/bench-$heat.json"
   runs+=("$out/bench-$heat.json")
 done

@@ -15,7 +15,7 @@ out=${3:-out/loops_table}
 pipelines=${PIPELINES:-"SURF-BRIEF ORB ORB-BRIEF SURF-FREAK SURF SIFT"}
 mkdir -p "$out" data
 for preset in "$train" "$test"; do
-  [[ -d data/$preset/mav0 ]] || "$firebot" simulate --preset "$preset" --out "data/$preset"
+  "$firebot" simulate --preset "$preset" --out "data/$preset" --reuse
 done
 for p in $pipelines; do
   voc=$out/$train-$p.voc

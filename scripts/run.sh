@@ -19,11 +19,10 @@ jobs=${JOBS:-1}
 data=data/garage-hot-$frames
 out=out/garage-hot-$frames
 
-if [[ ! -d "$data/mav0" ]]; then
-  mkdir -p data
-  echo '{"depth_every": 5}' >data/sim-depth5.json
-  "$firebot" simulate --preset garage-hot --frames "$frames" --config data/sim-depth5.json --out "$data"
-fi
+# --reuse: simulated once, again only when the simulator's options changed.
+mkdir -p data
+echo '{"depth_every": 5}' >data/sim-depth5.json
+"$firebot" simulate --preset garage-hot --frames "$frames" --config data/sim-depth5.json --out "$data" --reuse
 "$firebot" agc --dataset "$data" --out "$out/agc"
 "$firebot" bench --dataset "$data" --jobs "$jobs" --out "$out/bench.json"
 # `firebot slam` evaluates its trajectory itself when the dataset has ground

@@ -21,7 +21,8 @@
 # with the thesis's averages over whole runs.
 # Needs a built tree (scripts/setup.sh; FIREBOT=path/to/firebot to choose)
 # and python3 (to list the tables' rows). Sequences are cached in
-# data/realism/ by preset and length: delete them after changing the simulator.
+# data/realism/ by preset and length, and simulated again when the
+# simulator's options change (`firebot simulate --reuse`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 firebot=${FIREBOT:-build/release/firebot}
@@ -38,9 +39,7 @@ if [[ -n ${SIM_CONFIG:-} ]]; then
 fi
 for heat in cold warm hot; do
   seq=data/realism/garage-$heat-$frames$tag
-  if [[ ! -d $seq/mav0 ]]; then
-    "$firebot" simulate --preset garage-$heat --frames "$frames" "${sim_config[@]}" --out "$seq" --quiet
-  fi
+  "$firebot" simulate --preset garage-$heat --frames "$frames" "${sim_config[@]}" --out "$seq" --quiet --reuse
   sequences+=(--dataset "$seq")
 done
 "$firebot" keypoints --quiet --stride "$stride" --json out/sim_realism${tag}_keypoints.json "${sequences[@]}" \

@@ -55,13 +55,13 @@ echo '{"depth_every": 5}' >data/garages/sim-depth5.json
 declare -A sequence
 for preset in $presets; do
   seq=data/garages/$preset-$frames
+  seq_frames=$frames
   if [[ ! -d $seq/mav0 && $frames != 0 && -d data/garages/$preset-0/mav0 ]]; then
     seq=data/garages/$preset-0  # the whole drive is there: run its first FRAMES pairs
+    seq_frames=0
   fi
-  if [[ ! -d $seq/mav0 ]]; then
-    echo "slam_garages: simulating $preset into $seq"
-    "$firebot" simulate --preset "$preset" --frames "$frames" --config data/garages/sim-depth5.json --out "$seq" --quiet
-  fi
+  # --reuse: simulated again only when missing or the simulator's options changed.
+  "$firebot" simulate --preset "$preset" --frames "$seq_frames" --config data/garages/sim-depth5.json --out "$seq" --quiet --reuse
   sequence[$preset]=$seq
 done
 

@@ -113,6 +113,16 @@ expect_error "calib needs exactly one source" "exactly one" "$firebot" calib --o
 expect_ok "simulate tiny, 12 pairs" "$firebot" simulate --preset tiny --frames 12 --out "$work/sim" --quiet
 expect_ok "agc on the simulated sequence" "$firebot" agc --dataset "$work/sim" --out "$work/agc_sim" --quiet --no-images
 json_check "$work/agc_sim/agc.json" "len(d['frames'])==12 and d['completed']" && pass "simulated sequence loads" || fail "simulated sequence loads"
+# --reuse keeps a folder that holds the same simulation, and rewrites one
+# that holds another (no image of the longer drive left over).
+cp -r "$work/sim" "$work/sim_reuse"
+stamp=$(stat -c %Y "$work/sim_reuse/mav0/cam0/data.csv")
+expect_ok "simulate --reuse, same options" "$firebot" simulate --preset tiny --frames 12 --out "$work/sim_reuse" --reuse
+grep -q "already holds this simulation" "$work/out" && [[ $(stat -c %Y "$work/sim_reuse/mav0/cam0/data.csv") == "$stamp" ]] \
+  && pass "simulate --reuse keeps an identical simulation" || fail "simulate --reuse same: $(cat "$work/out")"
+expect_ok "simulate --reuse, other options" "$firebot" simulate --preset tiny --frames 5 --out "$work/sim_reuse" --reuse
+grep -q "options differ: frames" "$work/out" && [[ $(ls "$work/sim_reuse/mav0/cam0/data" | wc -l) == 5 ]] \
+  && pass "simulate --reuse rewrites another simulation" || fail "simulate --reuse other: $(cat "$work/out"); $(ls "$work/sim_reuse/mav0/cam0/data" | wc -l) images"
 # firebot doctor: all well on a good sequence; a sequence with three problems lists all three.
 expect_ok "doctor on the simulated sequence" "$firebot" doctor --out "$work/doctor_out" --dataset "$work/sim"
 grep -q "doctor: all is well" "$work/out" && grep -q "ok    12 pairs, 16-bit" "$work/out" && grep -q "brief_pattern_v1.txt" "$work/out" \
