@@ -182,6 +182,40 @@ TEST_CASE("sim sensor: the right camera differs by the configured gain", "[sim_s
   CHECK(cv::countNonZero(same.render(0, 2) != other.render(0, 2)) == 0);
 }
 
+TEST_CASE("sim sensor: correlated noise has the configured std and a Gaussian autocorrelation", "[sim_sensor]") {
+  // Without the white noise, the difference of a frame with and without the
+  // option is the correlated field (plus the 14-bit rounding, 1.15 counts
+  // std). Gaussian-filtered white noise of filter sigma s correlates as
+  // exp(-d^2 / (4 s^2)): at s = 1.5 px, 0.895 at 1 px and 0.169 at 4 px.
+  Json overrides{{"frames", 3}, {"temporal_noise_counts", 0.0}};
+  const Simulator plain(tiny_with(overrides));
+  overrides["correlated_noise_counts"] = 40.0;
+  overrides["correlated_noise_px"] = 1.5;
+  const Simulator noisy(tiny_with(overrides));
+  const cv::Mat d = as_float(noisy.render(0, 1)) - as_float(plain.render(0, 1));
+  cv::Scalar mean, std;
+  cv::meanStdDev(d, mean, std);
+  CHECK(std::abs(mean[0]) < 2.0);
+  CHECK(std[0] == Approx(40.0).epsilon(0.1));
+  auto correlation_at = [&d, &mean](int lag) {
+    double sxy = 0, sxx = 0;
+    for (int y = 0; y < d.rows; ++y)
+      for (int x = 0; x + lag < d.cols; ++x) {
+        const double a = d.at<float>(y, x) - mean[0], b = d.at<float>(y, x + lag) - mean[0];
+        sxy += a * b;
+        sxx += a * a;
+      }
+    return sxy / sxx;
+  };
+  CHECK(correlation_at(1) == Approx(0.895).margin(0.03));
+  CHECK(correlation_at(4) == Approx(0.169).margin(0.05));
+  // New noise every frame, the other camera its own.
+  const cv::Mat next = as_float(noisy.render(0, 2)) - as_float(plain.render(0, 2));
+  const cv::Mat right = as_float(noisy.render(1, 1)) - as_float(plain.render(1, 1));
+  CHECK(cv::norm(next - d) > 0.5 * cv::norm(d));
+  CHECK(cv::norm(right - d) > 0.5 * cv::norm(d));
+}
+
 TEST_CASE("sim sensor: dead pixels stay dead in every frame", "[sim_sensor]") {
   const Simulator sim(tiny_with(Json{{"frames", 20}, {"dead_pixels", 12}}));
   for (int cam = 0; cam < 2; ++cam) {
@@ -198,7 +232,7 @@ TEST_CASE("sim sensor: dead pixels stay dead in every frame", "[sim_sensor]") {
 
 TEST_CASE("sim sensor: every effect on, any thread count gives the same bytes", "[sim_sensor]") {
   // Smear (a turning frame of the cold drive), drifts, gains, dead pixels all at their defaults.
-  Json overrides{{"frames", 800}, {"threads", 1}};
+  Json overrides{{"frames", 800}, {"threads", 1}, {"correlated_noise_counts", 20.0}};
   const Simulator one(resolve_options("garage-cold", overrides));
   overrides["threads"] = 2;
   const Simulator two(resolve_options("garage-cold", overrides));

@@ -79,6 +79,8 @@ const std::map<std::string, Bounds>& option_bounds() {
       {"counts_per_c", {1.0, 2000.0, "16-bit counts per degC"}},
       {"optics_blur_px", {0.0, 2.0, "sigma of the optics' Gaussian point spread function [px]; 0 = sharp"}},
       {"temporal_noise_counts", {0.0, 5000.0, "temporal noise std [counts]"}},
+      {"correlated_noise_counts", {0.0, 5000.0, "spatially correlated temporal noise std [counts], on top of the white; 0 = off"}},
+      {"correlated_noise_px", {0.3, 8.0, "sigma of the Gaussian filter that correlates it [px]"}},
       {"fpn_row_counts", {0.0, 5000.0, "row fixed-pattern noise std [counts]"}},
       {"fpn_col_counts", {0.0, 5000.0, "column fixed-pattern noise std [counts]"}},
       {"fpn_drift_period_s", {1.0, 1.0e5, "period of the fixed-pattern drift [s]"}},
@@ -292,6 +294,8 @@ Json to_json(const SimOptions& o) {
               {"counts_per_c", o.counts_per_c},
               {"optics_blur_px", o.optics_blur_px},
               {"temporal_noise_counts", o.temporal_noise_counts},
+              {"correlated_noise_counts", o.correlated_noise_counts},
+              {"correlated_noise_px", o.correlated_noise_px},
               {"fpn_row_counts", o.fpn_row_counts},
               {"fpn_col_counts", o.fpn_col_counts},
               {"fpn_drift_period_s", o.fpn_drift_period_s},
@@ -377,6 +381,8 @@ SimOptions resolve_options(const std::string& preset, const Json& overrides) {
   o.counts_per_c = j["counts_per_c"].get<double>();
   o.optics_blur_px = j["optics_blur_px"].get<double>();
   o.temporal_noise_counts = j["temporal_noise_counts"].get<double>();
+  o.correlated_noise_counts = j["correlated_noise_counts"].get<double>();
+  o.correlated_noise_px = j["correlated_noise_px"].get<double>();
   o.fpn_row_counts = j["fpn_row_counts"].get<double>();
   o.fpn_col_counts = j["fpn_col_counts"].get<double>();
   o.fpn_drift_period_s = j["fpn_drift_period_s"].get<double>();

@@ -114,6 +114,15 @@ struct SimOptions {
   //   heat much faster than in the thesis (open: sharper heated structure).
   double optics_blur_px = 0.5;
   double temporal_noise_counts = 7.0;
+  // Temporal noise with spatial structure, on top of the white noise above:
+  // cameras filter their output (a Boson's spatial denoise, the readout's
+  // crosstalk), which leaves noise in blotches of a few pixels that a
+  // descriptor's smoothed samples do not average away. Gaussian-filtered
+  // white noise: std `correlated_noise_counts`, filter sigma
+  // `correlated_noise_px` (its autocorrelation falls as exp(-d^2 / (4 s^2))).
+  // Off by default (an experiment of issue 14; README "Simulator").
+  double correlated_noise_counts = 0.0;
+  double correlated_noise_px = 1.5;
   double fpn_row_counts = 6.0;
   double fpn_col_counts = 5.0;
   double fpn_drift_period_s = 120.0;

@@ -9,6 +9,8 @@
 #include <limits>
 #include <thread>
 
+#include <opencv2/imgproc.hpp>
+
 #include "core/cpu_features.h"
 #include "core/error.h"
 #include "datasets/png_writer.h"
@@ -498,7 +500,32 @@ void Simulator::blur_band(int camera, const cv::Mat& in, cv::Mat& out, int band)
   }
 }
 
-void Simulator::sensor_band(int camera, const SensorState& s, const cv::Mat& counts, cv::Mat& out, int band) const {
+void Simulator::correlated_noise(int camera, int frame, cv::Mat& noise) const {
+  const SimOptions& o = options_;
+  if (o.correlated_noise_counts <= 0.0) {
+    noise.release();
+    return;
+  }
+  const std::uint64_t key =
+      hash_key(o.seed, static_cast<std::uint64_t>(frame), static_cast<std::uint64_t>(camera), 0x7f);
+  thread_local cv::Mat white_buffer;
+  cv::Mat& white_noise = white_buffer;
+  white_noise.create(o.height, o.width, CV_32FC1);
+  auto* white = white_noise.ptr<float>();
+  const std::size_t n = static_cast<std::size_t>(o.width) * static_cast<std::size_t>(o.height);
+  for (std::size_t i = 0; i < n; ++i) white[i] = fast_normal_from_hash(mix64(key + i));
+  // Filtered white noise of unit variance has variance sum(g_i g_j)^2 =
+  // (sum g^2)^2 for the separable kernel g, so that scale restores the std.
+  const double sigma = o.correlated_noise_px;
+  const int radius = static_cast<int>(std::ceil(3.0 * sigma));
+  const cv::Mat g = cv::getGaussianKernel(2 * radius + 1, sigma, CV_32F);
+  const double energy = g.dot(g);
+  cv::sepFilter2D(white_noise, noise, CV_32F, g, g, cv::Point(-1, -1), 0.0, cv::BORDER_REFLECT_101);
+  noise *= o.correlated_noise_counts / energy;
+}
+
+void Simulator::sensor_band(int camera, const SensorState& s, const cv::Mat& counts, const cv::Mat& correlated,
+                            cv::Mat& out, int band) const {
   const SimOptions& o = options_;
   const std::vector<float>& psf = psf_[camera];
   const int radius = static_cast<int>(psf.size() / 2);
@@ -525,6 +552,7 @@ void Simulator::sensor_band(int camera, const SensorState& s, const cv::Mat& cou
       value += row + s.column[static_cast<std::size_t>(x)] - vignetting_[camera][i];
       if (s.pixel_drift > 0.0f) value += s.pixel_drift * drift_pattern_[s.drift_shift + i];
       value += noise * fast_normal_from_hash(mix64(s.noise_key + i));  // SplitMix64 of a counter
+      if (!correlated.empty()) value += correlated.ptr<float>()[i];
       // 14-bit data shifted to 16 bits (sec. 4.1).
       const auto c14 = static_cast<int>(std::clamp(value * 0.25f + 0.5f, 0.0f, 16383.5f));  // rounded, >= 0
       dst[x] = static_cast<std::uint16_t>(c14 * 4);
@@ -569,8 +597,11 @@ cv::Mat Simulator::render(int camera, int frame, Shading shading) const {
     });
   }
   const SensorState sensor = sensor_state(camera, frame);
+  thread_local cv::Mat correlated_buffer;
+  cv::Mat& correlated = correlated_buffer;
+  correlated_noise(camera, frame, correlated);
   cv::Mat out(o.height, o.width, CV_16UC1);
-  parallel_for(bands, o.threads, [&](int band) { sensor_band(camera, sensor, blurred, out, band); });
+  parallel_for(bands, o.threads, [&](int band) { sensor_band(camera, sensor, blurred, correlated, out, band); });
   return out;
 }
 

@@ -166,7 +166,10 @@ class Simulator {
   // Where what each pixel (every kMotionGrid px) saw over the time
   // constant's span is in the frame now, relative to it (sim_sensor.h).
   cv::Mat motion_field(const FrameView& view) const;
-  void sensor_band(int camera, const SensorState& sensor, const cv::Mat& counts, cv::Mat& out, int band) const;
+  void sensor_band(int camera, const SensorState& sensor, const cv::Mat& counts, const cv::Mat& correlated_noise,
+                   cv::Mat& out, int band) const;
+  // This frame's spatially correlated noise [counts] (empty when off).
+  void correlated_noise(int camera, int frame, cv::Mat& noise) const;
   // The objects (as Scene::cast() takes them) that rays of 16 x 16 tile
   // `tile_index` can hit, from the projections of the frame's objects.
   void tile_candidates(int camera, const std::vector<Scene::Projection>& objects, int tile_index,
