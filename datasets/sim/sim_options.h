@@ -39,8 +39,9 @@ struct SimOptions {
   // towards the edges, as the thesis's rectified pairs did (sec. 5.2.1:
   // 1.09 px RMS row difference on the boards, more at the top). The true
   // calibration then goes to truth/cam0_sensor.yaml and truth/cam1_sensor.yaml.
-  // Off (zeros) by default: the bench's ground-truth precision and the
-  // SLAM's baselines assume the exact calibration.
+  // Zeros here; the garage presets set configs/sim/calibration-error.json's
+  // values (sim_options.cpp). The bench's ground-truth precision reads
+  // truth/, and the SLAM corrects the difference itself (self-calibration).
   std::array<double, 5> calibration_error_left{}, calibration_error_right{};
   double baseline_m = 0.08122;
   double fps = 20.0;

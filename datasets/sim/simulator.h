@@ -3,7 +3,9 @@
 // garage with exact ground truth, written in the ASL layout.
 //
 //   <out>/mav0/cam0|cam1/data/<t_ns>.png   16-bit (14-bit data << 2)
-//   <out>/mav0/cam0|cam1/sensor.yaml       the exact calibration used to render;
+//   <out>/mav0/cam0|cam1/sensor.yaml       the calibration a rig would have: the rendered
+//                                          one plus calibration_error_* (garage presets;
+//                                          the rendered one in <out>/truth/);
 //                                          T_BS = the camera in the IMU (body) frame
 //   <out>/mav0/imu0/data.csv, sensor.yaml  100 Hz, noise of table 2; T_BS = identity
 //   <out>/mav0/state_groundtruth_estimate0/data.csv
