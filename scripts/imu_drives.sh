@@ -21,12 +21,10 @@ mkdir -p "$data" "$out"
 limit=()
 [[ "$frames" != 0 ]] && limit=(--frames "$frames")
 
-simulate() {  # preset folder [config]
-  if [[ ! -f "$2/scene.json" ]]; then
-    local extra=()
-    [[ -n "${3:-}" ]] && extra=(--config "$3")
-    "$firebot" simulate --preset "$1" --out "$2" "${extra[@]}" >/dev/null
-  fi
+simulate() {  # preset folder [config]  (--reuse: again only when the options changed)
+  local extra=()
+  [[ -n "${3:-}" ]] && extra=(--config "$3")
+  "$firebot" simulate --preset "$1" --out "$2" "${extra[@]}" --reuse >/dev/null
 }
 run() {  # name dataset args...  (REUSE=1 keeps a run that has its slam.json)
   local name=$1 dataset=$2; shift 2

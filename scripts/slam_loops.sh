@@ -16,7 +16,7 @@ out=${1:-out/slam_loops}
 mkdir -p "$out" data
 
 for preset in cold warm hot; do
-  [[ -d data/garage-$preset/mav0 ]] || "$firebot" simulate --preset garage-$preset --out data/garage-$preset
+  "$firebot" simulate --preset garage-$preset --out data/garage-$preset --reuse
 done
 for preset in warm hot; do
   voc=data/surf-brief-$preset.voc
