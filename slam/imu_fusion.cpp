@@ -9,6 +9,19 @@
 namespace firebot::slam {
 namespace {
 
+// The rotation comparison (compare_rotation): consecutive tracked frames at
+// most this far apart; a warning needs this much gyro rotation in all (a
+// full turn) and a ratio off by more than the tolerance. Measured against
+// the ground truth on the whole garage-hot drive: the camera's rotation is
+// 0.06-0.08 % short with the exact calibration and 0.35-0.46 % long with a
+// left-lens k1 error of -0.008 (configs/sim/calibration-error.json); against
+// the gyro on the whole drives, exact -0.02 / +0.10 / +0.15 % (hot / cold /
+// warm), with the error +0.32 / +0.25 / +0.40 %: the tolerance separates
+// them, with little margin on cold. A gyro's own scale error reads the same.
+constexpr double kRotationMaxGapS = 0.25;
+constexpr double kRotationMinTotalRad = 6.283185307179586;
+constexpr double kRotationRatioTolerance = 0.002;
+
 // History long enough for the velocity estimate, the health test's three
 // poses and the moving initialisation, with a margin.
 double history_span_s(const ImuParams& p) {
@@ -234,6 +247,7 @@ void ImuFusion::on_frame(TimestampNs t_ns, const std::optional<Pose>& T_cw, long
     if (!initialised()) return;
   }
   update_state(pose);
+  compare_rotation(pose);
   if (const auto fault = guard_->update(t_s, history_, camera_.samples(), gravity_w_)) {
     fallback_s_ = t_s;
     usable_.store(false, std::memory_order_release);
@@ -247,6 +261,38 @@ void ImuFusion::on_frame(TimestampNs t_ns, const std::optional<Pose>& T_cw, long
     states_.push_back({{"t_s", t_s - first_frame_s_}, {"velocity", vec_json(nav_.v_wb)},
                        {"gyro_bias", vec_json(b.gyro)}, {"accel_bias", vec_json(b.accel)}});
   }
+}
+
+void ImuFusion::compare_rotation(const BodyPose& pose) {
+  const bool consecutive = rotation_last_ && rotation_epoch_ == epoch_ &&
+                           ns_to_seconds(pose.t_ns - rotation_last_->t_ns) <= kRotationMaxGapS;
+  if (consecutive) {
+    try {
+      const ImuBias bias = guard_->bias();
+      const Preintegration pim = camera_.preintegrate(rotation_last_->t_ns, pose.t_ns, bias, noise_);
+      const Eigen::Vector3d gyro = log_so3(pim.corrected_delta_R(bias));
+      const Eigen::Vector3d visual = log_so3(rotation_last_->R_wb.transpose() * pose.R_wb);
+      rotation_dot_ += visual.dot(gyro);
+      rotation_gyro_sq_ += gyro.squaredNorm();
+      rotation_gyro_rad_ += gyro.norm();
+      ++rotation_intervals_;
+    } catch (const std::exception&) {
+      // an IMU gap: this interval is not compared
+    }
+  }
+  rotation_last_ = pose;
+  rotation_epoch_ = epoch_;
+}
+
+std::optional<std::string> ImuFusion::rotation_warning() const {
+  if (rotation_gyro_rad_ < kRotationMinTotalRad) return std::nullopt;
+  const double ratio = rotation_ratio();
+  if (std::abs(ratio - 1.0) <= kRotationRatioTolerance) return std::nullopt;
+  return "the camera turned " + fixed(100.0 * (ratio - 1.0), 2) + " % " + (ratio > 1 ? "more" : "less") +
+         " than the gyro over " + fixed(rotation_gyro_rad_, 1) +
+         " rad: either the camera model does not fit the lens (a focal length, or the left lens's own distortion, "
+         "which the stereo rows cannot show; firebot calib stereo) or the gyro's scale factor is off (firebot calib "
+         "imu), and the heading drifts for it; slam.json \"imu\".\"visual_vs_gyro_rotation\"";
 }
 
 std::optional<InertialContext> ImuFusion::mapping_context() const {
@@ -318,6 +364,13 @@ Json ImuFusion::report() const {
   if (guard_) j["health"] = guard_->report();
   j["fallback_s"] = fallback_s_ ? Json(*fallback_s_ - first_frame_s_) : Json(nullptr);
   j["gravity_w"] = vec_json(gravity_w_);
+  j["visual_vs_gyro_rotation"] = {
+      {"ratio", rotation_ratio()},
+      {"gyro_rotation_rad", rotation_gyro_rad_},
+      {"intervals", rotation_intervals_},
+      {"warning", rotation_warning() ? Json(*rotation_warning()) : Json(nullptr)},
+      {"what", "least-squares ratio of the camera's rotation (tracked poses) to the gyro's (bias-corrected "
+               "preintegration) between consecutive tracked frames; 1 when the camera model fits the lens"}};
   j["states"] = states_;
   return j;
 }

@@ -65,6 +65,14 @@ class ImuFusion {
   std::vector<std::string> take_messages();
   // slam.json's "imu" section.
   Json report() const;
+  // The camera's rotation against the gyro's over the run (see
+  // compare_rotation): a warning when the camera turns measurably more or
+  // less than the gyro, which a camera model that does not fit the lens
+  // causes (a focal length or, as the rows cannot show it, the left lens's
+  // own distortion), or a gyro scale error; none when they agree or the run
+  // turned too little.
+  std::optional<std::string> rotation_warning() const;
+  double rotation_ratio() const { return rotation_gyro_sq_ > 0 ? rotation_dot_ / rotation_gyro_sq_ : 1.0; }
 
   double time_offset_s() const { return offset_s_; }
   const Eigen::Vector3d& gravity_w() const { return gravity_w_; }
@@ -80,6 +88,7 @@ class ImuFusion {
   void update_time_offset(double t_s);
   void try_initialise(double t_s);
   void update_state(const BodyPose& pose);
+  void compare_rotation(const BodyPose& pose);
   // The state propagated by the IMU from t0 to t1 (throws where the IMU does not cover it).
   NavState predict_state(const NavState& from, TimestampNs t0, TimestampNs t1) const;
   void say(const std::string& line) { messages_.push_back(line); }
@@ -120,6 +129,14 @@ class ImuFusion {
   double last_state_record_s_ = -1e300;
   std::vector<std::string> messages_;
   std::vector<std::string> read_warnings_;
+
+  // Visual vs gyro rotation between consecutive tracked frames: the least-
+  // squares ratio sum(v . g) / sum(g . g) of the two rotation vectors, and
+  // how much the gyro turned in all.
+  std::optional<BodyPose> rotation_last_;
+  long rotation_epoch_ = -1;
+  double rotation_dot_ = 0, rotation_gyro_sq_ = 0, rotation_gyro_rad_ = 0;
+  int rotation_intervals_ = 0;
 };
 
 // camera <- IMU for the rectified left camera: the EuRoC T_BS of cam0 and

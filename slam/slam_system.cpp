@@ -428,6 +428,8 @@ SlamRunSummary run_slam(const SlamRunOptions& options) {
   // A calibration that does not fit the cameras is silent otherwise: the run
   // tracks, only its depths and scale are off (slam/stereo_rows.h).
   if (const auto warning = system.stereo_rows().warning()) std::cerr << "warning: " << *warning << "\n";
+  if (system.imu())
+    if (const auto warning = system.imu()->rotation_warning()) std::cerr << "warning: imu: " << *warning << "\n";
   if (!options.save_map.empty()) system.save_map(options.save_map);
   if (options.live) options.live->finish(summary.completed);
   return summary;

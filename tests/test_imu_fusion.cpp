@@ -285,6 +285,42 @@ TEST_CASE("fusion: initialises while moving, predicts the next frame and bridges
   INFO("blackout error " << blackout_error);
 }
 
+TEST_CASE("fusion: a camera that turns 0.5 % more than the gyro is warned about, an exact one is not") {
+  // A camera model that does not fit the lens (the left lens's own k1
+  // error) makes the tracked rotation longer or shorter than the true one:
+  // on the simulated garage-hot drive +0.32 % for k1 -0.008. Here the
+  // visual poses' rotation since the first frame is scaled by 1.005, the
+  // positions and the IMU stay true; 60 s of swinging by +-1.2 rad turn
+  // the gyro by about 20 rad, beyond the full turn the warning needs.
+  GroundMotion motion;
+  motion.turn = 1.2;
+  const ImuNoiseSpec spec = table2_spec(31);
+  const auto imu = test::imu_samples(motion, 0, 62, kRate, spec, 0.0);
+  Pose T_cb = Pose::Identity();
+  T_cb.linear() = exp_so3(Eigen::Vector3d(1.4, -0.2, 0.1));
+  ImuParams params = slam_config_from_json(Json::object(), "test").imu;
+  params.enabled = true;
+  params.estimate_time_offset = false;
+  const auto poses = test::body_poses(motion, 0.0, 60.0, 20, 0.001, 0.0002, 9);
+  auto run = [&](double scale) {
+    ImuFusion fusion(params, table2_model(), imu, "synthetic", T_cb);
+    const Eigen::Matrix3d R0 = poses.front().R_wb;
+    for (BodyPose p : poses) {
+      p.R_wb = R0 * exp_so3(scale * log_so3(R0.transpose() * p.R_wb));
+      fusion.on_frame(p.t_ns, camera_pose(p, T_cb), 1);
+    }
+    REQUIRE(fusion.usable());
+    return std::make_pair(fusion.rotation_ratio(), fusion.rotation_warning());
+  };
+  const auto [exact_ratio, exact_warning] = run(1.0);
+  CHECK(exact_ratio == Approx(1.0).margin(0.001));
+  CHECK_FALSE(exact_warning);
+  const auto [long_ratio, long_warning] = run(1.005);
+  CHECK(long_ratio == Approx(1.005).margin(0.001));
+  REQUIRE(long_warning);
+  CHECK_THAT(*long_warning, Catch::Contains("0.5") && Catch::Contains("more than the gyro"));
+}
+
 TEST_CASE("fusion: an empty IMU file is a clear error naming it") {
   ImuParams params = slam_config_from_json(Json::object(), "test").imu;
   CHECK_THROWS_WITH(ImuFusion(params, table2_model(), {}, "seq/mav0/imu0/data.csv", Pose::Identity()),
