@@ -364,11 +364,12 @@ Json ImuFusion::report() const {
   if (guard_) j["health"] = guard_->report();
   j["fallback_s"] = fallback_s_ ? Json(*fallback_s_ - first_frame_s_) : Json(nullptr);
   j["gravity_w"] = vec_json(gravity_w_);
+  const std::optional<std::string> rotation = rotation_warning();
   j["visual_vs_gyro_rotation"] = {
       {"ratio", rotation_ratio()},
       {"gyro_rotation_rad", rotation_gyro_rad_},
       {"intervals", rotation_intervals_},
-      {"warning", rotation_warning() ? Json(*rotation_warning()) : Json(nullptr)},
+      {"warning", rotation ? Json(*rotation) : Json(nullptr)},
       {"what", "least-squares ratio of the camera's rotation (tracked poses) to the gyro's (bias-corrected "
                "preintegration) between consecutive tracked frames; 1 when the camera model fits the lens"}};
   j["states"] = states_;

@@ -529,6 +529,7 @@ void Simulator::sensor_band(int camera, const SensorState& s, const cv::Mat& cou
   const SimOptions& o = options_;
   const std::vector<float>& psf = psf_[camera];
   const int radius = static_cast<int>(psf.size() / 2);
+  const float* correlated_counts = correlated.empty() ? nullptr : correlated.ptr<float>();
   std::vector<float> line(static_cast<std::size_t>(o.width));
   for (int y = band * kCullTile; y < std::min(o.height, (band + 1) * kCullTile); ++y) {
     // The vertical half of the optics' blur, then the detector.
@@ -552,7 +553,7 @@ void Simulator::sensor_band(int camera, const SensorState& s, const cv::Mat& cou
       value += row + s.column[static_cast<std::size_t>(x)] - vignetting_[camera][i];
       if (s.pixel_drift > 0.0f) value += s.pixel_drift * drift_pattern_[s.drift_shift + i];
       value += noise * fast_normal_from_hash(mix64(s.noise_key + i));  // SplitMix64 of a counter
-      if (!correlated.empty()) value += correlated.ptr<float>()[i];
+      if (correlated_counts) value += correlated_counts[i];
       // 14-bit data shifted to 16 bits (sec. 4.1).
       const auto c14 = static_cast<int>(std::clamp(value * 0.25f + 0.5f, 0.0f, 16383.5f));  // rounded, >= 0
       dst[x] = static_cast<std::uint16_t>(c14 * 4);
